@@ -1,0 +1,121 @@
+//! The registry of stable diagnostic codes.
+//!
+//! Every code has a kebab-case name, a default severity, a one-line summary
+//! and an explanation page (`docs/errors/CODE.md`, compiled in, printed by
+//! `rewardc explain CODE`). Codes are never reused once retired: add new
+//! ones at the end.
+
+use crate::Severity;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+/// What the registry knows about one code.
+#[derive(Debug, Clone, Copy)]
+pub struct CodeInfo {
+    pub code: &'static str,
+    pub name: &'static str,
+    pub severity: Severity,
+    pub summary: &'static str,
+    /// The Markdown explanation page.
+    pub explanation: &'static str,
+}
+
+macro_rules! registry {
+    ($( $variant:ident = $code:literal, $name:literal, $sev:ident, $summary:literal; )*) => {
+        /// A stable diagnostic code.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Code { $( $variant, )* }
+
+        /// Every registered code, in order.
+        pub const CODES: &[CodeInfo] = &[
+            $( CodeInfo {
+                code: $code,
+                name: $name,
+                severity: Severity::$sev,
+                summary: $summary,
+                explanation: include_str!(concat!("../../../docs/errors/", $code, ".md")),
+            }, )*
+        ];
+
+        impl Code {
+            pub const ALL: &'static [Code] = &[ $( Code::$variant, )* ];
+
+            pub fn info(self) -> &'static CodeInfo {
+                &CODES[self as usize]
+            }
+        }
+    };
+}
+
+registry! {
+    SyntaxError = "E0001", "syntax-error", Error, "the source does not follow the grammar";
+    Redefinition = "E0002", "redefinition", Error, "a name is declared twice";
+    UnknownName = "E0003", "unknown-name", Error, "a name is used that is not declared before it";
+    TypeMismatch = "E0004", "type-mismatch", Error, "an operand or value has the wrong type";
+    NonConstantParam = "E0005", "non-constant-param", Error, "a param's value depends on something that is not constant";
+    DuplicateSuccess = "E0006", "duplicate-success", Error, "more than one `success` declaration";
+    MissingTerm = "E0007", "missing-term", Error, "a reward declares no term";
+    SourceWidth = "E0008", "source-width-mismatch", Error, "a slice source's width differs from its input's type";
+    InvalidRange = "E0009", "invalid-range", Error, "an input's declared range is not a constant range of its type";
+    ArgumentCount = "E0010", "wrong-argument-count", Error, "a function is called with the wrong number of arguments";
+    UnknownFunction = "E0011", "unknown-function", Error, "a call names a function that does not exist";
+    ReservedName = "E0012", "reserved-name", Error, "a keyword is used as a name";
+    InvalidNumber = "E0013", "invalid-number", Error, "a number literal is not a finite f64";
+    InvalidUtf8 = "E0014", "invalid-utf8", Error, "the source file is not valid UTF-8";
+    NestingTooDeep = "E0015", "nesting-too-deep", Error, "an expression is nested too deeply";
+    InvalidSource = "E0016", "invalid-source", Error, "an input's `from` clause names no known source";
+    InvalidParamOverride = "E0017", "invalid-param-override", Error, "a param override names no param or has the wrong type";
+    InvalidIr = "E0018", "invalid-ir", Error, "a serialized IR program is malformed";
+}
+
+impl Code {
+    pub fn as_str(self) -> &'static str {
+        self.info().code
+    }
+
+    pub fn name(self) -> &'static str {
+        self.info().name
+    }
+}
+
+/// Looks a code up by its code (`E0003`, case-insensitive) or its name
+/// (`unknown-name`).
+pub fn lookup(key: &str) -> Option<Code> {
+    Code::ALL
+        .iter()
+        .copied()
+        .find(|c| c.as_str().eq_ignore_ascii_case(key) || c.name() == key)
+}
+
+impl Serialize for Code {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+impl<'de> Deserialize<'de> for Code {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        lookup(&s).ok_or_else(|| serde::de::Error::custom(format!("unknown diagnostic code `{s}`")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_unique_and_ordered() {
+        for (i, info) in CODES.iter().enumerate() {
+            assert_eq!(Code::ALL[i].info().code, info.code);
+            assert!(
+                info.explanation.starts_with(&format!("# {}", info.code)),
+                "{} page title",
+                info.code
+            );
+            for other in &CODES[..i] {
+                assert_ne!(other.code, info.code);
+                assert_ne!(other.name, info.name);
+            }
+        }
+    }
+}

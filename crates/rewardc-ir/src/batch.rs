@@ -1,0 +1,240 @@
+//! The data a backend evaluates: borrowed input columns and output buffers.
+//!
+//! Layout (the same one numpy arrays have, so Python passes them without
+//! copying): a scalar input is `[N]` f64, a bool input `[N]` bytes (non-zero
+//! is true), a vec3 input `[N, 3]` f64 row-major, i.e. `3 * N` values.
+//! Outputs are `[N]` f64 for the total and each term, `[N]` bytes (0 or 1)
+//! for success.
+
+use crate::{Type, ValidProgram};
+
+#[derive(Debug, Clone, Copy)]
+pub enum Column<'a> {
+    Scalar(&'a [f64]),
+    Bool(&'a [u8]),
+    Vec3(&'a [f64]),
+}
+
+impl Column<'_> {
+    pub fn ty(&self) -> Type {
+        match self {
+            Column::Scalar(_) => Type::Scalar,
+            Column::Bool(_) => Type::Bool,
+            Column::Vec3(_) => Type::Vec3,
+        }
+    }
+
+    /// The number of rows, given the layout above.
+    pub fn rows(&self) -> usize {
+        match self {
+            Column::Scalar(s) => s.len(),
+            Column::Bool(s) => s.len(),
+            Column::Vec3(s) => s.len() / 3,
+        }
+    }
+
+    fn lanes(&self) -> usize {
+        match self {
+            Column::Scalar(s) => s.len(),
+            Column::Bool(s) => s.len(),
+            Column::Vec3(s) => s.len(),
+        }
+    }
+}
+
+/// One column per program input, in declaration order, each of `n` rows.
+#[derive(Debug, Clone)]
+pub struct Batch<'a> {
+    pub n: usize,
+    pub columns: Vec<Column<'a>>,
+}
+
+/// Output buffers, each of `n` rows.
+#[derive(Debug)]
+pub struct Outputs<'a> {
+    pub total: &'a mut [f64],
+    /// One buffer per term, in declaration order.
+    pub terms: Vec<&'a mut [f64]>,
+    /// Present exactly when the program declares success.
+    pub success: Option<&'a mut [u8]>,
+}
+
+/// Why a batch or its outputs do not fit a program.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BatchError {
+    InputCount {
+        expected: usize,
+        got: usize,
+    },
+    InputType {
+        input: String,
+        expected: Type,
+        got: Type,
+    },
+    InputLength {
+        input: String,
+        expected: usize,
+        got: usize,
+    },
+    OutputShape(String),
+    ParamLength {
+        expected: usize,
+        got: usize,
+    },
+}
+
+impl std::fmt::Display for BatchError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BatchError::InputCount { expected, got } => {
+                write!(f, "expected {expected} input columns, got {got}")
+            }
+            BatchError::InputType {
+                input,
+                expected,
+                got,
+            } => {
+                write!(
+                    f,
+                    "input `{input}` is {expected}, but a {got} column was given"
+                )
+            }
+            BatchError::InputLength {
+                input,
+                expected,
+                got,
+            } => {
+                write!(f, "input `{input}` needs {expected} values, got {got}")
+            }
+            BatchError::OutputShape(what) => write!(f, "output buffers do not fit: {what}"),
+            BatchError::ParamLength { expected, got } => {
+                write!(f, "expected {expected} param values, got {got}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for BatchError {}
+
+impl ValidProgram {
+    /// Checks that `batch`, `params` and `out` fit this program exactly.
+    /// Every backend calls this before touching any buffer.
+    pub fn check_call(
+        &self,
+        params: &[f64],
+        batch: &Batch<'_>,
+        out: &Outputs<'_>,
+    ) -> Result<(), BatchError> {
+        let p = self.program();
+        if params.len() != self.layout().param_len {
+            return Err(BatchError::ParamLength {
+                expected: self.layout().param_len,
+                got: params.len(),
+            });
+        }
+        if batch.columns.len() != p.inputs.len() {
+            return Err(BatchError::InputCount {
+                expected: p.inputs.len(),
+                got: batch.columns.len(),
+            });
+        }
+        let n = batch.n;
+        for (input, col) in p.inputs.iter().zip(&batch.columns) {
+            if col.ty() != input.ty {
+                return Err(BatchError::InputType {
+                    input: input.name.clone(),
+                    expected: input.ty,
+                    got: col.ty(),
+                });
+            }
+            let expected = n
+                .checked_mul(input.ty.width())
+                .ok_or(BatchError::OutputShape("n overflows".into()))?;
+            if col.lanes() != expected {
+                return Err(BatchError::InputLength {
+                    input: input.name.clone(),
+                    expected,
+                    got: col.lanes(),
+                });
+            }
+        }
+        if out.total.len() != n {
+            return Err(BatchError::OutputShape(format!(
+                "total has {} rows, expected {n}",
+                out.total.len()
+            )));
+        }
+        if out.terms.len() != p.terms.len() {
+            return Err(BatchError::OutputShape(format!(
+                "{} term buffers for {} terms",
+                out.terms.len(),
+                p.terms.len()
+            )));
+        }
+        for (t, buf) in p.terms.iter().zip(&out.terms) {
+            if buf.len() != n {
+                return Err(BatchError::OutputShape(format!(
+                    "term `{}` has {} rows, expected {n}",
+                    t.name,
+                    buf.len()
+                )));
+            }
+        }
+        match (&p.success, &out.success) {
+            (Some(_), Some(s)) if s.len() == n => Ok(()),
+            (Some(_), Some(s)) => Err(BatchError::OutputShape(format!(
+                "success has {} rows, expected {n}",
+                s.len()
+            ))),
+            (Some(_), None) => Err(BatchError::OutputShape(
+                "the program declares success but no buffer was given".into(),
+            )),
+            (None, Some(_)) => Err(BatchError::OutputShape(
+                "the program declares no success".into(),
+            )),
+            (None, None) => Ok(()),
+        }
+    }
+}
+
+/// Owned results of evaluating `n` transitions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub total: Vec<f64>,
+    pub terms: Vec<Vec<f64>>,
+    pub success: Option<Vec<u8>>,
+}
+
+impl Evaluation {
+    /// Zeroed buffers shaped for `program` and `n` rows.
+    pub fn zeros(program: &ValidProgram, n: usize) -> Evaluation {
+        let p = program.program();
+        Evaluation {
+            total: vec![0.0; n],
+            terms: vec![vec![0.0; n]; p.terms.len()],
+            success: p.success.map(|_| vec![0; n]),
+        }
+    }
+
+    pub fn outputs(&mut self) -> Outputs<'_> {
+        Outputs {
+            total: &mut self.total,
+            terms: self.terms.iter_mut().map(|t| t.as_mut_slice()).collect(),
+            success: self.success.as_deref_mut(),
+        }
+    }
+
+    /// Bitwise equality of every lane, NaN equal to NaN of any payload.
+    pub fn bit_eq(&self, other: &Evaluation) -> bool {
+        fn same(a: &[f64], b: &[f64]) -> bool {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+        }
+        same(&self.total, &other.total)
+            && self.terms.len() == other.terms.len()
+            && self.terms.iter().zip(&other.terms).all(|(a, b)| same(a, b))
+            && self.success == other.success
+    }
+}

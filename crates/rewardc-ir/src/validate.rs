@@ -1,0 +1,268 @@
+//! IR validation: the only way to obtain a [`ValidProgram`].
+//!
+//! Whatever produced a [`Program`] (the checker, or JSON from a pickle or a
+//! file), a backend may rely on: node operands precede their users and are
+//! in bounds, every node's type follows from its op and operands, input and
+//! param indices exist, params depend only on constants and earlier params,
+//! terms are scalar and success is bool.
+
+use crate::{BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value, IR_VERSION};
+
+/// What the backends need besides the program itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// Offset of each param's lanes in the flat params array.
+    pub param_offsets: Vec<usize>,
+    /// Length of the flat params array.
+    pub param_len: usize,
+    /// Nodes needed per transition (reachable from a term or success).
+    pub live: Vec<bool>,
+}
+
+/// A program that passed [`validate`]. Immutable: it can only be read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidProgram {
+    program: Program,
+    layout: Layout,
+}
+
+impl ValidProgram {
+    pub fn program(&self) -> &Program {
+        &self.program
+    }
+
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    pub fn into_program(self) -> Program {
+        self.program
+    }
+
+    /// The default params as a flat array (see [`Layout::param_offsets`]).
+    pub fn default_params(&self) -> Vec<f64> {
+        self.program
+            .params
+            .iter()
+            .flat_map(|p| p.default.lanes())
+            .collect()
+    }
+}
+
+/// The type a node must have given its op and its operands' types, or why it is ill-formed.
+fn node_type(program: &Program, nodes: &[Node], node: &Node) -> Result<Type, String> {
+    let ty = |id: NodeId| nodes[id as usize].ty;
+    Ok(match &node.op {
+        Op::Const { value } => value.ty(),
+        Op::Input { index } => {
+            program
+                .inputs
+                .get(*index as usize)
+                .ok_or_else(|| format!("input {index} does not exist"))?
+                .ty
+        }
+        Op::Param { index } => {
+            program
+                .params
+                .get(*index as usize)
+                .ok_or_else(|| format!("param {index} does not exist"))?
+                .ty
+        }
+        Op::Unary { op, arg } => {
+            let a = ty(*arg);
+            match (op, a) {
+                (UnaryOp::Not, Type::Bool) => Type::Bool,
+                (UnaryOp::Not, _) => return Err(format!("`not` of {a}")),
+                (UnaryOp::Norm | UnaryOp::Norm1 | UnaryOp::Sum, Type::Vec3) => Type::Scalar,
+                (UnaryOp::Norm | UnaryOp::Norm1 | UnaryOp::Sum, _) => {
+                    return Err(format!("{op:?} of {a}"))
+                }
+                (_, Type::Bool) => return Err(format!("{op:?} of bool")),
+                (_, t) => t,
+            }
+        }
+        Op::Binary { op, lhs, rhs } => {
+            let (a, b) = (ty(*lhs), ty(*rhs));
+            match op {
+                _ if op.is_arithmetic() => match (a, b) {
+                    (Type::Scalar, Type::Scalar) => Type::Scalar,
+                    (Type::Vec3, Type::Vec3 | Type::Scalar) | (Type::Scalar, Type::Vec3) => {
+                        Type::Vec3
+                    }
+                    _ => return Err(format!("{op:?} of {a} and {b}")),
+                },
+                BinaryOp::Pow if (a, b) == (Type::Scalar, Type::Scalar) => Type::Scalar,
+                _ if op.is_comparison() && (a, b) == (Type::Scalar, Type::Scalar) => Type::Bool,
+                BinaryOp::And | BinaryOp::Or if (a, b) == (Type::Bool, Type::Bool) => Type::Bool,
+                BinaryOp::Dot if (a, b) == (Type::Vec3, Type::Vec3) => Type::Scalar,
+                _ => return Err(format!("{op:?} of {a} and {b}")),
+            }
+        }
+        Op::Select {
+            cond,
+            then,
+            otherwise,
+        } => {
+            if ty(*cond) != Type::Bool || ty(*then) != ty(*otherwise) {
+                return Err(format!(
+                    "select of {} with arms {} and {}",
+                    ty(*cond),
+                    ty(*then),
+                    ty(*otherwise)
+                ));
+            }
+            ty(*then)
+        }
+        Op::Component { arg, axis } => {
+            if ty(*arg) != Type::Vec3 || *axis > 2 {
+                return Err(format!("component {axis} of {}", ty(*arg)));
+            }
+            Type::Scalar
+        }
+        Op::MakeVec3 { x, y, z } => {
+            if [ty(*x), ty(*y), ty(*z)] != [Type::Scalar; 3] {
+                return Err("vec3 of non-scalars".into());
+            }
+            Type::Vec3
+        }
+    })
+}
+
+/// Checks `program` and computes its [`Layout`]. The error says what is malformed.
+pub fn validate(program: Program) -> Result<ValidProgram, String> {
+    if program.version != IR_VERSION {
+        return Err(format!(
+            "IR version {} is not supported (this build reads version {IR_VERSION})",
+            program.version
+        ));
+    }
+    let nodes = &program.nodes;
+    // `constant[i]`: node i depends only on constants and params.
+    let mut constant = Vec::with_capacity(nodes.len());
+    for (i, node) in nodes.iter().enumerate() {
+        let operands = node.op.operands();
+        if let Some(&bad) = operands.iter().find(|&&o| o as usize >= i) {
+            return Err(format!(
+                "node {i} uses node {bad}, which does not precede it"
+            ));
+        }
+        let want = node_type(&program, nodes, node).map_err(|e| format!("node {i}: {e}"))?;
+        if want != node.ty {
+            return Err(format!(
+                "node {i} is declared {} but computes {want}",
+                node.ty
+            ));
+        }
+        let is_const = match node.op {
+            Op::Input { .. } => false,
+            _ => operands.iter().all(|&o| constant[o as usize]),
+        };
+        constant.push(is_const);
+    }
+    let in_bounds = |id: NodeId, what: &str| -> Result<&Node, String> {
+        nodes
+            .get(id as usize)
+            .ok_or_else(|| format!("{what} refers to node {id}, which does not exist"))
+    };
+    let mut names = std::collections::HashSet::new();
+    for input in &program.inputs {
+        if !names.insert(input.name.as_str()) {
+            return Err(format!("name `{}` is declared twice", input.name));
+        }
+        if let Some(r) = &input.range {
+            if r.lo.ty() != input.ty || r.hi.ty() != input.ty {
+                return Err(format!(
+                    "range of input `{}` is not of its type",
+                    input.name
+                ));
+            }
+        }
+    }
+    let mut param_offsets = Vec::with_capacity(program.params.len());
+    let mut param_len = 0;
+    for (pi, p) in program.params.iter().enumerate() {
+        if !names.insert(p.name.as_str()) {
+            return Err(format!("name `{}` is declared twice", p.name));
+        }
+        let node = in_bounds(p.value, &format!("param `{}`", p.name))?;
+        if node.ty != p.ty || p.default.ty() != p.ty {
+            return Err(format!(
+                "param `{}` is declared {} but its value is not",
+                p.name, p.ty
+            ));
+        }
+        if !constant[p.value as usize] {
+            return Err(format!("param `{}` depends on an input", p.name));
+        }
+        // A param's value may read only earlier params.
+        let mut stack = vec![p.value];
+        while let Some(id) = stack.pop() {
+            if let Op::Param { index } = nodes[id as usize].op {
+                if index as usize >= pi {
+                    return Err(format!("param `{}` depends on a later param", p.name));
+                }
+            }
+            stack.extend(nodes[id as usize].op.operands());
+        }
+        param_offsets.push(param_len);
+        param_len += p.ty.width();
+    }
+    for l in &program.lets {
+        if !names.insert(l.name.as_str()) {
+            return Err(format!("name `{}` is declared twice", l.name));
+        }
+        if in_bounds(l.value, &format!("let `{}`", l.name))?.ty != l.ty {
+            return Err(format!(
+                "let `{}` is declared {} but its value is not",
+                l.name, l.ty
+            ));
+        }
+    }
+    if let Some(s) = program.success {
+        if in_bounds(s, "success")?.ty != Type::Bool {
+            return Err("success is not bool".into());
+        }
+    }
+    if program.terms.is_empty() {
+        return Err("a program needs at least one term".into());
+    }
+    let mut term_names = std::collections::HashSet::new();
+    for t in &program.terms {
+        if !term_names.insert(t.name.as_str()) {
+            return Err(format!("term `{}` is declared twice", t.name));
+        }
+        if in_bounds(t.value, &format!("term `{}`", t.name))?.ty != Type::Scalar {
+            return Err(format!("term `{}` is not scalar", t.name));
+        }
+    }
+    let mut live = vec![false; nodes.len()];
+    let mut stack: Vec<NodeId> = program
+        .terms
+        .iter()
+        .map(|t| t.value)
+        .chain(program.success)
+        .collect();
+    while let Some(id) = stack.pop() {
+        if !std::mem::replace(&mut live[id as usize], true) {
+            stack.extend(nodes[id as usize].op.operands());
+        }
+    }
+    Ok(ValidProgram {
+        layout: Layout {
+            param_offsets,
+            param_len,
+            live,
+        },
+        program,
+    })
+}
+
+impl ValidProgram {
+    /// Writes `value` into the lanes of param `index` in a flat params array.
+    pub fn set_param(&self, params: &mut [f64], index: usize, value: &Value) {
+        let off = self.layout.param_offsets[index];
+        for (k, lane) in value.lanes().into_iter().enumerate() {
+            params[off + k] = lane;
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! The abstract syntax tree. Every node carries the span of its source text.
+
+use rewardc_diagnostics::Span;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+/// A parsed `.reward` file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct File {
+    /// The name after `reward`.
+    pub name: Ident,
+    pub decls: Vec<Decl>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decl {
+    pub kind: DeclKind,
+    /// The whole declaration.
+    pub span: Span,
+    /// The leading keyword.
+    pub keyword_span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum DeclKind {
+    Input {
+        name: Ident,
+        ty: Ident,
+        range: Option<(Expr, Expr)>,
+        source: Option<SourceRef>,
+    },
+    Param {
+        name: Ident,
+        value: Expr,
+    },
+    Let {
+        name: Ident,
+        value: Expr,
+    },
+    Success {
+        value: Expr,
+    },
+    Term {
+        name: Ident,
+        value: Expr,
+    },
+    Shaping {
+        name: Ident,
+        value: Expr,
+    },
+}
+
+impl DeclKind {
+    /// The declared name, if the declaration has one (`success` has none).
+    pub fn name(&self) -> Option<&Ident> {
+        match self {
+            DeclKind::Input { name, .. }
+            | DeclKind::Param { name, .. }
+            | DeclKind::Let { name, .. }
+            | DeclKind::Term { name, .. }
+            | DeclKind::Shaping { name, .. } => Some(name),
+            DeclKind::Success { .. } => None,
+        }
+    }
+
+    pub fn keyword(&self) -> &'static str {
+        match self {
+            DeclKind::Input { .. } => "input",
+            DeclKind::Param { .. } => "param",
+            DeclKind::Let { .. } => "let",
+            DeclKind::Success { .. } => "success",
+            DeclKind::Term { .. } => "term",
+            DeclKind::Shaping { .. } => "shaping",
+        }
+    }
+}
+
+/// The text of a `from` clause: `base`, `base.field` or `base[start:end]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceRef {
+    pub base: Ident,
+    pub field: Option<Ident>,
+    pub slice: Option<(u64, u64)>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnaryOp {
+    Neg,
+    Not,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BinaryOp {
+    Or,
+    And,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+}
+
+impl BinaryOp {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinaryOp::Or => "or",
+            BinaryOp::And => "and",
+            BinaryOp::Lt => "<",
+            BinaryOp::Le => "<=",
+            BinaryOp::Gt => ">",
+            BinaryOp::Ge => ">=",
+            BinaryOp::Eq => "==",
+            BinaryOp::Ne => "!=",
+            BinaryOp::Add => "+",
+            BinaryOp::Sub => "-",
+            BinaryOp::Mul => "*",
+            BinaryOp::Div => "/",
+            BinaryOp::Pow => "^",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExprKind {
+    /// A number literal; `value` is infinite when the text overflows f64.
+    Number {
+        value: f64,
+        text: String,
+    },
+    Bool(bool),
+    Name(Ident),
+    /// The name `success`, denoting the success predicate.
+    Success,
+    Unary {
+        op: UnaryOp,
+        arg: Box<Expr>,
+    },
+    Binary {
+        op: BinaryOp,
+        op_span: Span,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    If {
+        cond: Box<Expr>,
+        then: Box<Expr>,
+        otherwise: Box<Expr>,
+    },
+    Call {
+        func: Ident,
+        args: Vec<Expr>,
+    },
+    Component {
+        arg: Box<Expr>,
+        axis: u8,
+        axis_span: Span,
+    },
+}

@@ -1,0 +1,502 @@
+//! pest parse tree to AST, and pest errors to diagnostics.
+
+use crate::ast::*;
+use pest::iterators::Pair;
+use pest::Parser as _;
+use rewardc_diagnostics::{Code, Diagnostic, Span};
+
+#[derive(pest_derive::Parser)]
+#[grammar = "../../grammar/reward.pest"]
+struct RewardParser;
+
+/// The deepest expression nesting accepted (parentheses, `if`s, operator
+/// chains). Deeper input is rejected with E0015 before it can exhaust the stack.
+pub const MAX_NESTING: usize = 256;
+
+/// Parses `text` into an AST, or returns the (single) syntax error.
+pub fn parse(text: &str) -> Result<File, Diagnostic> {
+    prescan_nesting(text)?;
+    let mut pairs = RewardParser::parse(Rule::program, text).map_err(|e| syntax_error(text, e))?;
+    let program = pairs.next().expect("program rule");
+    build_file(program)
+}
+
+fn span_of(pair: &Pair<'_, Rule>) -> Span {
+    let s = pair.as_span();
+    Span::new(s.start(), s.end())
+}
+
+fn too_deep(span: Span) -> Diagnostic {
+    Diagnostic::new(
+        Code::NestingTooDeep,
+        format!("expression is nested more than {MAX_NESTING} levels deep"),
+    )
+    .primary(span, "nested too deeply")
+    .help("split the expression into `let` declarations")
+}
+
+/// Bounds the parser's recursion before pest runs: parentheses and `if`s
+/// are the only constructs pest parses recursively.
+fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
+    let bytes = text.as_bytes();
+    let (mut depth, mut ifs, mut i) = (0usize, 0usize, 0usize);
+    let is_ident = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
+    while i < bytes.len() {
+        match bytes[i] {
+            b'#' => {
+                while i < bytes.len() && bytes[i] != b'\n' {
+                    i += 1;
+                }
+                continue;
+            }
+            b'(' => depth += 1,
+            b')' => depth = depth.saturating_sub(1),
+            b if is_ident(b) && (i == 0 || !is_ident(bytes[i - 1])) => {
+                let start = i;
+                while i < bytes.len() && is_ident(bytes[i]) {
+                    i += 1;
+                }
+                match &text[start..i] {
+                    "if" => ifs += 1,
+                    "input" | "param" | "let" | "term" | "shaping" if depth == 0 => ifs = 0,
+                    _ => {}
+                }
+                if depth + ifs > MAX_NESTING {
+                    return Err(too_deep(Span::new(start, i)));
+                }
+                continue;
+            }
+            _ => {}
+        }
+        if depth + ifs > MAX_NESTING {
+            return Err(too_deep(Span::new(i, i + 1)));
+        }
+        i += 1;
+    }
+    Ok(())
+}
+
+/// How a grammar rule is named to a user.
+fn describe(rule: Rule) -> Option<&'static str> {
+    Some(match rule {
+        Rule::EOI => "end of file",
+        Rule::header | Rule::kw_reward => "`reward NAME`",
+        Rule::input_decl | Rule::kw_input => "`input`",
+        Rule::param_decl | Rule::kw_param => "`param`",
+        Rule::let_decl | Rule::kw_let => "`let`",
+        Rule::success_decl | Rule::kw_success => "`success`",
+        Rule::term_decl | Rule::kw_term => "`term`",
+        Rule::shaping_decl | Rule::kw_shaping => "`shaping`",
+        Rule::range_clause | Rule::kw_in => "`in`",
+        Rule::from_clause | Rule::kw_from => "`from`",
+        Rule::source => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`)",
+        Rule::type_name => "a type (`scalar`, `bool` or `vec3`)",
+        Rule::expr
+        | Rule::if_expr
+        | Rule::or_expr
+        | Rule::and_expr
+        | Rule::not_expr
+        | Rule::cmp_expr
+        | Rule::add_expr
+        | Rule::mul_expr
+        | Rule::unary_expr
+        | Rule::power_expr
+        | Rule::postfix_expr
+        | Rule::paren
+        | Rule::call
+        | Rule::callee
+        | Rule::number
+        | Rule::kw_true
+        | Rule::kw_false
+        | Rule::kw_if
+        | Rule::not_op
+        | Rule::kw_not
+        | Rule::neg_op => "an expression",
+        Rule::ident | Rule::name => "a name",
+        Rule::kw_then => "`then`",
+        Rule::kw_else => "`else`",
+        Rule::kw_and | Rule::kw_or => "an operator",
+        Rule::cmp_op | Rule::add_op | Rule::mul_op | Rule::pow_op => "an operator",
+        Rule::component => "`.x`, `.y` or `.z`",
+        Rule::axis => "`x`, `y` or `z`",
+        Rule::integer => "an integer",
+        _ => return None,
+    })
+}
+
+/// The last token before byte `pos`, for "after `=`".
+fn previous_token(text: &str, pos: usize) -> Option<&str> {
+    let before = text[..pos].trim_end();
+    if before.is_empty() {
+        return None;
+    }
+    let last = before.chars().last()?;
+    let start = if last.is_alphanumeric() || last == '_' || last == '.' {
+        before
+            .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
+            .map_or(0, |i| i + 1)
+    } else {
+        before.len() - last.len_utf8()
+    };
+    let tok = &before[start..];
+    (tok.chars().count() <= 24).then_some(tok)
+}
+
+fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
+    let pos = match err.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let mut expected: Vec<&str> = match &err.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => {
+            positives.iter().filter_map(|r| describe(*r)).collect()
+        }
+        pest::error::ErrorVariant::CustomError { .. } => vec![],
+    };
+    expected.dedup();
+    let mut seen = Vec::new();
+    expected.retain(|e| {
+        if seen.contains(e) {
+            false
+        } else {
+            seen.push(*e);
+            true
+        }
+    });
+    let found_end = text[pos..].trim_start().is_empty();
+    let found: String = text[pos..]
+        .chars()
+        .take_while(|c| !c.is_whitespace())
+        .take(16)
+        .collect();
+    let what = match expected.len() {
+        0 => "valid syntax".to_string(),
+        1 => expected[0].to_string(),
+        _ => {
+            let (last, rest) = expected.split_last().unwrap();
+            format!("{} or {}", rest.join(", "), last)
+        }
+    };
+    let mut message = format!("expected {what}");
+    if let Some(prev) = previous_token(text, pos) {
+        message.push_str(&format!(" after `{prev}`"));
+    }
+    let width = text[pos..].chars().next().map_or(0, char::len_utf8);
+    let label = if found_end {
+        "the file ends here".to_string()
+    } else if found.is_empty() {
+        "unexpected character".to_string()
+    } else {
+        format!("found `{}`", found.replace('`', "'"))
+    };
+    let mut d =
+        Diagnostic::new(Code::SyntaxError, message).primary(Span::new(pos, pos + width), label);
+    if pos == 0 && expected.contains(&"`reward NAME`") {
+        d = d.help("a reward file starts with `reward NAME`");
+    }
+    d
+}
+
+fn ident(pair: Pair<'_, Rule>) -> Ident {
+    Ident {
+        name: pair.as_str().to_string(),
+        span: span_of(&pair),
+    }
+}
+
+fn build_file(program: Pair<'_, Rule>) -> Result<File, Diagnostic> {
+    let mut inner = program.into_inner();
+    let header = inner.next().expect("header");
+    let name = ident(header.into_inner().nth(1).expect("name"));
+    let mut decls = Vec::new();
+    for pair in inner {
+        if pair.as_rule() == Rule::EOI {
+            break;
+        }
+        decls.push(build_decl(pair)?);
+    }
+    Ok(File { name, decls })
+}
+
+fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
+    let span = span_of(&pair);
+    let rule = pair.as_rule();
+    let mut it = pair.into_inner();
+    let keyword_span = span_of(&it.next().expect("keyword"));
+    let kind = match rule {
+        Rule::input_decl => {
+            let name = ident(it.next().unwrap());
+            let ty = ident(it.next().unwrap().into_inner().next().unwrap());
+            let (mut range, mut source) = (None, None);
+            for clause in it {
+                match clause.as_rule() {
+                    Rule::range_clause => {
+                        let mut c = clause.into_inner().skip(1);
+                        let lo = build_expr(c.next().unwrap())?;
+                        let hi = build_expr(c.next().unwrap())?;
+                        range = Some((lo, hi));
+                    }
+                    Rule::from_clause => {
+                        source = Some(build_source(clause.into_inner().nth(1).unwrap()))
+                    }
+                    r => unreachable!("input clause {r:?}"),
+                }
+            }
+            DeclKind::Input {
+                name,
+                ty,
+                range,
+                source,
+            }
+        }
+        Rule::param_decl => DeclKind::Param {
+            name: ident(it.next().unwrap()),
+            value: build_expr(it.next().unwrap())?,
+        },
+        Rule::let_decl => DeclKind::Let {
+            name: ident(it.next().unwrap()),
+            value: build_expr(it.next().unwrap())?,
+        },
+        Rule::term_decl => DeclKind::Term {
+            name: ident(it.next().unwrap()),
+            value: build_expr(it.next().unwrap())?,
+        },
+        Rule::shaping_decl => DeclKind::Shaping {
+            name: ident(it.next().unwrap()),
+            value: build_expr(it.next().unwrap())?,
+        },
+        Rule::success_decl => DeclKind::Success {
+            value: build_expr(it.next().unwrap())?,
+        },
+        r => unreachable!("declaration {r:?}"),
+    };
+    Ok(Decl {
+        kind,
+        span,
+        keyword_span,
+    })
+}
+
+fn build_source(pair: Pair<'_, Rule>) -> SourceRef {
+    let span = span_of(&pair);
+    let mut it = pair.into_inner();
+    let base = ident(it.next().unwrap());
+    let (mut field, mut slice) = (None, None);
+    let rest: Vec<_> = it.collect();
+    match rest.as_slice() {
+        [] => {}
+        [f] if f.as_rule() == Rule::ident => field = Some(ident(f.clone())),
+        [a, b] => {
+            // Integers too large for u64 saturate; the checker reports the width.
+            let n = |p: &Pair<'_, Rule>| p.as_str().parse::<u64>().unwrap_or(u64::MAX);
+            slice = Some((n(a), n(b)));
+        }
+        _ => unreachable!("source shape"),
+    }
+    SourceRef {
+        base,
+        field,
+        slice,
+        span,
+    }
+}
+
+/// An expression under construction, with its nesting depth.
+struct Built {
+    expr: Expr,
+    depth: usize,
+}
+
+fn node(kind: ExprKind, span: Span, depth: usize) -> Result<Built, Diagnostic> {
+    if depth > MAX_NESTING {
+        return Err(too_deep(span));
+    }
+    Ok(Built {
+        expr: Expr { kind, span },
+        depth,
+    })
+}
+
+fn build_expr(pair: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
+    Ok(expr(pair)?.expr)
+}
+
+fn binary(op: BinaryOp, op_span: Span, lhs: Built, rhs: Built) -> Result<Built, Diagnostic> {
+    let span = lhs.expr.span.to(rhs.expr.span);
+    let depth = lhs.depth.max(rhs.depth) + 1;
+    node(
+        ExprKind::Binary {
+            op,
+            op_span,
+            lhs: Box::new(lhs.expr),
+            rhs: Box::new(rhs.expr),
+        },
+        span,
+        depth,
+    )
+}
+
+fn unary(op: UnaryOp, op_span: Span, arg: Built) -> Result<Built, Diagnostic> {
+    let span = op_span.to(arg.expr.span);
+    node(
+        ExprKind::Unary {
+            op,
+            arg: Box::new(arg.expr),
+        },
+        span,
+        arg.depth + 1,
+    )
+}
+
+fn binop(pair: &Pair<'_, Rule>) -> BinaryOp {
+    match pair.as_str() {
+        "or" => BinaryOp::Or,
+        "and" => BinaryOp::And,
+        "<" => BinaryOp::Lt,
+        "<=" => BinaryOp::Le,
+        ">" => BinaryOp::Gt,
+        ">=" => BinaryOp::Ge,
+        "==" => BinaryOp::Eq,
+        "!=" => BinaryOp::Ne,
+        "+" => BinaryOp::Add,
+        "-" => BinaryOp::Sub,
+        "*" => BinaryOp::Mul,
+        "/" => BinaryOp::Div,
+        "^" => BinaryOp::Pow,
+        s => unreachable!("operator {s}"),
+    }
+}
+
+/// A left-associative chain `a op b op c ...`.
+fn left_chain(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
+    let mut it = pair.into_inner();
+    let mut acc = expr(it.next().unwrap())?;
+    while let Some(op) = it.next() {
+        let rhs = expr(it.next().unwrap())?;
+        acc = binary(binop(&op), span_of(&op), acc, rhs)?;
+    }
+    Ok(acc)
+}
+
+fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
+    let span = span_of(&pair);
+    match pair.as_rule() {
+        Rule::expr | Rule::paren => {
+            let inner = expr(pair.into_inner().next().unwrap())?;
+            // Parentheses keep their own span so labels cover them.
+            let depth = inner.depth;
+            Ok(Built {
+                expr: Expr { span, ..inner.expr },
+                depth,
+            })
+        }
+        Rule::if_expr => {
+            let mut it = pair.into_inner();
+            let cond = expr(it.nth(1).unwrap())?;
+            let then = expr(it.nth(1).unwrap())?;
+            let otherwise = expr(it.nth(1).unwrap())?;
+            let depth = cond.depth.max(then.depth).max(otherwise.depth) + 1;
+            let kind = ExprKind::If {
+                cond: Box::new(cond.expr),
+                then: Box::new(then.expr),
+                otherwise: Box::new(otherwise.expr),
+            };
+            node(kind, span, depth)
+        }
+        Rule::or_expr | Rule::and_expr | Rule::add_expr | Rule::mul_expr | Rule::cmp_expr => {
+            // `kw_or`/`kw_and` pairs act as operators, like `add_op`.
+            left_chain(pair)
+        }
+        Rule::not_expr | Rule::unary_expr => {
+            let ops: Vec<Pair<'_, Rule>> = pair.clone().into_inner().collect();
+            let (prefix, operand) = ops.split_at(ops.len() - 1);
+            let mut acc = expr(operand[0].clone())?;
+            for op in prefix.iter().rev() {
+                let u = if op.as_rule() == Rule::not_op {
+                    UnaryOp::Not
+                } else {
+                    UnaryOp::Neg
+                };
+                acc = unary(u, span_of(op), acc)?;
+            }
+            Ok(acc)
+        }
+        Rule::power_expr => {
+            // Items: operand (pow_op neg_op* operand)*, folded from the right:
+            // `a ^ -b ^ c` is `a ^ (-(b ^ c))`.
+            let mut groups: Vec<(Option<Span>, Vec<Span>, Pair<'_, Rule>)> = Vec::new();
+            let (mut pow, mut negs) = (None, Vec::new());
+            for item in pair.into_inner() {
+                match item.as_rule() {
+                    Rule::pow_op => pow = Some(span_of(&item)),
+                    Rule::neg_op => negs.push(span_of(&item)),
+                    _ => groups.push((pow.take(), std::mem::take(&mut negs), item)),
+                }
+            }
+            let (mut pow_span, mut negs, last) = groups.pop().unwrap();
+            let mut acc = expr(last)?;
+            while let Some((prev_pow, prev_negs, operand)) = groups.pop() {
+                for n in negs.iter().rev() {
+                    acc = unary(UnaryOp::Neg, *n, acc)?;
+                }
+                let lhs = expr(operand)?;
+                acc = binary(
+                    BinaryOp::Pow,
+                    pow_span.expect("pow between operands"),
+                    lhs,
+                    acc,
+                )?;
+                pow_span = prev_pow;
+                negs = prev_negs;
+            }
+            Ok(acc)
+        }
+        Rule::postfix_expr => {
+            let mut it = pair.into_inner();
+            let mut acc = expr(it.next().unwrap())?;
+            for comp in it {
+                let axis_pair = comp.into_inner().next().unwrap();
+                let axis_span = span_of(&axis_pair);
+                let axis = match axis_pair.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    _ => 2,
+                };
+                let span = acc.expr.span.to(axis_span);
+                let depth = acc.depth + 1;
+                acc = node(
+                    ExprKind::Component {
+                        arg: Box::new(acc.expr),
+                        axis,
+                        axis_span,
+                    },
+                    span,
+                    depth,
+                )?;
+            }
+            Ok(acc)
+        }
+        Rule::call => {
+            let mut it = pair.into_inner();
+            let func = ident(it.next().unwrap());
+            let mut args = Vec::new();
+            let mut depth = 0;
+            for a in it {
+                let b = expr(a)?;
+                depth = depth.max(b.depth);
+                args.push(b.expr);
+            }
+            node(ExprKind::Call { func, args }, span, depth + 1)
+        }
+        Rule::number => {
+            let text = pair.as_str().to_string();
+            let value = text.parse::<f64>().unwrap_or(f64::INFINITY);
+            node(ExprKind::Number { value, text }, span, 1)
+        }
+        Rule::kw_true => node(ExprKind::Bool(true), span, 1),
+        Rule::kw_false => node(ExprKind::Bool(false), span, 1),
+        Rule::kw_success => node(ExprKind::Success, span, 1),
+        Rule::ident => node(ExprKind::Name(ident(pair)), span, 1),
+        r => unreachable!("expression rule {r:?}"),
+    }
+}
