@@ -1,1 +1,51 @@
-pub fn placeholder() {}
+//! Checking: name resolution, type checking, param constness and the rules
+//! of the language, then lowering to IR.
+//!
+//! [`check`] collects every error in a file (not only the first) and, on
+//! success, returns the [`ValidProgram`] with a [`SourceMap`] that ties IR
+//! nodes and declarations back to source spans for later passes (lints).
+
+mod builtins;
+mod compact;
+mod lower;
+mod sources;
+
+use rewardc_diagnostics::{Diagnostic, SourceFile, Span};
+use rewardc_ir::ValidProgram;
+use rewardc_syntax::ast;
+
+/// Source spans of IR entities, kept beside the IR (never inside it).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SourceMap {
+    /// The span of the expression each IR node came from.
+    pub nodes: Vec<Span>,
+    /// Name spans of inputs, params, lets and terms, by index.
+    pub inputs: Vec<Span>,
+    pub params: Vec<Span>,
+    pub lets: Vec<Span>,
+    pub terms: Vec<Span>,
+    /// The span of the `success` declaration's expression.
+    pub success: Option<Span>,
+    /// The `reward NAME` header's name.
+    pub header: Span,
+}
+
+/// A checked program: its IR and where each part came from.
+#[derive(Debug, Clone)]
+pub struct Checked {
+    pub program: ValidProgram,
+    pub source_map: SourceMap,
+}
+
+/// Checks `file` and lowers it to validated IR, or returns every error found.
+pub fn check(file: &ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagnostic>> {
+    let line_of = |span: Span| source.line_col(span.start).line;
+    let (program, source_map) = lower::lower(file, &line_of)?;
+    let (program, source_map) = compact::compact(program, source_map);
+    let program = rewardc_ir::validate(program).map_err(|e| {
+        // The checker only builds well-formed IR; anything else is a compiler bug.
+        vec![Diagnostic::new(rewardc_diagnostics::Code::InvalidIr, format!("internal error: lowering produced invalid IR: {e}"))
+            .primary(file.name.span, "while compiling this reward")]
+    })?;
+    Ok(Checked { program, source_map })
+}

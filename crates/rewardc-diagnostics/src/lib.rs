@@ -10,7 +10,7 @@ mod render;
 mod source;
 
 pub use codes::{lookup, Code, CodeInfo, CODES};
-pub use render::{render_human, to_json, JsonDiagnostic};
+pub use render::{render_human, render_plain, to_json, JsonDiagnostic};
 pub use source::{LineCol, SourceFile};
 
 use serde::{Deserialize, Serialize};

@@ -65,16 +65,21 @@ pub fn render_human(diag: &Diagnostic, file: &SourceFile) -> String {
     if !labels.is_empty() {
         let _ = writeln!(out, "{pad} |");
         let mut last_line = 0;
+        // Long lines are shown as a window around their first label.
+        let mut shift = 0;
         for (line, col, end_col, label) in &labels {
             if *line != last_line {
                 if last_line != 0 && *line > last_line + 1 {
                     let _ = writeln!(out, "{pad} ...");
                 }
-                let text = file.line_text(*line).replace('\t', " ");
+                let (text, s) = window(file.line_text(*line), *col);
+                shift = s;
                 let _ = writeln!(out, "{line:>width$} | {text}");
                 last_line = *line;
             }
             let marker = if label.primary { '^' } else { '-' };
+            let col = col.saturating_sub(shift).max(1);
+            let end_col = end_col.saturating_sub(shift).clamp(col + 1, col + WINDOW);
             let underline: String = std::iter::repeat_n(marker, end_col - col).collect();
             let mut row = format!("{pad} | {}{}", " ".repeat(col - 1), underline);
             if !label.message.is_empty() {
@@ -94,6 +99,34 @@ pub fn render_human(diag: &Diagnostic, file: &SourceFile) -> String {
         }
     }
     out
+}
+
+/// The widest source excerpt shown, in characters.
+const WINDOW: usize = 100;
+
+/// The part of `line` to show so that 1-based column `col` is visible, with
+/// control characters made printable, and how many columns were cut on the left.
+fn window(line: &str, col: usize) -> (String, usize) {
+    let clean = |c: char| if c == '\t' { ' ' } else if c.is_control() { '\u{FFFD}' } else { c };
+    let chars: Vec<char> = line.chars().map(clean).collect();
+    if chars.len() <= WINDOW {
+        return (chars.into_iter().collect(), 0);
+    }
+    let start = col.saturating_sub(WINDOW / 2).min(chars.len().saturating_sub(WINDOW));
+    let end = (start + WINDOW).min(chars.len());
+    let mut text = String::new();
+    // "..." replaces three characters so the columns after it stay aligned.
+    let (mut from, mut cut) = (start, start);
+    if start > 0 {
+        text.push_str("...");
+        from = start + 3;
+        cut = start;
+    }
+    text.extend(&chars[from.min(end)..end]);
+    if end < chars.len() {
+        text.push_str("...");
+    }
+    (text, cut)
 }
 
 /// A diagnostic as printed by `rewardc check --format json`.
@@ -187,4 +220,16 @@ mod tests {
         let j = to_json(&d, &file);
         assert_eq!((j.line, j.column, j.end_column), (2, 17, 21));
     }
+}
+
+/// Renders a diagnostic that has no source location (e.g. about a command-line argument).
+pub fn render_plain(diag: &Diagnostic) -> String {
+    let mut out = format!("{}[{}]: {}\n", diag.severity.as_str(), diag.code.as_str(), diag.message);
+    for note in &diag.notes {
+        let _ = writeln!(out, "  = note: {note}");
+    }
+    if let Some(help) = &diag.help {
+        let _ = writeln!(out, "  = help: {help}");
+    }
+    out
 }

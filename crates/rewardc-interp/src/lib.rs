@@ -5,7 +5,7 @@
 //! for bit, and its semantics are those of [`rewardc_ir::ops`].
 
 use nalgebra::Vector3;
-use rewardc_ir::{
+use rewardc_ir::{Node, NodeId,
     ops, Batch, BatchError, BinaryOp, Column, Evaluation, Op, Outputs, UnaryOp, ValidProgram, Value,
 };
 
@@ -133,36 +133,47 @@ fn eval_op(op: &Op, vals: &[Val], input: impl Fn(usize) -> Val, params: &[Val]) 
     }
 }
 
+/// Evaluates constant node `id` of `nodes` (a prefix of a program's arena,
+/// as built by the checker) given the values of the params. Returns `None`
+/// when the node reads an input or a param without a value.
+pub fn eval_constant(nodes: &[Node], params: &[Value], id: NodeId) -> Option<Value> {
+    let id = id as usize;
+    let mut needed = vec![false; id + 1];
+    needed[id] = true;
+    for i in (0..=id).rev() {
+        if needed[i] {
+            match nodes[i].op {
+                Op::Input { .. } => return None,
+                Op::Param { index } if index as usize >= params.len() => return None,
+                ref op => op.operands().into_iter().for_each(|o| needed[o as usize] = true),
+            }
+        }
+    }
+    let params: Vec<Val> = params.iter().map(Val::from_value).collect();
+    let mut vals = vec![Val::S(0.0); id + 1];
+    for i in 0..=id {
+        if needed[i] {
+            vals[i] = eval_op(&nodes[i].op, &vals, |_| unreachable!("constant nodes read no input"), &params);
+        }
+    }
+    Some(vals[id].to_value())
+}
+
 /// The values of every param: each override where given, else its default
 /// expression evaluated over the params before it (so a param defined from
 /// an overridden one follows it). Returns the values and the flat array the
 /// backends read.
-pub fn resolve_params(
-    program: &ValidProgram,
-    overrides: &[(usize, Value)],
-) -> (Vec<Value>, Vec<f64>) {
+pub fn resolve_params(program: &ValidProgram, overrides: &[(usize, Value)]) -> (Vec<Value>, Vec<f64>) {
     let p = program.program();
-    let mut values: Vec<Val> = Vec::with_capacity(p.params.len());
-    let mut scratch: Vec<Val> = Vec::with_capacity(p.nodes.len());
+    let mut values: Vec<Value> = Vec::with_capacity(p.params.len());
     for (i, param) in p.params.iter().enumerate() {
-        let v = if let Some((_, v)) = overrides.iter().rev().find(|(k, _)| *k == i) {
-            Val::from_value(v)
-        } else {
-            // Constant nodes only read literals and earlier params.
-            scratch.clear();
-            for node in &p.nodes[..=param.value as usize] {
-                let v = match node.op {
-                    Op::Input { .. } => Val::S(f64::NAN), // never read by a param's value
-                    Op::Param { index } if index as usize >= values.len() => Val::S(f64::NAN),
-                    ref op => eval_op(op, &scratch, |_| Val::S(f64::NAN), &values),
-                };
-                scratch.push(v);
-            }
-            scratch[param.value as usize]
+        let v = match overrides.iter().rev().find(|(k, _)| *k == i) {
+            Some((_, v)) => *v,
+            // Validation guarantees a param's value reads only literals and earlier params.
+            None => eval_constant(&p.nodes, &values, param.value).unwrap_or(param.default),
         };
         values.push(v);
     }
-    let values: Vec<Value> = values.into_iter().map(Val::to_value).collect();
     let flat = values.iter().flat_map(Value::lanes).collect();
     (values, flat)
 }

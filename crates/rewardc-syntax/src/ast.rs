@@ -48,10 +48,6 @@ pub enum DeclKind {
         name: Ident,
         value: Expr,
     },
-    Shaping {
-        name: Ident,
-        value: Expr,
-    },
 }
 
 impl DeclKind {
@@ -61,8 +57,7 @@ impl DeclKind {
             DeclKind::Input { name, .. }
             | DeclKind::Param { name, .. }
             | DeclKind::Let { name, .. }
-            | DeclKind::Term { name, .. }
-            | DeclKind::Shaping { name, .. } => Some(name),
+            | DeclKind::Term { name, .. } => Some(name),
             DeclKind::Success { .. } => None,
         }
     }
@@ -74,7 +69,6 @@ impl DeclKind {
             DeclKind::Let { .. } => "let",
             DeclKind::Success { .. } => "success",
             DeclKind::Term { .. } => "term",
-            DeclKind::Shaping { .. } => "shaping",
         }
     }
 }

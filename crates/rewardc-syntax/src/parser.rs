@@ -58,7 +58,7 @@ fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
                 }
                 match &text[start..i] {
                     "if" => ifs += 1,
-                    "input" | "param" | "let" | "term" | "shaping" if depth == 0 => ifs = 0,
+                    "input" | "param" | "let" | "term" if depth == 0 => ifs = 0,
                     _ => {}
                 }
                 if depth + ifs > MAX_NESTING {
@@ -86,7 +86,6 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::let_decl | Rule::kw_let => "`let`",
         Rule::success_decl | Rule::kw_success => "`success`",
         Rule::term_decl | Rule::kw_term => "`term`",
-        Rule::shaping_decl | Rule::kw_shaping => "`shaping`",
         Rule::range_clause | Rule::kw_in => "`in`",
         Rule::from_clause | Rule::kw_from => "`from`",
         Rule::source => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`)",
@@ -258,10 +257,6 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
             value: build_expr(it.next().unwrap())?,
         },
         Rule::term_decl => DeclKind::Term {
-            name: ident(it.next().unwrap()),
-            value: build_expr(it.next().unwrap())?,
-        },
-        Rule::shaping_decl => DeclKind::Shaping {
             name: ident(it.next().unwrap()),
             value: build_expr(it.next().unwrap())?,
         },

@@ -1,0 +1,50 @@
+//! `rewardc eval`.
+
+use super::{load, read, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use rewardc::{batch_json, Backend, Reward};
+use std::path::Path;
+
+pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 {
+    let Some(backend) = Backend::parse(backend) else {
+        eprintln!("error: unknown backend `{backend}`");
+        eprintln!("help: the backends are `interp`");
+        return EXIT_USAGE;
+    };
+    let compiled = match load(file) {
+        Ok(c) => c,
+        Err(code) => return code,
+    };
+    let program = compiled.program().program();
+    let mut overrides = Vec::new();
+    for text in params {
+        match rewardc::params_override(program, text) {
+            Ok(o) => overrides.push(o),
+            Err(d) => {
+                eprint!("{}", rewardc::diagnostics::render_plain(&d));
+                return EXIT_ERRORS;
+            }
+        }
+    }
+    let reward = Reward::new(compiled.checked.program.clone(), backend).with_resolved(overrides);
+    let text = match read(inputs) {
+        Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
+        Err(code) => return code,
+    };
+    let batch = match batch_json::parse(program, &text) {
+        Ok(b) => b,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            return EXIT_ERRORS;
+        }
+    };
+    match reward.evaluate(&batch.view()) {
+        Ok(ev) => {
+            println!("{}", batch_json::result(program, &ev));
+            EXIT_OK
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_ERRORS
+        }
+    }
+}

@@ -1,0 +1,105 @@
+//! Subcommands of `rewardc`. Exit codes: 0 success, 1 errors in the input
+//! (or warnings under `--deny-warnings`), 2 usage or I/O errors.
+
+mod check;
+mod eval;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "rewardc", version, about = "A reward-specification language and compiler for reinforcement learning")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Human,
+    Json,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check reward files and report errors and lints.
+    Check {
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Exit 1 when any warning is reported.
+        #[arg(long)]
+        deny_warnings: bool,
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// Evaluate a reward on a batch of transitions given as JSON.
+    Eval {
+        file: PathBuf,
+        /// A JSON object mapping each input name to a list of N rows.
+        #[arg(long)]
+        inputs: PathBuf,
+        /// Override a param: NAME=VALUE (a number, true/false, or x,y,z).
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+        #[arg(long, default_value = "interp")]
+        backend: String,
+    },
+    /// Print the checked IR of a reward as JSON.
+    Ir { file: PathBuf },
+    /// Explain a diagnostic code (e.g. E0003).
+    Explain { code: String },
+}
+
+pub const EXIT_OK: i32 = 0;
+pub const EXIT_ERRORS: i32 = 1;
+pub const EXIT_USAGE: i32 = 2;
+
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match cli.command {
+        Command::Check { format, deny_warnings, files } => check::run(&files, format, deny_warnings),
+        Command::Eval { file, inputs, params, backend } => eval::run(&file, &inputs, &params, &backend),
+        Command::Ir { file } => match load(&file) {
+            Ok(compiled) => {
+                println!("{}", compiled.program().program().to_json_pretty());
+                EXIT_OK
+            }
+            Err(code) => code,
+        },
+        Command::Explain { code } => match rewardc::diagnostics::lookup(&code) {
+            Some(c) => {
+                print!("{}", c.info().explanation);
+                EXIT_OK
+            }
+            None => {
+                eprintln!("error: `{code}` is not a rewardc diagnostic code");
+                eprintln!("help: codes look like `E0003`; `rewardc check` prints them in brackets");
+                EXIT_USAGE
+            }
+        },
+    }
+}
+
+/// Reads a file, or reports the I/O error (exit 2).
+pub fn read(path: &std::path::Path) -> Result<Vec<u8>, i32> {
+    std::fs::read(path).map_err(|e| {
+        eprintln!("error: cannot read `{}`: {e}", path.display());
+        EXIT_USAGE
+    })
+}
+
+/// Reads and compiles a reward file, printing diagnostics on failure.
+pub fn load(path: &std::path::Path) -> Result<rewardc::Compiled, i32> {
+    let bytes = read(path)?;
+    rewardc::compile_bytes(&path.display().to_string(), &bytes).map_err(|failed| {
+        eprint!("{}", failed.render());
+        EXIT_ERRORS
+    })
+}

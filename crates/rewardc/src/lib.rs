@@ -1,0 +1,105 @@
+//! rewardc: a reward-specification language and compiler for reinforcement
+//! learning. This crate is the facade over the pipeline
+//!
+//! ```text
+//! source ──parse──▶ AST ──check──▶ validated IR ──▶ interpreter | JIT
+//! ```
+//!
+//! with one entry point per stage ([`parse`], [`check`], [`compile`]) and a
+//! [`Reward`] runtime that the command line and the Python binding share.
+
+pub mod batch_json;
+mod params;
+mod reward;
+
+pub use params::{check_override, parse_override as params_override, parse_param_value, ParamError};
+pub use reward::{Backend, Reward};
+pub use rewardc_check::{Checked, SourceMap};
+pub use rewardc_diagnostics::{self as diagnostics, Code, Diagnostic, Severity, SourceFile, Span};
+pub use rewardc_ir::{self as ir, Evaluation, Program, ValidProgram};
+
+/// A successfully compiled source: its IR, spans, and any warnings.
+#[derive(Debug, Clone)]
+pub struct Compiled {
+    pub source: SourceFile,
+    pub checked: Checked,
+    /// Non-error diagnostics (lints).
+    pub warnings: Vec<Diagnostic>,
+}
+
+impl Compiled {
+    pub fn program(&self) -> &ValidProgram {
+        &self.checked.program
+    }
+}
+
+/// A source that did not compile, with every diagnostic found.
+#[derive(Debug, Clone)]
+pub struct Failed {
+    pub source: SourceFile,
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl Failed {
+    /// The diagnostics rendered as rustc-style text.
+    pub fn render(&self) -> String {
+        self.diagnostics.iter().map(|d| diagnostics::render_human(d, &self.source)).collect::<Vec<_>>().join("\n")
+    }
+}
+
+/// Stage 1: source text to AST.
+pub fn parse(text: &str) -> Result<rewardc_syntax::ast::File, Diagnostic> {
+    rewardc_syntax::parse(text)
+}
+
+/// Stage 2: AST to validated IR.
+pub fn check(file: &rewardc_syntax::ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagnostic>> {
+    rewardc_check::check(file, source)
+}
+
+/// The stack the front end runs on: nesting is bounded by the parser, and
+/// this leaves room for it on any thread a host calls from.
+const FRONT_END_STACK: usize = 64 << 20;
+
+/// Parses and checks `text` (named `name` in diagnostics).
+pub fn compile(name: &str, text: &str) -> Result<Compiled, Failed> {
+    let source = SourceFile::new(name, text);
+    let run = |source: &SourceFile| -> Result<Checked, Vec<Diagnostic>> {
+        let file = parse(&source.text).map_err(|d| vec![d])?;
+        check(&file, source)
+    };
+    // Small sources cannot nest deeply enough to need the large stack.
+    let result = if text.len() < 512 {
+        run(&source)
+    } else {
+        std::thread::scope(|s| {
+            std::thread::Builder::new()
+                .stack_size(FRONT_END_STACK)
+                .spawn_scoped(s, || run(&source))
+                .expect("spawn front-end thread")
+                .join()
+                .expect("front end does not panic")
+        })
+    };
+    match result {
+        Ok(checked) => Ok(Compiled { source, checked, warnings: Vec::new() }),
+        Err(diagnostics) => Err(Failed { source, diagnostics }),
+    }
+}
+
+/// Compiles source bytes, reporting invalid UTF-8 as a diagnostic.
+pub fn compile_bytes(name: &str, bytes: &[u8]) -> Result<Compiled, Failed> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => compile(name, text),
+        Err(e) => {
+            let valid = &bytes[..e.valid_up_to()];
+            // Show the file up to the bad byte so the label has a line to sit on.
+            let text = String::from_utf8_lossy(bytes).into_owned();
+            let at = valid.len();
+            let d = Diagnostic::new(Code::InvalidUtf8, format!("the file is not valid UTF-8 (byte {at})"))
+                .primary(Span::new(at, at + 1), "invalid byte")
+                .help("save the file as UTF-8");
+            Err(Failed { source: SourceFile::new(name, text), diagnostics: vec![d] })
+        }
+    }
+}

@@ -1,0 +1,88 @@
+//! A compiled reward ready to evaluate: validated IR, resolved params and a
+//! backend. Shared by the command line and the Python binding.
+
+use crate::params::check_override;
+use rewardc_diagnostics::Diagnostic;
+use rewardc_ir::{Batch, BatchError, Evaluation, Outputs, ValidProgram, Value};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// The reference interpreter.
+    Interp,
+}
+
+impl Backend {
+    pub const ALL: &'static [Backend] = &[Backend::Interp];
+
+    pub fn parse(name: &str) -> Option<Backend> {
+        match name {
+            "interp" => Some(Backend::Interp),
+            _ => None,
+        }
+    }
+}
+
+/// A reward program with param values bound, and the backend that runs it.
+#[derive(Debug, Clone)]
+pub struct Reward {
+    program: ValidProgram,
+    /// The value of every param (after overrides), in declaration order.
+    values: Vec<Value>,
+    /// The same, as the flat array backends read.
+    flat: Vec<f64>,
+    overrides: Vec<(usize, Value)>,
+    backend: Backend,
+}
+
+impl Reward {
+    pub fn new(program: ValidProgram, backend: Backend) -> Reward {
+        let (values, flat) = rewardc_interp::resolve_params(&program, &[]);
+        Reward { program, values, flat, overrides: Vec::new(), backend }
+    }
+
+    pub fn program(&self) -> &ValidProgram {
+        &self.program
+    }
+
+    pub fn backend(&self) -> Backend {
+        self.backend
+    }
+
+    /// The current value of every param.
+    pub fn param_values(&self) -> &[Value] {
+        &self.values
+    }
+
+    /// The flat params array (see `rewardc_ir::Layout`).
+    pub fn flat_params(&self) -> &[f64] {
+        &self.flat
+    }
+
+    /// A copy with `overrides` applied on top of the current ones; params
+    /// defined from an overridden param follow it. No recompilation.
+    pub fn with_params(&self, overrides: &[(String, Value)]) -> Result<Reward, Diagnostic> {
+        let mut all = self.overrides.clone();
+        for (name, value) in overrides {
+            all.push(check_override(self.program.program(), name, *value)?);
+        }
+        Ok(self.with_resolved(all))
+    }
+
+    /// Like [`Reward::with_params`], for overrides already resolved to indices.
+    pub fn with_resolved(&self, overrides: Vec<(usize, Value)>) -> Reward {
+        let (values, flat) = rewardc_interp::resolve_params(&self.program, &overrides);
+        Reward { program: self.program.clone(), values, flat, overrides, backend: self.backend }
+    }
+
+    pub fn evaluate_into(&self, batch: &Batch<'_>, out: &mut Outputs<'_>) -> Result<(), BatchError> {
+        match self.backend {
+            Backend::Interp => rewardc_interp::evaluate_into(&self.program, &self.flat, batch, out),
+        }
+    }
+
+    pub fn evaluate(&self, batch: &Batch<'_>) -> Result<Evaluation, BatchError> {
+        let mut ev = Evaluation::zeros(&self.program, batch.n);
+        self.evaluate_into(batch, &mut ev.outputs())?;
+        Ok(ev)
+    }
+}
