@@ -9,6 +9,7 @@
 //! [`Reward`] runtime that the command line and the Python binding share.
 
 pub mod batch_json;
+pub mod cli;
 mod params;
 mod reward;
 

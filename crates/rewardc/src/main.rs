@@ -1,7 +1,5 @@
 //! The `rewardc` command line.
 
-mod cli;
-
 fn main() {
-    std::process::exit(cli::run());
+    std::process::exit(rewardc::cli::run());
 }

@@ -1,8 +1,8 @@
 //! `rewardc check`.
 
 use super::{read, Format, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use rewardc::diagnostics::{render_human, to_json, JsonDiagnostic};
-use rewardc::{Diagnostic, Severity, SourceFile};
+use crate::diagnostics::{render_human, to_json, JsonDiagnostic};
+use crate::{Diagnostic, Severity, SourceFile};
 use std::path::PathBuf;
 
 pub fn run(files: &[PathBuf], format: Format, deny_warnings: bool) -> i32 {
@@ -14,7 +14,7 @@ pub fn run(files: &[PathBuf], format: Format, deny_warnings: bool) -> i32 {
             continue;
         };
         let name = path.display().to_string();
-        match rewardc::compile_bytes(&name, &bytes) {
+        match crate::compile_bytes(&name, &bytes) {
             Ok(c) => all.push((c.source, c.warnings)),
             Err(f) => all.push((f.source, f.diagnostics)),
         }

@@ -1,7 +1,7 @@
 //! `rewardc eval`.
 
 use super::{load, read, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
-use rewardc::{batch_json, Backend, Reward};
+use crate::{batch_json, Backend, Reward};
 use std::path::Path;
 
 pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 {
@@ -17,10 +17,10 @@ pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 
     let program = compiled.program().program();
     let mut overrides = Vec::new();
     for text in params {
-        match rewardc::params_override(program, text) {
+        match crate::params_override(program, text) {
             Ok(o) => overrides.push(o),
             Err(d) => {
-                eprint!("{}", rewardc::diagnostics::render_plain(&d));
+                eprint!("{}", crate::diagnostics::render_plain(&d));
                 return EXIT_ERRORS;
             }
         }

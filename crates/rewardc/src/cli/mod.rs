@@ -54,8 +54,19 @@ pub const EXIT_OK: i32 = 0;
 pub const EXIT_ERRORS: i32 = 1;
 pub const EXIT_USAGE: i32 = 2;
 
+/// Runs the command line on the process arguments; returns the exit code.
 pub fn run() -> i32 {
-    let cli = match Cli::try_parse() {
+    run_from(std::env::args_os())
+}
+
+/// Runs the command line on `args` (the first is the program name), so a
+/// host such as the Python package can offer the same commands in-process.
+pub fn run_from<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
@@ -73,7 +84,7 @@ pub fn run() -> i32 {
             }
             Err(code) => code,
         },
-        Command::Explain { code } => match rewardc::diagnostics::lookup(&code) {
+        Command::Explain { code } => match crate::diagnostics::lookup(&code) {
             Some(c) => {
                 print!("{}", c.info().explanation);
                 EXIT_OK
@@ -96,9 +107,9 @@ pub fn read(path: &std::path::Path) -> Result<Vec<u8>, i32> {
 }
 
 /// Reads and compiles a reward file, printing diagnostics on failure.
-pub fn load(path: &std::path::Path) -> Result<rewardc::Compiled, i32> {
+pub fn load(path: &std::path::Path) -> Result<crate::Compiled, i32> {
     let bytes = read(path)?;
-    rewardc::compile_bytes(&path.display().to_string(), &bytes).map_err(|failed| {
+    crate::compile_bytes(&path.display().to_string(), &bytes).map_err(|failed| {
         eprint!("{}", failed.render());
         EXIT_ERRORS
     })
