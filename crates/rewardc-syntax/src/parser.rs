@@ -132,8 +132,10 @@ fn previous_token(text: &str, pos: usize) -> Option<&str> {
     let last = before.chars().last()?;
     let start = if last.is_alphanumeric() || last == '_' || last == '.' {
         before
-            .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
-            .map_or(0, |i| i + 1)
+            .char_indices()
+            .rev()
+            .find(|&(_, c)| !(c.is_alphanumeric() || c == '_' || c == '.'))
+            .map_or(0, |(i, c)| i + c.len_utf8())
     } else {
         before.len() - last.len_utf8()
     };

@@ -54,9 +54,13 @@ fn show(v: &Json) -> String {
 
 /// Parses a batch for `program`; errors name the offending input.
 pub fn parse(program: &Program, text: &str) -> Result<OwnedBatch, String> {
-    let json: Json = serde_json::from_str(text).map_err(|e| format!("the inputs file is not valid JSON: {e}"))?;
+    let json: Json = serde_json::from_str(text)
+        .map_err(|e| format!("the inputs file is not valid JSON: {e}"))?;
     let Json::Object(map) = json else {
-        return Err("the inputs file must be a JSON object mapping each input name to a list of rows".into());
+        return Err(
+            "the inputs file must be a JSON object mapping each input name to a list of rows"
+                .into(),
+        );
     };
     check_names(program, &map)?;
     let mut n: Option<(usize, &str)> = None;
@@ -64,30 +68,48 @@ pub fn parse(program: &Program, text: &str) -> Result<OwnedBatch, String> {
     for input in &program.inputs {
         let name = input.name.as_str();
         let Json::Array(rows) = &map[name] else {
-            return Err(format!("input `{name}` must be a list of rows, got {}", show(&map[name])));
+            return Err(format!(
+                "input `{name}` must be a list of rows, got {}",
+                show(&map[name])
+            ));
         };
         match n {
             Some((len, first)) if len != rows.len() => {
-                return Err(format!("input `{name}` has {} rows but input `{first}` has {len}", rows.len()));
+                return Err(format!(
+                    "input `{name}` has {} rows but input `{first}` has {len}",
+                    rows.len()
+                ));
             }
             None => n = Some((rows.len(), name)),
             _ => {}
         }
-        let bad = |i: usize, want: &str, got: &Json| format!("input `{name}` row {i}: expected {want}, got {}", show(got));
+        let bad = |i: usize, want: &str, got: &Json| {
+            format!("input `{name}` row {i}: expected {want}, got {}", show(got))
+        };
         columns.push(match input.ty {
             Type::Scalar => Owned::Scalar(
-                rows.iter().enumerate().map(|(i, r)| number(r).ok_or_else(|| bad(i, "a number", r))).collect::<Result<_, _>>()?,
+                rows.iter()
+                    .enumerate()
+                    .map(|(i, r)| number(r).ok_or_else(|| bad(i, "a number", r)))
+                    .collect::<Result<_, _>>()?,
             ),
             Type::Bool => Owned::Bool(
                 rows.iter()
                     .enumerate()
-                    .map(|(i, r)| r.as_bool().map(u8::from).ok_or_else(|| bad(i, "true or false", r)))
+                    .map(|(i, r)| {
+                        r.as_bool()
+                            .map(u8::from)
+                            .ok_or_else(|| bad(i, "true or false", r))
+                    })
                     .collect::<Result<_, _>>()?,
             ),
             Type::Vec3 => {
                 let mut lanes = Vec::with_capacity(rows.len() * 3);
                 for (i, r) in rows.iter().enumerate() {
-                    let xyz = r.as_array().filter(|a| a.len() == 3).ok_or_else(|| bad(i, "[x, y, z]", r))?;
+                    let xyz = r
+                        .as_array()
+                        .filter(|a| a.len() == 3)
+                        .ok_or_else(|| bad(i, "[x, y, z]", r))?;
                     for c in xyz {
                         lanes.push(number(c).ok_or_else(|| bad(i, "[x, y, z] of numbers", r))?);
                     }
@@ -97,12 +119,18 @@ pub fn parse(program: &Program, text: &str) -> Result<OwnedBatch, String> {
         });
     }
     // A reward without inputs still evaluates one transition.
-    Ok(OwnedBatch { n: n.map_or(1, |(len, _)| len), columns })
+    Ok(OwnedBatch {
+        n: n.map_or(1, |(len, _)| len),
+        columns,
+    })
 }
 
 fn check_names(program: &Program, map: &Map<String, Json>) -> Result<(), String> {
     if let Some(extra) = map.keys().find(|k| program.input_index(k).is_none()) {
-        let mut msg = format!("unknown input `{extra}`: reward `{}` declares no such input", program.name);
+        let mut msg = format!(
+            "unknown input `{extra}`: reward `{}` declares no such input",
+            program.name
+        );
         let names = program.inputs.iter().map(|i| i.name.as_str());
         if let Some(s) = crate::diagnostics::suggest(extra, names) {
             msg.push_str(&format!(" (did you mean `{s}`?)"));
@@ -110,7 +138,10 @@ fn check_names(program: &Program, map: &Map<String, Json>) -> Result<(), String>
         return Err(msg);
     }
     if let Some(missing) = program.inputs.iter().find(|i| !map.contains_key(&i.name)) {
-        return Err(format!("missing input `{}` ({}): the inputs file must give every input", missing.name, missing.ty));
+        return Err(format!(
+            "missing input `{}` ({}): the inputs file must give every input",
+            missing.name, missing.ty
+        ));
     }
     Ok(())
 }
@@ -137,7 +168,9 @@ pub fn result(program: &Program, ev: &Evaluation) -> Json {
     out.insert("terms".into(), Json::Object(terms));
     out.insert(
         "success".into(),
-        ev.success.as_ref().map_or(Json::Null, |s| Json::Array(s.iter().map(|&b| Json::Bool(b != 0)).collect())),
+        ev.success.as_ref().map_or(Json::Null, |s| {
+            Json::Array(s.iter().map(|&b| Json::Bool(b != 0)).collect())
+        }),
     );
     Json::Object(out)
 }

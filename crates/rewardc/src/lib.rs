@@ -13,7 +13,9 @@ pub mod cli;
 mod params;
 mod reward;
 
-pub use params::{check_override, parse_override as params_override, parse_param_value, ParamError};
+pub use params::{
+    check_override, parse_override as params_override, parse_param_value, ParamError,
+};
 pub use reward::{Backend, Reward};
 pub use rewardc_check::{Checked, SourceMap};
 pub use rewardc_diagnostics::{self as diagnostics, Code, Diagnostic, Severity, SourceFile, Span};
@@ -44,7 +46,11 @@ pub struct Failed {
 impl Failed {
     /// The diagnostics rendered as rustc-style text.
     pub fn render(&self) -> String {
-        self.diagnostics.iter().map(|d| diagnostics::render_human(d, &self.source)).collect::<Vec<_>>().join("\n")
+        self.diagnostics
+            .iter()
+            .map(|d| diagnostics::render_human(d, &self.source))
+            .collect::<Vec<_>>()
+            .join("\n")
     }
 }
 
@@ -54,7 +60,10 @@ pub fn parse(text: &str) -> Result<rewardc_syntax::ast::File, Diagnostic> {
 }
 
 /// Stage 2: AST to validated IR.
-pub fn check(file: &rewardc_syntax::ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagnostic>> {
+pub fn check(
+    file: &rewardc_syntax::ast::File,
+    source: &SourceFile,
+) -> Result<Checked, Vec<Diagnostic>> {
     rewardc_check::check(file, source)
 }
 
@@ -83,8 +92,15 @@ pub fn compile(name: &str, text: &str) -> Result<Compiled, Failed> {
         })
     };
     match result {
-        Ok(checked) => Ok(Compiled { source, checked, warnings: Vec::new() }),
-        Err(diagnostics) => Err(Failed { source, diagnostics }),
+        Ok(checked) => Ok(Compiled {
+            source,
+            checked,
+            warnings: Vec::new(),
+        }),
+        Err(diagnostics) => Err(Failed {
+            source,
+            diagnostics,
+        }),
     }
 }
 
@@ -97,10 +113,16 @@ pub fn compile_bytes(name: &str, bytes: &[u8]) -> Result<Compiled, Failed> {
             // Show the file up to the bad byte so the label has a line to sit on.
             let text = String::from_utf8_lossy(bytes).into_owned();
             let at = valid.len();
-            let d = Diagnostic::new(Code::InvalidUtf8, format!("the file is not valid UTF-8 (byte {at})"))
-                .primary(Span::new(at, at + 1), "invalid byte")
-                .help("save the file as UTF-8");
-            Err(Failed { source: SourceFile::new(name, text), diagnostics: vec![d] })
+            let d = Diagnostic::new(
+                Code::InvalidUtf8,
+                format!("the file is not valid UTF-8 (byte {at})"),
+            )
+            .primary(Span::new(at, at + 1), "invalid byte")
+            .help("save the file as UTF-8");
+            Err(Failed {
+                source: SourceFile::new(name, text),
+                diagnostics: vec![d],
+            })
         }
     }
 }

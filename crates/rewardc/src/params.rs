@@ -14,7 +14,9 @@ pub fn parse_param_value(ty: Type, text: &str) -> Result<Value, String> {
             "nan" | "NaN" => Ok(f64::NAN),
             "inf" | "+inf" => Ok(f64::INFINITY),
             "-inf" => Ok(f64::NEG_INFINITY),
-            _ => s.parse::<f64>().map_err(|_| format!("`{s}` is not a number")),
+            _ => s
+                .parse::<f64>()
+                .map_err(|_| format!("`{s}` is not a number")),
         }
     };
     match ty {
@@ -25,25 +27,45 @@ pub fn parse_param_value(ty: Type, text: &str) -> Result<Value, String> {
             other => Err(format!("`{other}` is not `true` or `false`")),
         },
         Type::Vec3 => {
-            let parts: Vec<&str> = text.trim().trim_start_matches("vec3(").trim_end_matches(')').split(',').collect();
+            let parts: Vec<&str> = text
+                .trim()
+                .trim_start_matches("vec3(")
+                .trim_end_matches(')')
+                .split(',')
+                .collect();
             if parts.len() != 3 {
                 return Err(format!("`{text}` is not three numbers `x,y,z`"));
             }
-            Ok(Value::Vec3([num(parts[0])?, num(parts[1])?, num(parts[2])?]))
+            Ok(Value::Vec3([
+                num(parts[0])?,
+                num(parts[1])?,
+                num(parts[2])?,
+            ]))
         }
     }
 }
 
 /// Resolves `name` to a param index and checks `value`'s type.
-pub fn check_override(program: &Program, name: &str, value: Value) -> Result<(usize, Value), ParamError> {
+pub fn check_override(
+    program: &Program,
+    name: &str,
+    value: Value,
+) -> Result<(usize, Value), ParamError> {
     let Some(index) = program.param_index(name) else {
-        let mut d = Diagnostic::new(Code::InvalidParamOverride, format!("unknown param `{name}`"));
+        let mut d = Diagnostic::new(
+            Code::InvalidParamOverride,
+            format!("unknown param `{name}`"),
+        );
         if let Some(s) = suggest(name, program.params.iter().map(|p| p.name.as_str())) {
             d = d.help(format!("did you mean `{s}`?"));
         } else if program.params.is_empty() {
             d = d.note(format!("reward `{}` declares no params", program.name));
         } else {
-            let names: Vec<String> = program.params.iter().map(|p| format!("`{}`", p.name)).collect();
+            let names: Vec<String> = program
+                .params
+                .iter()
+                .map(|p| format!("`{}`", p.name))
+                .collect();
             d = d.note(format!("the params are {}", names.join(", ")));
         }
         return Err(d);
@@ -52,7 +74,10 @@ pub fn check_override(program: &Program, name: &str, value: Value) -> Result<(us
     if value.ty() != want {
         return Err(Diagnostic::new(
             Code::InvalidParamOverride,
-            format!("param `{name}` is {want}, but the override is {}", value.ty()),
+            format!(
+                "param `{name}` is {want}, but the override is {}",
+                value.ty()
+            ),
         )
         .help(match want {
             Type::Scalar => "give a number, e.g. `0.05`",
@@ -66,15 +91,22 @@ pub fn check_override(program: &Program, name: &str, value: Value) -> Result<(us
 /// Parses a command-line override `NAME=VALUE` against `program`.
 pub fn parse_override(program: &Program, text: &str) -> Result<(usize, Value), ParamError> {
     let Some((name, value)) = text.split_once('=') else {
-        return Err(Diagnostic::new(Code::InvalidParamOverride, format!("`{text}` is not of the form `NAME=VALUE`"))
-            .help("write e.g. `--param threshold=0.05`"));
+        return Err(Diagnostic::new(
+            Code::InvalidParamOverride,
+            format!("`{text}` is not of the form `NAME=VALUE`"),
+        )
+        .help("write e.g. `--param threshold=0.05`"));
     };
     let name = name.trim();
     let Some(p) = program.params.iter().find(|p| p.name == name) else {
         return check_override(program, name, Value::Scalar(0.0));
     };
     let value = parse_param_value(p.ty, value).map_err(|e| {
-        Diagnostic::new(Code::InvalidParamOverride, format!("invalid value for param `{name}`: {e}")).help(match p.ty {
+        Diagnostic::new(
+            Code::InvalidParamOverride,
+            format!("invalid value for param `{name}`: {e}"),
+        )
+        .help(match p.ty {
             Type::Scalar => "give a number, e.g. `0.05`",
             Type::Bool => "give `true` or `false`",
             Type::Vec3 => "give three numbers, e.g. `10,5,1`",

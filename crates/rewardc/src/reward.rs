@@ -37,7 +37,13 @@ pub struct Reward {
 impl Reward {
     pub fn new(program: ValidProgram, backend: Backend) -> Reward {
         let (values, flat) = rewardc_interp::resolve_params(&program, &[]);
-        Reward { program, values, flat, overrides: Vec::new(), backend }
+        Reward {
+            program,
+            values,
+            flat,
+            overrides: Vec::new(),
+            backend,
+        }
     }
 
     pub fn program(&self) -> &ValidProgram {
@@ -71,10 +77,20 @@ impl Reward {
     /// Like [`Reward::with_params`], for overrides already resolved to indices.
     pub fn with_resolved(&self, overrides: Vec<(usize, Value)>) -> Reward {
         let (values, flat) = rewardc_interp::resolve_params(&self.program, &overrides);
-        Reward { program: self.program.clone(), values, flat, overrides, backend: self.backend }
+        Reward {
+            program: self.program.clone(),
+            values,
+            flat,
+            overrides,
+            backend: self.backend,
+        }
     }
 
-    pub fn evaluate_into(&self, batch: &Batch<'_>, out: &mut Outputs<'_>) -> Result<(), BatchError> {
+    pub fn evaluate_into(
+        &self,
+        batch: &Batch<'_>,
+        out: &mut Outputs<'_>,
+    ) -> Result<(), BatchError> {
         match self.backend {
             Backend::Interp => rewardc_interp::evaluate_into(&self.program, &self.flat, batch, out),
         }

@@ -15,12 +15,17 @@
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn files(dir: &Path, ext: &str) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
-    let Ok(entries) = std::fs::read_dir(dir) else { return out };
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return out;
+    };
     for e in entries {
         let p = e.unwrap().path();
         if p.is_dir() {
@@ -60,11 +65,24 @@ fn invalid_programs_match_their_snapshots() {
         }
         match std::fs::read_to_string(&snap) {
             Ok(expected) if expected == rendered => {}
-            Ok(expected) => failures.push(format!("{}:\n--- expected\n{expected}\n+++ got\n{rendered}", rel(case))),
-            Err(_) => failures.push(format!("{}: no snapshot {} (run with BLESS=1)\n{rendered}", rel(case), rel(&snap))),
+            Ok(expected) => failures.push(format!(
+                "{}:\n--- expected\n{expected}\n+++ got\n{rendered}",
+                rel(case)
+            )),
+            Err(_) => failures.push(format!(
+                "{}: no snapshot {} (run with BLESS=1)\n{rendered}",
+                rel(case),
+                rel(&snap)
+            )),
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
 
 fn compile_ok(path: &Path) -> rewardc::Compiled {
@@ -95,15 +113,18 @@ fn close(a: &serde_json::Value, b: &serde_json::Value, at: &str) -> Result<(), S
                 Err(format!("{at}: expected {y}, got {x}"))
             }
         }
-        (J::Array(x), J::Array(y)) if x.len() == y.len() => {
-            x.iter().zip(y).enumerate().try_for_each(|(i, (p, q))| close(p, q, &format!("{at}[{i}]")))
-        }
+        (J::Array(x), J::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .try_for_each(|(i, (p, q))| close(p, q, &format!("{at}[{i}]"))),
         (J::Object(x), J::Object(y)) => {
             let (kx, ky): (Vec<_>, Vec<_>) = (x.keys().collect(), y.keys().collect());
             if kx != ky {
                 return Err(format!("{at}: keys {kx:?} differ from expected {ky:?}"));
             }
-            x.iter().try_for_each(|(k, v)| close(v, &y[k], &format!("{at}.{k}")))
+            x.iter()
+                .try_for_each(|(k, v)| close(v, &y[k], &format!("{at}.{k}")))
         }
         _ if a == b => Ok(()),
         _ => Err(format!("{at}: expected {b}, got {a}")),
@@ -119,12 +140,17 @@ fn valid_programs_evaluate_as_expected() {
     for case in &cases {
         let compiled = compile_ok(case);
         let inputs = case.with_extension("inputs.json");
-        let Ok(text) = std::fs::read_to_string(&inputs) else { continue };
-        let expected: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(case.with_extension("expected.json")).unwrap()).unwrap();
+        let Ok(text) = std::fs::read_to_string(&inputs) else {
+            continue;
+        };
+        let expected: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(case.with_extension("expected.json")).unwrap(),
+        )
+        .unwrap();
         for backend in rewardc::Backend::ALL {
             let reward = rewardc::Reward::new(compiled.program().clone(), *backend);
-            let got = rewardc::batch_json::evaluate(&reward, &text).unwrap_or_else(|e| panic!("{}: {e}", rel(case)));
+            let got = rewardc::batch_json::evaluate(&reward, &text)
+                .unwrap_or_else(|e| panic!("{}: {e}", rel(case)));
             if let Err(e) = close(&got, &expected, &format!("{} ({backend:?})", rel(case))) {
                 failures.push(e);
             }

@@ -19,12 +19,23 @@ pub fn run(files: &[PathBuf], format: Format, deny_warnings: bool) -> i32 {
             Err(f) => all.push((f.source, f.diagnostics)),
         }
     }
-    let count = |s: Severity| all.iter().flat_map(|(_, d)| d).filter(|d| d.severity == s).count();
+    let count = |s: Severity| {
+        all.iter()
+            .flat_map(|(_, d)| d)
+            .filter(|d| d.severity == s)
+            .count()
+    };
     let (errors, warnings) = (count(Severity::Error), count(Severity::Warning));
     match format {
         Format::Json => {
-            let json: Vec<JsonDiagnostic> = all.iter().flat_map(|(f, ds)| ds.iter().map(move |d| to_json(d, f))).collect();
-            println!("{}", serde_json::to_string_pretty(&json).expect("diagnostics serialize"));
+            let json: Vec<JsonDiagnostic> = all
+                .iter()
+                .flat_map(|(f, ds)| ds.iter().map(move |d| to_json(d, f)))
+                .collect();
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&json).expect("diagnostics serialize")
+            );
         }
         Format::Human => {
             for (file, diags) in &all {

@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "rewardc", version, about = "A reward-specification language and compiler for reinforcement learning")]
+#[command(
+    name = "rewardc",
+    version,
+    about = "A reward-specification language and compiler for reinforcement learning"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -75,8 +79,17 @@ where
         }
     };
     match cli.command {
-        Command::Check { format, deny_warnings, files } => check::run(&files, format, deny_warnings),
-        Command::Eval { file, inputs, params, backend } => eval::run(&file, &inputs, &params, &backend),
+        Command::Check {
+            format,
+            deny_warnings,
+            files,
+        } => check::run(&files, format, deny_warnings),
+        Command::Eval {
+            file,
+            inputs,
+            params,
+            backend,
+        } => eval::run(&file, &inputs, &params, &backend),
         Command::Ir { file } => match load(&file) {
             Ok(compiled) => {
                 println!("{}", compiled.program().program().to_json_pretty());
