@@ -30,11 +30,27 @@ impl Kind {
 }
 
 #[derive(Debug, Clone)]
-struct Binding {
+struct Binding<'f> {
     kind: Kind,
     span: Span,
     /// `None` when the declaration itself had an error.
     value: Option<Typed>,
+    /// The defining expression of a let or term, re-lowered over the
+    /// previous state when a `shaping` potential uses it.
+    expr: Option<&'f ast::Expr>,
+    /// For an input, its index.
+    input: Option<usize>,
+}
+
+/// While lowering a `shaping` potential: which state it is evaluated in.
+#[derive(Debug, Clone, Default)]
+struct Potential {
+    /// The shaping term's name, for messages.
+    term: String,
+    /// Lowering `PHI(prev)`: inputs read their previous-state copies.
+    prev: bool,
+    /// Lets, terms and success already lowered over the previous state.
+    memo: HashMap<String, Option<Typed>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,7 +70,11 @@ enum Context<'a> {
 struct Lowerer<'f> {
     nodes: Vec<Node>,
     node_spans: Vec<Span>,
-    scope: HashMap<String, Binding>,
+    scope: HashMap<String, Binding<'f>>,
+    /// The previous-state copy of each input, once created.
+    prev_inputs: HashMap<usize, Typed>,
+    potential: Option<Potential>,
+    success_expr: Option<&'f ast::Expr>,
     /// Every declared name and its span, for "declared later" hints.
     all_names: HashMap<&'f str, Span>,
     success: Option<(Span, Option<Typed>)>,
@@ -67,7 +87,7 @@ struct Lowerer<'f> {
 }
 
 /// Lowers a file to (unvalidated, uncompacted) IR, or returns every error.
-pub fn lower(file: &ast::File, line_of: &dyn Fn(Span) -> usize) -> Result<(Program, SourceMap), Vec<Diagnostic>> {
+pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> Result<(Program, SourceMap), Vec<Diagnostic>> {
     let mut all_names = HashMap::new();
     for d in &file.decls {
         if let Some(n) = d.kind.name() {
@@ -78,6 +98,9 @@ pub fn lower(file: &ast::File, line_of: &dyn Fn(Span) -> usize) -> Result<(Progr
         nodes: Vec::new(),
         node_spans: Vec::new(),
         scope: HashMap::new(),
+        prev_inputs: HashMap::new(),
+        potential: None,
+        success_expr: None,
         all_names,
         success: None,
         diags: Vec::new(),
@@ -101,7 +124,7 @@ pub fn lower(file: &ast::File, line_of: &dyn Fn(Span) -> usize) -> Result<(Progr
     for decl in &file.decls {
         l.decl(decl);
     }
-    if file.decls.iter().all(|d| !matches!(d.kind, ast::DeclKind::Term { .. })) {
+    if file.decls.iter().all(|d| !matches!(d.kind, ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. })) {
         l.diags.push(
             Diagnostic::new(Code::MissingTerm, format!("reward `{}` declares no term", file.name.name))
                 .primary(file.name.span, "this reward has no term")
@@ -144,7 +167,16 @@ fn evaluate_ranges(program: &mut Program, ranges: &[(usize, Typed, Typed, Span)]
         let axes = ["x", "y", "z"];
         let mut ok = true;
         for (k, (a, b)) in lanes.enumerate() {
-            if a.is_nan() || b.is_nan() || a > b {
+            if a.is_nan() || b.is_nan() {
+                diags.push(
+                    Diagnostic::new(Code::InvalidRange, format!("the range of input `{name}` has a NaN bound"))
+                        .primary(span, "NaN bound")
+                        .help("write the range with finite or infinite numbers, e.g. `-1 .. 1`"),
+                );
+                ok = false;
+                break;
+            }
+            if a > b {
                 let which = if lo.ty() == Type::Vec3 { format!(" on `{}`", axes[k]) } else { String::new() };
                 diags.push(
                     Diagnostic::new(Code::InvalidRange, format!("the range of input `{name}` is empty{which}: {a} > {b}"))
@@ -180,6 +212,17 @@ impl<'f> Lowerer<'f> {
     /// Declares `name`, reporting keywords and redefinitions. Returns false
     /// when the name cannot be bound.
     fn declare(&mut self, name: &ast::Ident, kind: Kind, value: Option<Typed>) -> bool {
+        self.declare_with(name, kind, value, None, None)
+    }
+
+    fn declare_with(
+        &mut self,
+        name: &ast::Ident,
+        kind: Kind,
+        value: Option<Typed>,
+        expr: Option<&'f ast::Expr>,
+        input: Option<usize>,
+    ) -> bool {
         if KEYWORDS.contains(&name.name.as_str()) {
             self.error(reserved(name));
             return false;
@@ -192,11 +235,11 @@ impl<'f> Lowerer<'f> {
             self.error(d);
             return false;
         }
-        self.scope.insert(name.name.clone(), Binding { kind, span: name.span, value });
+        self.scope.insert(name.name.clone(), Binding { kind, span: name.span, value, expr, input });
         true
     }
 
-    fn decl(&mut self, decl: &ast::Decl) {
+    fn decl(&mut self, decl: &'f ast::Decl) {
         match &decl.kind {
             ast::DeclKind::Input { name, ty, range, source } => self.input(name, ty, range.as_ref(), source.as_ref()),
             ast::DeclKind::Param { name, value } => {
@@ -225,7 +268,7 @@ impl<'f> Lowerer<'f> {
                     self.program.lets.push(ir::Let { name: name.name.clone(), ty: v.ty, value: v.node });
                     self.map.lets.push(name.span);
                 }
-                self.declare(name, Kind::Let, v);
+                self.declare_with(name, Kind::Let, v, Some(value), None);
             }
             ast::DeclKind::Term { name, value } => {
                 let v = self.expr(value, Context::Transition);
@@ -245,12 +288,13 @@ impl<'f> Lowerer<'f> {
                     None
                 });
                 if let Some(v) = v {
-                    if self.program.terms.iter().all(|t| t.name != name.name) {
-                        self.program.terms.push(ir::Term { name: name.name.clone(), value: v.node });
-                        self.map.terms.push(name.span);
-                    }
+                    self.push_term(name, v, None);
                 }
-                self.declare(name, Kind::Term, v);
+                self.declare_with(name, Kind::Term, v, Some(value), None);
+            }
+            ast::DeclKind::Shaping { name, value } => {
+                let v = self.shaping(name, value);
+                self.declare_with(name, Kind::Term, v, None, None);
             }
             ast::DeclKind::Success { value } => {
                 if let Some((first, _)) = self.success {
@@ -279,6 +323,7 @@ impl<'f> Lowerer<'f> {
                     self.map.success = Some(value.span);
                 }
                 self.success = Some((decl.keyword_span, v));
+                self.success_expr = Some(value);
             }
         }
     }
@@ -355,14 +400,14 @@ impl<'f> Lowerer<'f> {
             }
         }
         let value = t.map(|t| {
-            self.program.inputs.push(ir::Input { name: name.name.clone(), ty: t, range: None, source });
+            self.program.inputs.push(ir::Input { name: name.name.clone(), ty: t, range: None, source, prev_of: None });
             self.map.inputs.push(name.span);
             if let Some((a, b, span)) = bounds {
                 self.ranges.push((index, a, b, span));
             }
             self.emit(t, Op::Input { index: index as u32 }, name.span)
         });
-        self.declare(name, Kind::Input, value);
+        self.declare_with(name, Kind::Input, value, None, Some(index));
     }
 
     fn unknown_name(&mut self, name: &ast::Ident) {
@@ -385,6 +430,122 @@ impl<'f> Lowerer<'f> {
         self.error(d);
     }
 
+    fn push_term(&mut self, name: &ast::Ident, v: Typed, potential: Option<NodeId>) {
+        if self.program.terms.iter().all(|t| t.name != name.name) {
+            self.program.terms.push(ir::Term { name: name.name.clone(), value: v.node, potential });
+            self.map.terms.push(name.span);
+        }
+    }
+
+    /// `shaping NAME = PHI` lowers to `gamma * PHI(next) - PHI(prev)`, which is
+    /// potential-based by construction (Ng, Harada & Russell 1999) as long as
+    /// PHI reads only the state: goals, observations, inputs a host supplies.
+    fn shaping(&mut self, name: &ast::Ident, value: &'f ast::Expr) -> Option<Typed> {
+        let gamma = match self.scope.get("gamma") {
+            Some(Binding { kind: Kind::Param, value: Some(g), .. }) if g.ty == Type::Scalar => Some(*g),
+            Some(Binding { kind: Kind::Param, value: None, .. }) => return None,
+            _ => {
+                self.error(
+                    Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`", name.name))
+                        .primary(name.span, "shaping needs the discount `gamma`")
+                        .note("a shaping term contributes `gamma * PHI(next) - PHI(prev)`; it keeps the optimal policy only when `gamma` is the discount the agent is trained with")
+                        .help("declare it before this term, e.g. `param gamma = 0.95`"),
+                );
+                None
+            }
+        };
+        self.potential = Some(Potential { term: name.name.clone(), ..Potential::default() });
+        let next = self.expr(value, Context::Transition);
+        let next = next.and_then(|v| {
+            if v.ty == Type::Scalar {
+                return Some(v);
+            }
+            self.error(
+                Diagnostic::new(Code::TypeMismatch, format!("the potential of shaping term `{}` must be scalar, but it is {}", name.name, v.ty))
+                    .primary(value.span, format!("this is {}", v.ty))
+                    .help("reduce it to a scalar, e.g. `-sum(w * abs(achieved - goal))`"),
+            );
+            None
+        });
+        let result = match (gamma, next) {
+            (Some(gamma), Some(next)) => {
+                self.potential.as_mut().unwrap().prev = true;
+                let prev = self.expr(value, Context::Transition);
+                prev.map(|prev| {
+                    let scaled = self.emit(Type::Scalar, Op::Binary { op: BinaryOp::Mul, lhs: gamma.node, rhs: next.node }, value.span);
+                    let v = self.emit(Type::Scalar, Op::Binary { op: BinaryOp::Sub, lhs: scaled.node, rhs: prev.node }, value.span);
+                    self.push_term(name, v, Some(next.node));
+                    v
+                })
+            }
+            _ => None,
+        };
+        self.potential = None;
+        result
+    }
+
+    /// A name inside a potential: inputs must be state, and over the previous
+    /// state every input (but the goal, which is the same for both states)
+    /// reads its previous-state copy, and lets and terms are re-lowered.
+    fn potential_name(&mut self, name: &ast::Ident, b: &Binding<'f>, ctx: Context<'_>) -> Option<Typed> {
+        let p = self.potential.as_ref().expect("inside a potential");
+        let prev = p.prev;
+        match b.kind {
+            Kind::Param => b.value,
+            Kind::Input => {
+                let index = b.input?;
+                let value = b.value?;
+                let source = self.program.inputs[index].source.clone();
+                if let Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) = &source {
+                    if !prev {
+                        let term = p.term.clone();
+                        self.error(
+                            Diagnostic::new(Code::PotentialNotState, format!("the potential of shaping term `{term}` reads `{}`, which is not part of the state", name.name))
+                                .primary(name.span, format!("`{}` comes from `{src}`", name.name))
+                                .secondary(b.span, "declared here")
+                                .note("a potential is a function of the state; one that reads actions or step info is not potential-based")
+                                .help("use a plain `term` for it, or a potential over observations and goals"),
+                        );
+                    }
+                    return None;
+                }
+                if !prev || source == Some(ir::Source::DesiredGoal) {
+                    return Some(value);
+                }
+                if let Some(t) = self.prev_inputs.get(&index) {
+                    return Some(*t);
+                }
+                let input = self.program.inputs[index].clone();
+                let new_index = self.program.inputs.len();
+                self.program.inputs.push(ir::Input {
+                    name: format!("prev.{}", input.name),
+                    prev_of: Some(index as u32),
+                    ..input
+                });
+                self.map.inputs.push(b.span);
+                if let Some(&(_, lo, hi, span)) = self.ranges.iter().find(|r| r.0 == index) {
+                    self.ranges.push((new_index, lo, hi, span));
+                }
+                let t = self.emit(value.ty, Op::Input { index: new_index as u32 }, name.span);
+                self.prev_inputs.insert(index, t);
+                Some(t)
+            }
+            Kind::Let | Kind::Term if !prev => b.value,
+            Kind::Let | Kind::Term => self.prev_of_expr(&name.name, b.expr, ctx),
+        }
+    }
+
+    /// Lowers a let, term or success over the previous state (memoized).
+    fn prev_of_expr(&mut self, key: &str, expr: Option<&'f ast::Expr>, ctx: Context<'_>) -> Option<Typed> {
+        if let Some(v) = self.potential.as_ref().and_then(|p| p.memo.get(key)) {
+            return *v;
+        }
+        // A shaping term referenced from another potential has no plain expression.
+        let v = self.expr(expr?, ctx);
+        self.potential.as_mut().expect("inside a potential").memo.insert(key.to_string(), v);
+        v
+    }
+
     fn expr(&mut self, e: &ast::Expr, ctx: Context<'_>) -> Option<Typed> {
         use ast::ExprKind as K;
         match &e.kind {
@@ -405,6 +566,9 @@ impl<'f> Lowerer<'f> {
                     self.unknown_name(name);
                     return None;
                 };
+                if self.potential.is_some() {
+                    return self.potential_name(name, &b, ctx);
+                }
                 if let Context::Constant { what } = ctx {
                     if b.kind != Kind::Param {
                         self.error(
@@ -426,6 +590,9 @@ impl<'f> Lowerer<'f> {
                             .help("params and ranges may use only literals and earlier params"),
                     );
                     return None;
+                }
+                if self.potential.as_ref().is_some_and(|p| p.prev) {
+                    return self.prev_of_expr("success", self.success_expr, ctx);
                 }
                 match self.success {
                     Some((_, v)) => v,

@@ -65,6 +65,8 @@ registry! {
     InvalidSource = "E0016", "invalid-source", Error, "an input's `from` clause names no known source";
     InvalidParamOverride = "E0017", "invalid-param-override", Error, "a param override names no param or has the wrong type";
     InvalidIr = "E0018", "invalid-ir", Error, "a serialized IR program is malformed";
+    ShapingWithoutDiscount = "E0019", "shaping-without-discount", Error, "a `shaping` term is declared without a scalar param `gamma`";
+    PotentialNotState = "E0020", "potential-not-state", Error, "a `shaping` potential reads an action or step info";
 }
 
 impl Code {

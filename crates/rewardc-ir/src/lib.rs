@@ -161,6 +161,11 @@ pub struct Input {
     pub range: Option<Range>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
+    /// Set on the previous-state copy of an input that a `shaping`
+    /// potential reads: this column holds input `prev_of` one step earlier
+    /// (named `prev.NAME`). Hosts fill it from the previous observation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prev_of: Option<u32>,
 }
 
 /// A runtime argument with a default. `value` is the node computing the
@@ -185,6 +190,10 @@ pub struct Let {
 pub struct Term {
     pub name: String,
     pub value: NodeId,
+    /// For a `shaping` term, the potential `PHI(next)`; the term's value is
+    /// then `gamma * PHI(next) - PHI(prev)` by construction.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub potential: Option<NodeId>,
 }
 
 /// An index into [`Program::nodes`].

@@ -169,6 +169,12 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
         if !names.insert(input.name.as_str()) {
             return Err(format!("name `{}` is declared twice", input.name));
         }
+        if let Some(of) = input.prev_of {
+            let ok = program.inputs.get(of as usize).is_some_and(|i| i.ty == input.ty && i.prev_of.is_none());
+            if !ok {
+                return Err(format!("input `{}` is the previous state of input {of}, which does not fit", input.name));
+            }
+        }
         if let Some(r) = &input.range {
             if r.lo.ty() != input.ty || r.hi.ty() != input.ty {
                 return Err(format!(
@@ -230,6 +236,11 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
     for t in &program.terms {
         if !term_names.insert(t.name.as_str()) {
             return Err(format!("term `{}` is declared twice", t.name));
+        }
+        if let Some(phi) = t.potential {
+            if in_bounds(phi, &format!("potential of term `{}`", t.name))?.ty != Type::Scalar {
+                return Err(format!("potential of term `{}` is not scalar", t.name));
+            }
         }
         if in_bounds(t.value, &format!("term `{}`", t.name))?.ty != Type::Scalar {
             return Err(format!("term `{}` is not scalar", t.name));

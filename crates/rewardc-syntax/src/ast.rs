@@ -48,6 +48,11 @@ pub enum DeclKind {
         name: Ident,
         value: Expr,
     },
+    /// `shaping NAME = PHI`: contributes `gamma * PHI(next) - PHI(prev)`.
+    Shaping {
+        name: Ident,
+        value: Expr,
+    },
 }
 
 impl DeclKind {
@@ -57,7 +62,8 @@ impl DeclKind {
             DeclKind::Input { name, .. }
             | DeclKind::Param { name, .. }
             | DeclKind::Let { name, .. }
-            | DeclKind::Term { name, .. } => Some(name),
+            | DeclKind::Term { name, .. }
+            | DeclKind::Shaping { name, .. } => Some(name),
             DeclKind::Success { .. } => None,
         }
     }
@@ -69,6 +75,7 @@ impl DeclKind {
             DeclKind::Let { .. } => "let",
             DeclKind::Success { .. } => "success",
             DeclKind::Term { .. } => "term",
+            DeclKind::Shaping { .. } => "shaping",
         }
     }
 }

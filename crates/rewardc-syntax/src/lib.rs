@@ -11,7 +11,7 @@ pub use parser::{parse, MAX_NESTING};
 
 /// The keywords of the language; none may be used as a declared name.
 pub const KEYWORDS: &[&str] = &[
-    "reward", "input", "param", "let", "success", "term", "in", "from", "if", "then", "else",
+    "reward", "input", "param", "let", "success", "term", "shaping", "in", "from", "if", "then", "else",
     "and", "or", "not", "true", "false",
 ];
 

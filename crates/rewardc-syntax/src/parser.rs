@@ -58,7 +58,7 @@ fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
                 }
                 match &text[start..i] {
                     "if" => ifs += 1,
-                    "input" | "param" | "let" | "term" if depth == 0 => ifs = 0,
+                    "input" | "param" | "let" | "term" | "shaping" if depth == 0 => ifs = 0,
                     _ => {}
                 }
                 if depth + ifs > MAX_NESTING {
@@ -86,6 +86,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::let_decl | Rule::kw_let => "`let`",
         Rule::success_decl | Rule::kw_success => "`success`",
         Rule::term_decl | Rule::kw_term => "`term`",
+        Rule::shaping_decl | Rule::kw_shaping => "`shaping`",
         Rule::range_clause | Rule::kw_in => "`in`",
         Rule::from_clause | Rule::kw_from => "`from`",
         Rule::source => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`)",
@@ -119,6 +120,14 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::component => "`.x`, `.y` or `.z`",
         Rule::axis => "`x`, `y` or `z`",
         Rule::integer => "an integer",
+        Rule::colon => "`:`",
+        Rule::dotdot => "`..`",
+        Rule::equals => "`=`",
+        Rule::lparen => "`(`",
+        Rule::rparen => "`)`",
+        Rule::comma => "`,`",
+        Rule::lbracket => "`[`",
+        Rule::rbracket => "`]`",
         _ => return None,
     })
 }
@@ -164,6 +173,23 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
             true
         }
     });
+    // Where a new declaration could start, say so once instead of listing
+    // every keyword (and the end of the file).
+    const DECLS: [&str; 6] = ["`input`", "`param`", "`let`", "`success`", "`term`", "`shaping`"];
+    if expected.iter().any(|e| DECLS.contains(e)) {
+        expected.retain(|e| !DECLS.contains(e) && *e != "end of file");
+        expected.push("a declaration (`input`, `param`, `let`, `success`, `term` or `shaping`)");
+    }
+    if expected.contains(&"an operator") {
+        expected.retain(|e| *e != "`.x`, `.y` or `.z`");
+    }
+    let rest = text[pos..].trim_start();
+    if ["<", ">", "==", "!="].iter().any(|op| rest.starts_with(op)) && expected.contains(&"an operator") {
+        let width = if rest.starts_with("==") || rest.starts_with("!=") || rest[1..].starts_with('=') { 2 } else { 1 };
+        return Diagnostic::new(Code::SyntaxError, "comparison operators cannot be chained")
+            .primary(Span::new(pos, pos + width), "second comparison")
+            .help("combine two comparisons with `and`, e.g. `0 < x and x < 1`");
+    }
     let found_end = text[pos..].trim_start().is_empty();
     let found: String = text[pos..]
         .chars()
@@ -198,6 +224,16 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
     d
 }
 
+/// The children of `pair` that carry meaning (punctuation dropped).
+fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
+    pair.into_inner().filter(|p| {
+        !matches!(
+            p.as_rule(),
+            Rule::colon | Rule::dotdot | Rule::equals | Rule::lparen | Rule::rparen | Rule::comma | Rule::lbracket | Rule::rbracket
+        )
+    })
+}
+
 fn ident(pair: Pair<'_, Rule>) -> Ident {
     Ident {
         name: pair.as_str().to_string(),
@@ -206,11 +242,11 @@ fn ident(pair: Pair<'_, Rule>) -> Ident {
 }
 
 fn build_file(program: Pair<'_, Rule>) -> Result<File, Diagnostic> {
-    let mut inner = program.into_inner();
-    let header = inner.next().expect("header");
-    let name = ident(header.into_inner().nth(1).expect("name"));
+    let mut children = inner(program);
+    let header = children.next().expect("header");
+    let name = ident(inner(header).nth(1).expect("name"));
     let mut decls = Vec::new();
-    for pair in inner {
+    for pair in children {
         if pair.as_rule() == Rule::EOI {
             break;
         }
@@ -222,7 +258,7 @@ fn build_file(program: Pair<'_, Rule>) -> Result<File, Diagnostic> {
 fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
     let span = span_of(&pair);
     let rule = pair.as_rule();
-    let mut it = pair.into_inner();
+    let mut it = inner(pair);
     let keyword_span = span_of(&it.next().expect("keyword"));
     let kind = match rule {
         Rule::input_decl => {
@@ -232,13 +268,13 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
             for clause in it {
                 match clause.as_rule() {
                     Rule::range_clause => {
-                        let mut c = clause.into_inner().skip(1);
+                        let mut c = inner(clause).skip(1);
                         let lo = build_expr(c.next().unwrap())?;
                         let hi = build_expr(c.next().unwrap())?;
                         range = Some((lo, hi));
                     }
                     Rule::from_clause => {
-                        source = Some(build_source(clause.into_inner().nth(1).unwrap()))
+                        source = Some(build_source(inner(clause).nth(1).unwrap()))
                     }
                     r => unreachable!("input clause {r:?}"),
                 }
@@ -262,6 +298,10 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
             name: ident(it.next().unwrap()),
             value: build_expr(it.next().unwrap())?,
         },
+        Rule::shaping_decl => DeclKind::Shaping {
+            name: ident(it.next().unwrap()),
+            value: build_expr(it.next().unwrap())?,
+        },
         Rule::success_decl => DeclKind::Success {
             value: build_expr(it.next().unwrap())?,
         },
@@ -276,7 +316,7 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
 
 fn build_source(pair: Pair<'_, Rule>) -> SourceRef {
     let span = span_of(&pair);
-    let mut it = pair.into_inner();
+    let mut it = inner(pair);
     let base = ident(it.next().unwrap());
     let (mut field, mut slice) = (None, None);
     let rest: Vec<_> = it.collect();
@@ -366,7 +406,7 @@ fn binop(pair: &Pair<'_, Rule>) -> BinaryOp {
 
 /// A left-associative chain `a op b op c ...`.
 fn left_chain(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
-    let mut it = pair.into_inner();
+    let mut it = inner(pair);
     let mut acc = expr(it.next().unwrap())?;
     while let Some(op) = it.next() {
         let rhs = expr(it.next().unwrap())?;
@@ -379,7 +419,7 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
     let span = span_of(&pair);
     match pair.as_rule() {
         Rule::expr | Rule::paren => {
-            let inner = expr(pair.into_inner().next().unwrap())?;
+            let inner = expr(inner(pair).next().unwrap())?;
             // Parentheses keep their own span so labels cover them.
             let depth = inner.depth;
             Ok(Built {
@@ -388,7 +428,7 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             })
         }
         Rule::if_expr => {
-            let mut it = pair.into_inner();
+            let mut it = inner(pair);
             let cond = expr(it.nth(1).unwrap())?;
             let then = expr(it.nth(1).unwrap())?;
             let otherwise = expr(it.nth(1).unwrap())?;
@@ -405,7 +445,7 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             left_chain(pair)
         }
         Rule::not_expr | Rule::unary_expr => {
-            let ops: Vec<Pair<'_, Rule>> = pair.clone().into_inner().collect();
+            let ops: Vec<Pair<'_, Rule>> = inner(pair.clone()).collect();
             let (prefix, operand) = ops.split_at(ops.len() - 1);
             let mut acc = expr(operand[0].clone())?;
             for op in prefix.iter().rev() {
@@ -423,7 +463,7 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             // `a ^ -b ^ c` is `a ^ (-(b ^ c))`.
             let mut groups: Vec<(Option<Span>, Vec<Span>, Pair<'_, Rule>)> = Vec::new();
             let (mut pow, mut negs) = (None, Vec::new());
-            for item in pair.into_inner() {
+            for item in inner(pair) {
                 match item.as_rule() {
                     Rule::pow_op => pow = Some(span_of(&item)),
                     Rule::neg_op => negs.push(span_of(&item)),
@@ -449,10 +489,10 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             Ok(acc)
         }
         Rule::postfix_expr => {
-            let mut it = pair.into_inner();
+            let mut it = inner(pair);
             let mut acc = expr(it.next().unwrap())?;
             for comp in it {
-                let axis_pair = comp.into_inner().next().unwrap();
+                let axis_pair = inner(comp).next().unwrap();
                 let axis_span = span_of(&axis_pair);
                 let axis = match axis_pair.as_str() {
                     "x" => 0,
@@ -474,7 +514,7 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             Ok(acc)
         }
         Rule::call => {
-            let mut it = pair.into_inner();
+            let mut it = inner(pair);
             let func = ident(it.next().unwrap());
             let mut args = Vec::new();
             let mut depth = 0;
