@@ -20,6 +20,26 @@ impl Backend {
             _ => None,
         }
     }
+
+    /// The name [`Backend::parse`] accepts, e.g. `interp`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Interp => "interp",
+        }
+    }
+}
+
+impl Default for Backend {
+    /// The backend used when the caller names none.
+    fn default() -> Backend {
+        Backend::Interp
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// A reward program with param values bound, and the backend that runs it.
@@ -57,6 +77,12 @@ impl Reward {
     /// The current value of every param.
     pub fn param_values(&self) -> &[Value] {
         &self.values
+    }
+
+    /// The overrides applied so far, oldest first (a later one wins), so a
+    /// host can rebuild this reward from its IR: `Reward::new(..).with_resolved(overrides)`.
+    pub fn overrides(&self) -> &[(usize, Value)] {
+        &self.overrides
     }
 
     /// The flat params array (see `rewardc_ir::Layout`).

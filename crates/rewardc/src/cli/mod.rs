@@ -1,6 +1,7 @@
 //! Subcommands of `rewardc`. Exit codes: 0 success, 1 errors in the input
 //! (or warnings under `--deny-warnings`), 2 usage or I/O errors.
 
+mod bench;
 mod check;
 mod eval;
 
@@ -52,6 +53,15 @@ enum Command {
     Ir { file: PathBuf },
     /// Explain a diagnostic code (e.g. E0003).
     Explain { code: String },
+    /// Measure compile time and evaluation speed of every backend.
+    Bench {
+        file: PathBuf,
+        /// Batch sizes to measure (repeatable).
+        #[arg(long = "n", default_values_t = [256usize, 1_000_000])]
+        n: Vec<usize>,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+    },
 }
 
 pub const EXIT_OK: i32 = 0;
@@ -90,6 +100,7 @@ where
             params,
             backend,
         } => eval::run(&file, &inputs, &params, &backend),
+        Command::Bench { file, n, format } => bench::run(&file, &n, format),
         Command::Ir { file } => match load(&file) {
             Ok(compiled) => {
                 println!("{}", compiled.program().program().to_json_pretty());

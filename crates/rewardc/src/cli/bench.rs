@@ -1,0 +1,163 @@
+//! `rewardc bench`: compile time and evaluation speed of each backend,
+//! against the time to stream the same input bytes from memory once.
+//!
+//! Figures are medians over repeated runs in this process; they measure,
+//! they do not assert (timed assertions do not belong in tests).
+
+use super::{read, Format, EXIT_ERRORS, EXIT_OK};
+use crate::ir::{Batch, Column, Evaluation, Type, ValidProgram};
+use crate::{Backend, Reward};
+use serde::Serialize;
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+#[derive(Serialize)]
+struct Run {
+    n: usize,
+    backend: &'static str,
+    ns_per_transition: f64,
+    transitions_per_second: f64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    compile_ms: f64,
+    runs: Vec<Run>,
+}
+
+/// Deterministic inputs inside each input's declared range ([-1, 1] when unbounded).
+fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    program
+        .program()
+        .inputs
+        .iter()
+        .map(|input| {
+            let (lo, hi) = match &input.range {
+                Some(r) => (r.lo.lanes(), r.hi.lanes()),
+                None => (vec![-1.0; input.ty.width()], vec![1.0; input.ty.width()]),
+            };
+            let w = input.ty.width();
+            (0..n * w)
+                .map(|i| {
+                    let (a, b) = (lo[i % w], hi[i % w]);
+                    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { (-1.0, 1.0) };
+                    let u = next();
+                    if input.ty == Type::Bool {
+                        f64::from(u8::from(u < 0.5))
+                    } else {
+                        a + (b - a) * u
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Runs `f` until enough time has passed, returning the median duration.
+fn median_time(mut f: impl FnMut()) -> Duration {
+    let mut times = Vec::new();
+    let start = Instant::now();
+    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000) {
+        let t = Instant::now();
+        f();
+        times.push(t.elapsed());
+    }
+    times.sort();
+    times[times.len() / 2]
+}
+
+/// A plain streaming read of `data`: the time any evaluator must at least spend.
+fn stream(data: &[Vec<f64>]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    for col in data {
+        let chunks = col.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for k in 0..4 {
+                acc[k] += c[k];
+            }
+        }
+        for &x in rest {
+            acc[0] += x;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
+    let Ok(bytes) = read(file) else { return super::EXIT_USAGE };
+    let name = file.display().to_string();
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    let compiled = match crate::compile(&name, &text) {
+        Ok(c) => c,
+        Err(f) => {
+            eprint!("{}", f.render());
+            return EXIT_ERRORS;
+        }
+    };
+    let fastest = *Backend::ALL.last().expect("a backend");
+    let compile = median_time(|| {
+        let c = crate::compile(&name, &text).expect("compiled once already");
+        black_box(Reward::new(c.checked.program, fastest));
+    });
+    let program = compiled.program();
+    let mut runs = Vec::new();
+    for &n in ns {
+        let data = make_inputs(program, n);
+        let bools: Vec<Vec<u8>> = data.iter().map(|c| c.iter().map(|&x| x as u8).collect()).collect();
+        let columns = program
+            .program()
+            .inputs
+            .iter()
+            .enumerate()
+            .map(|(i, input)| match input.ty {
+                Type::Scalar => Column::Scalar(&data[i]),
+                Type::Bool => Column::Bool(&bools[i]),
+                Type::Vec3 => Column::Vec3(&data[i]),
+            })
+            .collect();
+        let batch = Batch { n, columns };
+        let per = |d: Duration| d.as_secs_f64() * 1e9 / n.max(1) as f64;
+        for &backend in Backend::ALL {
+            let reward = Reward::new(program.clone(), backend);
+            let mut ev = Evaluation::zeros(program, n);
+            let t = median_time(|| {
+                reward.evaluate_into(&batch, &mut ev.outputs()).expect("batch fits");
+                black_box(&ev);
+            });
+            runs.push(Run { n, backend: backend.name(), ns_per_transition: per(t), transitions_per_second: 1e9 / per(t) });
+        }
+        let t = median_time(|| {
+            black_box(stream(black_box(&data)));
+        });
+        runs.push(Run { n, backend: "memory-floor", ns_per_transition: per(t), transitions_per_second: 1e9 / per(t) });
+    }
+    let report = Report { compile_ms: compile.as_secs_f64() * 1e3, runs };
+    match format {
+        Format::Json => println!("{}", serde_json::to_string(&report).expect("report serializes")),
+        Format::Human => {
+            println!("{}: compile (parse + check + lower + {}) {:.3} ms median", name, fastest.name(), report.compile_ms);
+            println!("{:>10}  {:<13} {:>14} {:>18} {:>12}", "n", "backend", "ns/transition", "transitions/s", "x floor");
+            for r in &report.runs {
+                let floor = report
+                    .runs
+                    .iter()
+                    .find(|f| f.n == r.n && f.backend == "memory-floor")
+                    .map_or(f64::NAN, |f| r.ns_per_transition / f.ns_per_transition);
+                println!(
+                    "{:>10}  {:<13} {:>14.3} {:>18.0} {:>12.2}",
+                    r.n, r.backend, r.ns_per_transition, r.transitions_per_second, floor
+                );
+            }
+        }
+    }
+    EXIT_OK
+}
