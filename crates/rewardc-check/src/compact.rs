@@ -13,6 +13,7 @@ pub fn compact(mut program: Program, mut map: SourceMap) -> (Program, SourceMap)
         .map(|p| p.value)
         .chain(program.lets.iter().map(|l| l.value))
         .chain(program.terms.iter().map(|t| t.value))
+        .chain(program.terms.iter().filter_map(|t| t.potential))
         .chain(program.success);
     let mut stack: Vec<NodeId> = roots.collect();
     // Param and input nodes stay even when unused, so lints can see them.
@@ -44,7 +45,12 @@ pub fn compact(mut program: Program, mut map: SourceMap) -> (Program, SourceMap)
     let r = |id: &mut NodeId| *id = new_id[*id as usize];
     program.params.iter_mut().for_each(|p| r(&mut p.value));
     program.lets.iter_mut().for_each(|l| r(&mut l.value));
-    program.terms.iter_mut().for_each(|t| r(&mut t.value));
+    program.terms.iter_mut().for_each(|t| {
+        r(&mut t.value);
+        if let Some(p) = t.potential.as_mut() {
+            r(p);
+        }
+    });
     if let Some(s) = program.success.as_mut() {
         r(s);
     }

@@ -444,6 +444,16 @@ impl<'f> Lowerer<'f> {
         let gamma = match self.scope.get("gamma") {
             Some(Binding { kind: Kind::Param, value: Some(g), .. }) if g.ty == Type::Scalar => Some(*g),
             Some(Binding { kind: Kind::Param, value: None, .. }) => return None,
+            Some(Binding { kind: Kind::Param, value: Some(g), span, .. }) => {
+                let (ty, span) = (g.ty, *span);
+                self.error(
+                    Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`, but `gamma` is {ty}", name.name))
+                        .primary(name.span, "shaping needs a scalar discount")
+                        .secondary(span, format!("`gamma` is declared {ty} here"))
+                        .help("declare the discount as a number, e.g. `param gamma = 0.95`"),
+                );
+                return None;
+            }
             _ => {
                 self.error(
                     Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`", name.name))

@@ -29,7 +29,9 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
     match base {
         "achieved_goal" | "desired_goal" => {
             if src.field.is_some() || src.slice.is_some() {
-                return Err(shape_error(base));
+                return Err(Diagnostic::new(Code::InvalidSource, format!("source `{base}` takes no field or slice"))
+                    .primary(src.span, "not a valid source")
+                    .help(format!("write `from {base}`; the whole goal is read")));
             }
             Ok(if base == "achieved_goal" { Source::AchievedGoal } else { Source::DesiredGoal })
         }

@@ -127,31 +127,41 @@ impl Diagnostic {
     }
 }
 
-/// The edit distance used for "did you mean" suggestions.
-pub fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        cur[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let cost = usize::from(ca != cb);
-            cur[j + 1] = (prev[j] + cost).min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
+/// The edit distance used for "did you mean" suggestions: insertions,
+/// deletions, substitutions and transpositions of adjacent characters
+/// (optimal string alignment), so `gaol` is one edit from `goal`.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut d = vec![vec![0usize; b.len() + 1]; a.len() + 1];
+    for (i, row) in d.iter_mut().enumerate() {
+        row[0] = i;
     }
-    prev[b.len()]
+    for j in 0..=b.len() {
+        d[0][j] = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            d[i][j] = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                d[i][j] = d[i][j].min(d[i - 2][j - 2] + 1);
+            }
+        }
+    }
+    d[a.len()][b.len()]
 }
 
-/// The candidate closest to `name`, if it is close enough to be a likely typo.
+/// The candidate closest to `name`, if it is close enough to be a likely
+/// typo. Ties go to the alphabetically first candidate, so the suggestion
+/// does not depend on iteration order.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count().max(3)) / 3;
+    let limit = (name.chars().count() / 3).max(1);
     candidates
         .into_iter()
         .filter(|c| *c != name)
-        .map(|c| (levenshtein(name, c), c))
-        .filter(|(d, _)| *d <= limit.max(1))
-        .min_by_key(|(d, _)| *d)
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min()
         .map(|(_, c)| c)
 }
 
@@ -163,5 +173,8 @@ mod tests {
     fn suggestion_finds_transposition() {
         assert_eq!(suggest("gaol", ["goal", "grip", "achieved"]), Some("goal"));
         assert_eq!(suggest("zzzz", ["goal", "grip"]), None);
+        assert_eq!(suggest("nrom", ["norm", "sum"]), Some("norm"));
+        // Ties are broken the same way every time.
+        assert_eq!(suggest("ac", ["cc", "ab"]), Some("ab"));
     }
 }

@@ -7,7 +7,7 @@
 pub mod ast;
 mod parser;
 
-pub use parser::{parse, MAX_NESTING};
+pub use parser::{parse, MAX_IFS_PER_DECLARATION, MAX_NESTING};
 
 /// The keywords of the language; none may be used as a declared name.
 pub const KEYWORDS: &[&str] = &[

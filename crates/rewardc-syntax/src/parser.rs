@@ -21,9 +21,21 @@ pub fn parse(text: &str) -> Result<File, Diagnostic> {
     build_file(program)
 }
 
+/// The span of `pair` without the whitespace and comments pest lets a
+/// rule consume after its last token.
 fn span_of(pair: &Pair<'_, Rule>) -> Span {
     let s = pair.as_span();
-    Span::new(s.start(), s.end())
+    Span::new(s.start(), s.start() + code_len(pair.as_str()))
+}
+
+/// The length of `text` once trailing whitespace and comments are cut.
+fn code_len(text: &str) -> usize {
+    let mut t = text.trim_end();
+    // `#` only ever starts a comment, so one on the last line ends the code.
+    while let Some(hash) = t.rfind('#').filter(|&h| !t[h..].contains('\n')) {
+        t = t[..hash].trim_end();
+    }
+    t.len()
 }
 
 fn too_deep(span: Span) -> Diagnostic {
@@ -34,6 +46,11 @@ fn too_deep(span: Span) -> Diagnostic {
     .primary(span, "nested too deeply")
     .help("split the expression into `let` declarations")
 }
+
+/// The most `if`s one declaration may hold. pest parses an `if` inside
+/// another recursively; counting them (rather than their nesting, which
+/// needs a parse) bounds that recursion. Generous: real rewards hold a few.
+pub const MAX_IFS_PER_DECLARATION: usize = 1024;
 
 /// Bounds the parser's recursion before pest runs: parentheses and `if`s
 /// are the only constructs pest parses recursively.
@@ -58,17 +75,17 @@ fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
                 }
                 match &text[start..i] {
                     "if" => ifs += 1,
-                    "input" | "param" | "let" | "term" | "shaping" if depth == 0 => ifs = 0,
+                    "input" | "param" | "let" | "term" | "shaping" | "success" if depth == 0 => ifs = 0,
                     _ => {}
                 }
-                if depth + ifs > MAX_NESTING {
+                if depth > MAX_NESTING || ifs > MAX_IFS_PER_DECLARATION {
                     return Err(too_deep(Span::new(start, i)));
                 }
                 continue;
             }
             _ => {}
         }
-        if depth + ifs > MAX_NESTING {
+        if depth > MAX_NESTING {
             return Err(too_deep(Span::new(i, i + 1)));
         }
         i += 1;
@@ -132,19 +149,16 @@ fn describe(rule: Rule) -> Option<&'static str> {
     })
 }
 
-/// The last token before byte `pos`, for "after `=`".
+/// The last token before byte `pos`, for "after `=`" (comments skipped,
+/// operators such as `==` kept whole).
 fn previous_token(text: &str, pos: usize) -> Option<&str> {
-    let before = text[..pos].trim_end();
-    if before.is_empty() {
-        return None;
-    }
+    let before = &text[..code_len(&text[..pos])];
     let last = before.chars().last()?;
-    let start = if last.is_alphanumeric() || last == '_' || last == '.' {
-        before
-            .char_indices()
-            .rev()
-            .find(|&(_, c)| !(c.is_alphanumeric() || c == '_' || c == '.'))
-            .map_or(0, |(i, c)| i + c.len_utf8())
+    let word = |c: char| c.is_alphanumeric() || c == '_' || c == '.';
+    let op = |c: char| "=<>!".contains(c);
+    let start = if word(last) || op(last) {
+        let same = |c: char| if word(last) { word(c) } else { op(c) };
+        before.char_indices().rev().find(|&(_, c)| !same(c)).map_or(0, |(i, c)| i + c.len_utf8())
     } else {
         before.len() - last.len_utf8()
     };
@@ -218,7 +232,7 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
     };
     let mut d =
         Diagnostic::new(Code::SyntaxError, message).primary(Span::new(pos, pos + width), label);
-    if pos == 0 && expected.contains(&"`reward NAME`") {
+    if code_len(&text[..pos]) == 0 && expected.contains(&"`reward NAME`") {
         d = d.help("a reward file starts with `reward NAME`");
     }
     d

@@ -14,9 +14,13 @@ pub fn parse_param_value(ty: Type, text: &str) -> Result<Value, String> {
             "nan" | "NaN" => Ok(f64::NAN),
             "inf" | "+inf" => Ok(f64::INFINITY),
             "-inf" => Ok(f64::NEG_INFINITY),
-            _ => s
-                .parse::<f64>()
-                .map_err(|_| format!("`{s}` is not a number")),
+            "" => Err("no value was given".to_string()),
+            _ => match s.parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                // Spelled-out `inf` is accepted above; an overflowing literal is not, as in source.
+                Ok(_) => Err(format!("`{s}` does not fit in an f64")),
+                Err(_) => Err(format!("`{s}` is not a number")),
+            },
         }
     };
     match ty {
@@ -56,6 +60,11 @@ pub fn check_override(
             Code::InvalidParamOverride,
             format!("unknown param `{name}`"),
         );
+        if program.input_index(name).is_some() {
+            return Err(d
+                .note(format!("`{name}` is an input of reward `{}`, not a param", program.name))
+                .help("inputs are given per transition, e.g. in the `--inputs` batch"));
+        }
         if let Some(s) = suggest(name, program.params.iter().map(|p| p.name.as_str())) {
             d = d.help(format!("did you mean `{s}`?"));
         } else if program.params.is_empty() {
