@@ -1,19 +1,41 @@
 # rewardc: `make demo` shows it working, `make test` runs every test.
-# Both set up what they need on a fresh machine.
+# Both set up what they need on a fresh machine: the Rust build, and a
+# Python virtual environment in .venv/ with pinned packages and the
+# extension built by maturin.
 
 CARGO ?= cargo
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
 REWARDC := target/release/rewardc
 PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
          rewards/paper/axes_priority.reward rewards/paper/manhattan.reward
+# Everything the extension is built from: rebuild it when any of it changes.
+NATIVE_SOURCES := $(shell find crates grammar -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
+                  Cargo.toml Cargo.lock pyproject.toml $(wildcard docs/errors/*.md)
 
-.PHONY: all build demo test test-rust fmt-check clean
+.PHONY: all build venv demo test test-rust test-python bench fmt-check clean
 
 all: build
 
 build:
 	$(CARGO) build --release -p rewardc
 
-demo: build
+# The pinned environment (torch from PyPI brings its CUDA libraries: ~6 GB, ~2 min).
+$(VENV)/.installed: python/requirements.txt python/requirements-ray.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements.txt
+	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-ray.txt -c python/requirements.txt
+	touch $@
+
+# The extension module, built in release mode into the venv.
+$(VENV)/.built: $(VENV)/.installed $(NATIVE_SOURCES)
+	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release -q
+	touch $@
+
+venv: $(VENV)/.built
+
+demo: build venv
 	$(REWARDC) check $(PAPER)
 	@for r in $(PAPER); do \
 	  echo "== $$r on examples/paper_batch.json"; \
@@ -23,11 +45,17 @@ demo: build
 test-rust:
 	$(CARGO) test --workspace
 
-test: test-rust
+test-python: venv
+	$(PY) -m pytest python/tests -q
+
+test: test-rust test-python
+
+bench: build
+	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
 
 clean:
 	$(CARGO) clean
-	rm -rf .venv
+	rm -rf $(VENV)

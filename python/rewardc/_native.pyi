@@ -1,0 +1,74 @@
+"""Type stubs for ``rewardc._native``, the PyO3 extension (crates/rewardc-py).
+
+Use the Python API in :mod:`rewardc` instead: it converts array-likes and
+names the input when one does not fit. This module checks its arguments
+too, but takes arrays only in the exact layout the kernel reads.
+"""
+
+from typing import Any, Final
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: Final[str]
+#: Names of the backends this build has, e.g. ``["interp"]``.
+BACKENDS: Final[list[str]]
+#: The backend used when none is named.
+DEFAULT_BACKEND: Final[str]
+
+_Value = float | bool | tuple[float, float, float]
+
+class CompileError(ValueError):
+    """A reward that does not compile, a param override that does not fit, or IR that does not validate.
+
+    ``str(e)`` is the rendered diagnostics.
+    """
+
+    #: One dict per diagnostic, as ``rewardc check --format json`` prints them:
+    #: code, name, severity, message, file, line, column, end_line, end_column,
+    #: labels (message, primary, start, end, line, column, end_line, end_column), notes, help.
+    diagnostics: list[dict[str, Any]]
+
+class NativeReward:
+    """A compiled reward with param values bound, and its backend. Immutable; safe to share between threads."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def backend(self) -> str: ...
+    @property
+    def has_success(self) -> bool: ...
+    @property
+    def term_names(self) -> list[str]: ...
+    @property
+    def inputs(self) -> list[tuple[str, str, tuple[_Value, _Value] | None, dict[str, Any] | None]]:
+        """``(name, type, range, source)`` per input; ``source`` is the IR's dict, e.g. ``{"kind": "achieved_goal"}``."""
+    @property
+    def params(self) -> list[tuple[str, str, _Value]]:
+        """``(name, type, current value)`` per param."""
+    @property
+    def overrides(self) -> list[tuple[str, _Value]]:
+        """The overrides applied so far, oldest first."""
+    @property
+    def warnings(self) -> list[dict[str, Any]]:
+        """The lints of the source, as diagnostic dicts (empty when built from IR)."""
+    @property
+    def ir(self) -> str: ...
+    def with_params(self, overrides: list[tuple[str, Any]]) -> NativeReward:
+        """Raises :class:`CompileError` (E0017) for an unknown param or a value of the wrong type."""
+    def evaluate(
+        self, columns: list[npt.NDArray[Any]], n: int
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8] | None]:
+        """One C-contiguous array per input in declaration order: float64 ``(n,)`` (scalar),
+        float64 ``(n, 3)`` (vec3), uint8 ``(n,)`` (bool). Returns the float64 ``(1 + terms, n)``
+        block (total, then each term) and uint8 ``(n,)`` success flags or None. The GIL is
+        released while the kernel runs."""
+
+def compile(name: str, text: str, backend: str | None = None) -> NativeReward: ...
+def compile_bytes(name: str, data: bytes, backend: str | None = None) -> NativeReward: ...
+def from_ir(ir: str, backend: str | None = None) -> NativeReward: ...
+def cli_main(argv: list[str]) -> int:
+    """Runs the Rust command line (``argv[0]`` is the program name); returns the exit code."""
+
+def suggest(name: str, candidates: list[str]) -> str | None:
+    """The candidate closest to ``name`` if it is a likely typo."""

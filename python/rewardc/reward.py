@@ -1,0 +1,376 @@
+"""Compiled rewards in Python: :func:`load`, :func:`loads`, :func:`from_ir` and :class:`Reward`.
+
+The compiled code lives in the native extension (``rewardc._native``); this
+module turns array-likes into the exact arrays the kernel reads (float64
+C-contiguous, ``(N,)`` per scalar, ``(N, 3)`` per vec3, uint8 per bool) and
+names the input whenever something does not fit. The extension checks the
+arrays again, so nothing passed here can reach a kernel with buffers that
+do not fit.
+
+Errors:
+
+- a source with errors, a param override that names no param or has the
+  wrong type, and IR that does not validate all raise :class:`CompileError`
+  (a ``ValueError``) carrying the diagnostics as data;
+- a file that cannot be read raises the usual ``OSError``;
+- a bad input to :meth:`Reward.evaluate` raises ``ValueError`` naming it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeAlias, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from rewardc import _native
+from rewardc._native import CompileError
+
+__all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
+
+#: A param value: a number (scalar), a bool, or three numbers (vec3).
+ParamValue: TypeAlias = Union[float, bool, tuple[float, float, float]]
+
+
+@dataclass(frozen=True, slots=True)
+class Source:
+    """Where a host finds an input's values (the ``from`` clause).
+
+    ``kind`` is ``"achieved_goal"``, ``"desired_goal"``, ``"observation"``
+    (``observation[start:end]``), ``"action"`` (``action[start:end]``) or
+    ``"info"`` (``info.key``).
+    """
+
+    kind: str
+    start: int | None = None
+    end: int | None = None
+    key: str | None = None
+
+    @property
+    def is_goal(self) -> bool:
+        """Whether the source is in goal space (it changes when HER relabels a goal)."""
+        return self.kind in ("achieved_goal", "desired_goal")
+
+    def __str__(self) -> str:
+        if self.kind in ("observation", "action"):
+            return f"{self.kind}[{self.start}:{self.end}]"
+        if self.kind == "info":
+            return f"info.{self.key}"
+        return self.kind
+
+
+@dataclass(frozen=True, slots=True)
+class Input:
+    """A declared input: its name, type (``"scalar"``, ``"bool"`` or ``"vec3"``),
+    declared range ``(lo, hi)`` if any, and source if any."""
+
+    name: str
+    type: str
+    range: tuple[ParamValue, ParamValue] | None
+    source: Source | None
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Evaluation:
+    """The result of :meth:`Reward.evaluate` on ``N`` transitions.
+
+    ``total`` is float64 ``(N,)``; ``terms`` maps each term name, in
+    declaration order, to float64 ``(N,)``; ``success`` is bool ``(N,)``, or
+    None when the reward declares no success. The arrays were written by the
+    kernel in place (``total`` and the terms are rows of one block).
+    """
+
+    total: npt.NDArray[np.float64]
+    terms: dict[str, npt.NDArray[np.float64]]
+    success: npt.NDArray[np.bool_] | None
+
+
+@dataclass(frozen=True, slots=True)
+class _Spec:
+    """What every :class:`Reward` compiled from one program shares."""
+
+    name: str
+    inputs: tuple[Input, ...]
+    names: frozenset[str]
+    term_names: tuple[str, ...]
+    has_success: bool
+
+    @staticmethod
+    def of(native: _native.NativeReward) -> _Spec:
+        inputs = tuple(
+            Input(name, ty, rng, None if src is None else Source(**src)) for name, ty, rng, src in native.inputs
+        )
+        return _Spec(
+            name=native.name,
+            inputs=inputs,
+            names=frozenset(i.name for i in inputs),
+            term_names=tuple(native.term_names),
+            has_success=native.has_success,
+        )
+
+
+_SHAPES = {"scalar": "(N,) or ()", "bool": "(N,) or ()", "vec3": "(N, 3) or (3,)"}
+
+
+def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
+    """``value`` as the array the kernel reads for ``inp``, and its row count (None for a single row)."""
+    try:
+        a = np.asarray(value)
+    except Exception as e:  # ragged nesting and the like
+        raise ValueError(f"input `{inp.name}` ({inp.type}) cannot be read as an array: {e}") from None
+    kind = a.dtype.kind
+    if inp.type == "bool":
+        if kind != "b":
+            raise ValueError(f"input `{inp.name}` is bool: expected booleans, got an array of {a.dtype}")
+    elif kind not in "fiu":
+        what = "booleans" if kind == "b" else f"an array of {a.dtype}"
+        raise ValueError(f"input `{inp.name}` is {inp.type}: expected numbers, got {what}")
+    shape = a.shape
+    if inp.type == "vec3":
+        if shape == (3,):
+            rows = None
+        elif len(shape) == 2 and shape[1] == 3:
+            rows = shape[0]
+        else:
+            raise ValueError(f"input `{inp.name}` is vec3: expected shape {_SHAPES['vec3']}, got {shape}")
+    elif shape == ():
+        rows = None
+    elif len(shape) == 1:
+        rows = shape[0]
+    else:
+        raise ValueError(f"input `{inp.name}` is {inp.type}: expected shape {_SHAPES[inp.type]}, got {shape}")
+    if inp.type == "bool":
+        a = np.ascontiguousarray(a).view(np.uint8)
+    else:
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        if not a.flags.aligned:  # e.g. np.frombuffer at an odd offset: the kernel reads whole f64s
+            a = a.copy()
+    if rows is None:
+        a = a.reshape((1, 3) if inp.type == "vec3" else (1,))
+    return a, rows
+
+
+def _param_value(value: Any) -> Any:
+    """numpy scalars and arrays as the plain Python values the extension reads."""
+    if isinstance(value, (np.generic, np.ndarray)):
+        return value.tolist()
+    return value
+
+
+class Reward:
+    """A compiled reward with its param values bound.
+
+    Immutable and thread-safe: :meth:`evaluate` releases the GIL while the
+    kernel runs, so several threads can evaluate one ``Reward`` at once.
+    Pickles as its IR, param overrides and backend (re-validated on load),
+    so it crosses into ``SubprocVecEnv`` workers.
+    """
+
+    __slots__ = ("_native", "_spec")
+
+    _native: _native.NativeReward
+    _spec: _Spec
+
+    def __init__(self, native: _native.NativeReward, _spec: _Spec | None = None) -> None:
+        """Wraps a native reward; use :func:`load`, :func:`loads` or :func:`from_ir` to make one."""
+        self._native = native
+        self._spec = _Spec.of(native) if _spec is None else _spec
+
+    @property
+    def name(self) -> str:
+        """The name after ``reward``."""
+        return self._spec.name
+
+    @property
+    def inputs(self) -> list[Input]:
+        """The declared inputs, in declaration order."""
+        return list(self._spec.inputs)
+
+    @property
+    def term_names(self) -> list[str]:
+        """The term names, in declaration order (the order of :attr:`Evaluation.terms`)."""
+        return list(self._spec.term_names)
+
+    @property
+    def has_success(self) -> bool:
+        """Whether the reward declares ``success``."""
+        return self._spec.has_success
+
+    @property
+    def params(self) -> dict[str, ParamValue]:
+        """Each param's current value: a float, a bool, or a tuple of three floats for a vec3."""
+        return {name: value for name, _ty, value in self._native.params}
+
+    @property
+    def param_types(self) -> dict[str, str]:
+        """Each param's type: ``"scalar"``, ``"bool"`` or ``"vec3"``."""
+        return {name: ty for name, ty, _value in self._native.params}
+
+    @property
+    def backend(self) -> str:
+        """The backend that runs the kernel, e.g. ``"interp"``."""
+        return self._native.backend
+
+    @property
+    def warnings(self) -> list[dict[str, Any]]:
+        """The compiler's lints for the source (what ``rewardc check`` prints), as diagnostic dicts
+        in the shape of :attr:`CompileError.diagnostics`. Empty for a reward rebuilt from IR."""
+        return self._native.warnings
+
+    @property
+    def ir(self) -> str:
+        """The checked IR as JSON, as ``rewardc ir FILE`` prints it; :func:`from_ir` reads it back."""
+        return self._native.ir
+
+    def with_params(self, **overrides: Any) -> Reward:
+        """A copy with new param values; the compiled code is shared, nothing is recompiled.
+
+        Values are numbers, bools, or three numbers (a sequence or a ``(3,)``
+        array) for a vec3. Params defined from an overridden param follow it.
+        An unknown name or a value of the wrong type raises
+        :class:`CompileError` naming the param.
+        """
+        if not overrides:
+            return self
+        native = self._native.with_params([(k, _param_value(v)) for k, v in overrides.items()])
+        return Reward(native, self._spec)
+
+    def evaluate(self, **inputs: npt.ArrayLike) -> Evaluation:
+        """Evaluates the reward on a batch of ``N`` transitions, given every input by name.
+
+        A vec3 input is ``(N, 3)`` or ``(3,)``, a scalar ``(N,)`` or ``()``,
+        a bool ``(N,)`` or ``()`` of booleans. Any float or int dtype, any
+        memory order and any strides are accepted (they are converted to
+        float64 C order, a copy only where needed). A single row (``(3,)`` or
+        ``()``) is repeated to the ``N`` of the others; when every input is a
+        single row, ``N`` is 1. Inputs given with rows must agree on ``N``.
+
+        Raises ``ValueError`` naming the input that is missing, unknown,
+        mis-shaped or of the wrong type.
+        """
+        spec = self._spec
+        if inputs.keys() != spec.names:
+            self._raise_names(inputs)
+        columns: list[np.ndarray] = []
+        single: list[int] = []
+        n: int | None = None
+        first = ""
+        for k, inp in enumerate(spec.inputs):
+            array, rows = _column(inp, inputs[inp.name])
+            if rows is None:
+                single.append(k)
+            elif n is None:
+                n, first = rows, inp.name
+            elif rows != n:
+                raise ValueError(f"input `{inp.name}` has {rows} rows but input `{first}` has {n}")
+            columns.append(array)
+        if n is None:
+            n = 1
+        elif n != 1:
+            for k in single:
+                a = columns[k]
+                columns[k] = np.ascontiguousarray(np.broadcast_to(a, (n, *a.shape[1:])))
+        block, success = self._native.evaluate(columns, n)
+        return Evaluation(
+            total=block[0],
+            terms=dict(zip(spec.term_names, block[1:])),
+            success=None if success is None else success.view(np.bool_),
+        )
+
+    def _raise_names(self, inputs: Mapping[str, object]) -> None:
+        spec = self._spec
+        declared = [i.name for i in spec.inputs]
+        for name in inputs:
+            if name not in spec.names:
+                message = f"unknown input `{name}`: reward `{spec.name}` declares no such input"
+                hint = _native.suggest(name, declared)
+                if hint is not None:
+                    message += f" (did you mean `{hint}`?)"
+                else:
+                    message += f"; its inputs are {', '.join(f'`{d}`' for d in declared)}"
+                raise ValueError(message)
+        for inp in spec.inputs:
+            if inp.name not in inputs:
+                raise ValueError(f"missing input `{inp.name}` ({inp.type}): reward `{spec.name}` needs every input")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_restore, (self.ir, self._native.overrides, self.backend))
+
+    def __copy__(self) -> Reward:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Reward:
+        return self
+
+    def __repr__(self) -> str:
+        spec = self._spec
+        inputs = ", ".join(f"{i.name}: {i.type}" for i in spec.inputs)
+        params = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        parts = [f"inputs ({inputs})", f"terms ({', '.join(spec.term_names)})"]
+        if spec.has_success:
+            parts.append("success")
+        if params:
+            parts.append(f"params ({params})")
+        parts.append(f"backend {self.backend}")
+        return f"<Reward {spec.name}: {'; '.join(parts)}>"
+
+
+def _restore(ir: str, overrides: list[tuple[str, ParamValue]], backend: str) -> Reward:
+    """Unpickles a :class:`Reward`: validates the IR again and re-applies the overrides."""
+    native = _native.from_ir(ir, backend)
+    if overrides:
+        native = native.with_params(overrides)
+    return Reward(native)
+
+
+def _bind(native: _native.NativeReward, params: Mapping[str, Any] | None) -> Reward:
+    reward = Reward(native)
+    return reward.with_params(**params) if params else reward
+
+
+def load(
+    path: str | os.PathLike[str],
+    params: Mapping[str, Any] | None = None,
+    *,
+    backend: str | None = None,
+) -> Reward:
+    """Compiles the reward file at ``path``.
+
+    ``params`` maps param names to values (numbers, bools, or three numbers
+    for a vec3). ``backend`` names the backend (default: the compiler's
+    default, ``rewardc._native.DEFAULT_BACKEND``). Raises ``OSError`` if the
+    file cannot be read and :class:`CompileError` if it does not compile or
+    ``params`` does not fit.
+    """
+    data = Path(path).read_bytes()
+    return _bind(_native.compile_bytes(os.fspath(path), data, backend), params)
+
+
+def loads(
+    text: str | bytes,
+    params: Mapping[str, Any] | None = None,
+    *,
+    backend: str | None = None,
+    name: str = "<string>",
+) -> Reward:
+    """Compiles reward source ``text`` (called ``name`` in diagnostics); see :func:`load`."""
+    if isinstance(text, bytes):
+        return _bind(_native.compile_bytes(name, text, backend), params)
+    return _bind(_native.compile(name, text, backend), params)
+
+
+def from_ir(
+    ir: str,
+    params: Mapping[str, Any] | None = None,
+    *,
+    backend: str | None = None,
+) -> Reward:
+    """Rebuilds a reward from its IR JSON (:attr:`Reward.ir`, ``rewardc ir FILE``), validating it.
+
+    Raises :class:`CompileError` (code E0018) if the JSON is not a valid reward program.
+    """
+    return _bind(_native.from_ir(ir, backend), params)
