@@ -1,0 +1,744 @@
+"""`rewardc train`: Stable-Baselines3 (+ HER) on a Gymnasium-Robotics task with a compiled reward.
+
+    rewardc train rewards/paper/axes_priority.reward --env FetchReach-v4 --algo sac \\
+        --timesteps 5000 --seed 0 --out runs/axes
+
+What a run directory holds:
+
+| file | what |
+| --- | --- |
+| `run.json` | reward (name, path, params, IR), env, algo, seed, timesteps, hyperparameters and their sources, versions, result |
+| `evaluations.csv` | one row per evaluation: `timesteps, success_rate, mean_reward, std_reward, mean_ep_length, wall_time` |
+| `progress.csv`, `tb/` | SB3's logs (CSV, TensorBoard): `rollout/*`, `train/*`, `eval/*` (with `eval/success_rate`) and `rewardc/term/NAME` (the mean of each term per step) |
+| `checkpoints/step_N/` | `model.zip`, `replay_buffer.pkl` (and `vecnormalize.pkl`), every `--checkpoint-freq` steps and at the end; `checkpoints/latest.json` names the newest |
+| `model.zip` (`vecnormalize.pkl`) | the final model (and its observation normalization) |
+
+`--resume` continues from `checkpoints/latest.json` in the same directory:
+model, replay buffer, normalization statistics, timestep count and wall time
+(the random number generators are not restored, so a resumed run is not
+bit-identical to an uninterrupted one). Logged rows past the checkpoint are
+dropped, so the logs read as one run.
+
+`train(...)` is the same from Python.
+
+SB3 loads a HER model only with an environment (it rebuilds the replay
+buffer), so load `model.zip` with the same wrapped task, and its
+normalization when the run used one:
+
+    venv = DummyVecEnv([lambda: rewardc.wrap(gym.make("FetchReach-v4"), reward)])
+    venv = VecNormalize.load("DIR/vecnormalize.pkl", venv); venv.training = False
+    model = SAC.load("DIR/model.zip", env=venv)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import shutil
+import sys
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import hyperparams as hyper
+
+__all__ = ["EVALUATION_COLUMNS", "TrainResult", "main", "train"]
+
+EVALUATION_COLUMNS = ("timesteps", "success_rate", "mean_reward", "std_reward", "mean_ep_length", "wall_time")
+TERM_PREFIX = "rewardc/term/"
+
+
+@dataclass
+class TrainResult:
+    """What `train` returns: where the run is and how it ended."""
+
+    out: Path
+    model_path: Path
+    timesteps: int
+    wall_time: float
+    #: One dict per evaluation, with the keys of `EVALUATION_COLUMNS`.
+    evaluations: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def success_rate(self) -> float | None:
+        """The success rate of the last evaluation."""
+        return self.evaluations[-1]["success_rate"] if self.evaluations else None
+
+
+# -- environments ---------------------------------------------------------------------------------
+
+
+def _ensure_registered(env_id: str) -> None:
+    import gymnasium as gym
+
+    if env_id in gym.registry:
+        return
+    import contextlib
+    import io
+
+    # On import, gymnasium-robotics 1.4.2 prints a notice about its Adroit envs to stderr; keep the
+    # rest of what it might print.
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            import gymnasium_robotics
+        gym.register_envs(gymnasium_robotics)
+    except ImportError:  # pragma: no cover - gymnasium-robotics is a requirement
+        pass
+    finally:
+        rest = [line for line in captured.getvalue().splitlines() if "AdroitHand" not in line]
+        if rest:
+            print("\n".join(rest), file=sys.stderr)
+
+
+def _make_env(env_id: str, reward: Any, her: bool):
+    """One training or evaluation environment: the task, with the compiled reward, under a Monitor."""
+    import gymnasium as gym
+    from stable_baselines3.common.monitor import Monitor
+
+    from .wrappers import wrap
+
+    _ensure_registered(env_id)
+    return Monitor(wrap(gym.make(env_id), reward, her=her))
+
+
+def _is_goal_env(env: Any) -> bool:
+    from gymnasium import spaces
+
+    space = env.observation_space
+    return isinstance(space, spaces.Dict) and {"observation", "achieved_goal", "desired_goal"} <= set(space.spaces)
+
+
+# -- logging --------------------------------------------------------------------------------------
+
+
+def _csv_output_format():
+    from stable_baselines3.common.logger import CSVOutputFormat
+
+    class AppendingCSVOutputFormat(CSVOutputFormat):
+        """SB3's CSV log, continuing an existing file (for `--resume`) instead of truncating it."""
+
+        def __init__(self, filename: str):
+            old = Path(filename).read_text() if Path(filename).exists() else ""
+            super().__init__(filename)
+            if old:
+                self.file.write(old)
+                self.file.flush()
+                self.keys = old.splitlines()[0].split(self.separator)
+
+    return AppendingCSVOutputFormat
+
+
+def _logger(out: Path, stdout: bool):
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger, TensorBoardOutputFormat
+
+    formats = [_csv_output_format()(str(out / "progress.csv")), TensorBoardOutputFormat(str(out / "tb"))]
+    if stdout:
+        formats.append(HumanOutputFormat(sys.stdout))
+    return Logger(folder=str(out), output_formats=formats)
+
+
+def _trim_csv(path: Path, column: str, last: int) -> None:
+    """Drops the rows of `path` whose `column` is past `last` (rows logged after the checkpoint resumed from)."""
+    if not path.exists():
+        return
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows or column not in rows[0]:
+        return
+    i = rows[0].index(column)
+    keep = [rows[0]] + [r for r in rows[1:] if r[i] == "" or float(r[i]) <= last]
+    with path.open("w", newline="") as f:
+        csv.writer(f, lineterminator="\n").writerows(keep)
+
+
+def _read_evaluations(path: Path) -> list[dict[str, float]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return [
+            {k: int(float(v)) if k == "timesteps" else float(v) for k, v in row.items()} for row in csv.DictReader(f)
+        ]
+
+
+# -- callbacks ------------------------------------------------------------------------------------
+
+
+def _callbacks():
+    """The callback classes (built lazily: importing SB3 takes a second)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
+
+    class TermsCallback(BaseCallback):
+        """Logs the mean of every reward term over the steps since the last dump, as `rewardc/term/NAME`."""
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", ()):
+                for name, value in info.get("reward_terms", {}).items():
+                    self.logger.record_mean(TERM_PREFIX + name, value)
+            return True
+
+    class EvaluationCallback(BaseCallback):
+        """Evaluates the deterministic policy every `freq` timesteps (counted by `num_timesteps`, so resumes keep the schedule)."""
+
+        def __init__(self, run: _Run, eval_env: Any, freq: int, episodes: int):
+            super().__init__()
+            self.run, self.eval_env, self.freq, self.episodes = run, eval_env, freq, episodes
+            self.last_eval = -1
+
+        def _on_training_start(self) -> None:
+            done = [int(r["timesteps"]) for r in self.run.evaluations]
+            self.last_eval = max(done, default=-1)
+            if self.freq > 0 and self.num_timesteps == 0 and self.last_eval < 0:
+                self.evaluate()
+
+        def _on_step(self) -> bool:
+            if self.freq > 0 and self.num_timesteps // self.freq > max(self.last_eval, 0) // self.freq:
+                self.evaluate()
+            return True
+
+        def evaluate(self) -> dict[str, float]:
+            sync_envs_normalization(self.training_env, self.eval_env)
+            successes: list[float] = []
+            term_sums: dict[str, float] = {}
+            steps = 0
+
+            def on_step(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+                nonlocal steps
+                info = locals_["info"]
+                steps += 1
+                for name, value in info.get("reward_terms", {}).items():
+                    term_sums[name] = term_sums.get(name, 0.0) + value
+                if locals_["done"] and "is_success" in info:
+                    successes.append(float(info["is_success"]))
+
+            rewards, lengths = evaluate_policy(
+                self.model,
+                self.eval_env,
+                n_eval_episodes=self.episodes,
+                deterministic=True,
+                return_episode_rewards=True,
+                callback=on_step,
+                warn=False,
+            )
+            row = {
+                "timesteps": int(self.num_timesteps),
+                "success_rate": float(np.mean(successes)) if successes else float("nan"),
+                "mean_reward": float(np.mean(rewards)),
+                "std_reward": float(np.std(rewards)),
+                "mean_ep_length": float(np.mean(lengths)),
+                "wall_time": self.run.wall_time(),
+            }
+            self.run.add_evaluation(row)
+            for key in ("mean_reward", "std_reward", "mean_ep_length", "success_rate"):
+                self.logger.record(f"eval/{key}", row[key])
+            for name, total in term_sums.items():
+                self.logger.record(f"eval/term/{name}", total / max(steps, 1))
+            self.logger.record("time/total_timesteps", self.num_timesteps, exclude="tensorboard")
+            self.logger.dump(self.num_timesteps)
+            self.last_eval = self.num_timesteps
+            return row
+
+    class CheckpointCallback(BaseCallback):
+        """Saves model, replay buffer and normalization every `freq` timesteps."""
+
+        def __init__(self, run: _Run, freq: int):
+            super().__init__()
+            self.run, self.freq = run, freq
+            self.last = 0
+
+        def _on_training_start(self) -> None:
+            self.last = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            if self.freq > 0 and self.num_timesteps // self.freq > self.last // self.freq:
+                self.run.checkpoint(self.model)
+                self.last = self.num_timesteps
+            return True
+
+    return TermsCallback, EvaluationCallback, CheckpointCallback
+
+
+# -- the run --------------------------------------------------------------------------------------
+
+
+class _Run:
+    """The state of a run directory: evaluations, checkpoints, wall time."""
+
+    def __init__(self, out: Path, keep_checkpoints: int):
+        self.out = out
+        self.keep = max(1, keep_checkpoints)
+        self.evaluations = _read_evaluations(out / "evaluations.csv")
+        self.elapsed_before = 0.0
+        self.started = time.perf_counter()
+
+    def wall_time(self) -> float:
+        return self.elapsed_before + time.perf_counter() - self.started
+
+    def add_evaluation(self, row: dict[str, float]) -> None:
+        self.evaluations.append(row)
+        path = self.out / "evaluations.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=EVALUATION_COLUMNS, lineterminator="\n")
+            if new:
+                writer.writeheader()
+            writer.writerow({k: row[k] for k in EVALUATION_COLUMNS})
+
+    @property
+    def checkpoints(self) -> Path:
+        return self.out / "checkpoints"
+
+    def latest(self) -> dict[str, Any] | None:
+        path = self.checkpoints / "latest.json"
+        return json.loads(path.read_text()) if path.exists() else None
+
+    def checkpoint(self, model: Any) -> Path:
+        """Saves a resumable checkpoint and points `latest.json` at it."""
+        steps = int(model.num_timesteps)
+        where = self.checkpoints / f"step_{steps}"
+        where.mkdir(parents=True, exist_ok=True)
+        model.save(where / "model.zip")
+        model.save_replay_buffer(where / "replay_buffer.pkl")
+        vec_normalize = model.get_vec_normalize_env()
+        if vec_normalize is not None:
+            vec_normalize.save(str(where / "vecnormalize.pkl"))
+        state = {"timesteps": steps, "wall_time": self.wall_time(), "dir": where.name}
+        tmp = self.checkpoints / "latest.json.tmp"
+        tmp.write_text(json.dumps(state, indent=2) + "\n")
+        os.replace(tmp, self.checkpoints / "latest.json")
+        self._prune(keep=where.name)
+        return where
+
+    def _prune(self, keep: str) -> None:
+        old = sorted(
+            (p for p in self.checkpoints.glob("step_*") if p.is_dir() and p.name != keep),
+            key=lambda p: int(p.name.split("_")[1]),
+        )
+        for p in old[: max(0, len(old) - (self.keep - 1))]:
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _algo_class(algo: str):
+    if algo == "tqc":
+        from sb3_contrib import TQC
+
+        return TQC
+    import stable_baselines3 as sb3
+
+    return {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG}[algo]
+
+
+def _schedule(value: Any) -> Any:
+    """The zoo's `lin_X` learning-rate schedules (X at the start, 0 at the end)."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        start = float(value[4:])
+        return lambda progress_remaining: progress_remaining * start
+    return value
+
+
+def _model_kwargs(hp: Mapping[str, Any], algo: str, action_dim: int, her: bool, buffer_cap: int) -> tuple[str, dict[str, Any]]:
+    """The algorithm's constructor arguments from the hyperparameters (minus the keys `train` reads itself)."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kwargs = {k: v for k, v in hp.items() if k not in hyper.SPECIAL_KEYS}
+    kwargs["learning_rate"] = _schedule(kwargs.get("learning_rate", 3e-4))
+    if isinstance(kwargs.get("train_freq"), list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    if "buffer_size" in kwargs:
+        kwargs["buffer_size"] = int(min(int(kwargs["buffer_size"]), buffer_cap))
+    noise = hp.get("noise_type")
+    if noise:
+        std = float(hp.get("noise_std", 0.1)) * np.ones(action_dim)
+        if noise == "normal":
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(action_dim), std)
+        elif noise == "ornstein-uhlenbeck":
+            kwargs["action_noise"] = OrnsteinUhlenbeckActionNoise(np.zeros(action_dim), std)
+        else:
+            raise ValueError(f"unknown noise_type `{noise}`; use `normal` or `ornstein-uhlenbeck`")
+    if her:
+        from .her import RewardHerReplayBuffer
+
+        kwargs["replay_buffer_class"] = RewardHerReplayBuffer
+        kwargs["replay_buffer_kwargs"] = dict(kwargs.get("replay_buffer_kwargs") or {})
+    else:
+        kwargs.pop("replay_buffer_kwargs", None)
+    return str(hp.get("policy", "MultiInputPolicy")), kwargs
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for dist in ("rewardc", "numpy", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "stable-baselines3", "sb3-contrib"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    try:
+        import rewardc
+
+        out.setdefault("rewardc", str(getattr(rewardc, "__version__", "unknown")))
+    except ImportError:  # pragma: no cover
+        pass
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return repr(value)
+
+
+def _reward_record(reward: Any, path: Path | None) -> dict[str, Any]:
+    params = getattr(reward, "params", {})
+    if not isinstance(params, Mapping):
+        params = {p[0]: p[-1] for p in params}
+    ir = getattr(reward, "ir", None)
+    if isinstance(ir, str):
+        ir = json.loads(ir)
+    return {
+        "name": getattr(reward, "name", None),
+        "path": None if path is None else str(path),
+        "params": _jsonable(params),
+        "ir": _jsonable(ir),
+    }
+
+
+def _load_reward(reward: Any, params: Mapping[str, Any] | None) -> tuple[Any, Path | None]:
+    import rewardc
+
+    path = None
+    if isinstance(reward, (str, os.PathLike)):
+        path = Path(reward).resolve()
+        reward = rewardc.load(path)
+    if params:
+        reward = reward.with_params(**dict(params))
+    return reward, path
+
+
+def train(
+    reward: Any,
+    *,
+    out: str | os.PathLike[str],
+    env: str = "FetchReach-v4",
+    algo: str = "sac",
+    timesteps: int | None = None,
+    seed: int = 0,
+    hyperparams: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | None = None,
+    her: bool | None = None,
+    eval_freq: int = 500,
+    eval_episodes: int = 10,
+    checkpoint_freq: int = 5000,
+    keep_checkpoints: int = 2,
+    resume: bool = False,
+    progress_bar: bool | None = None,
+    verbose: int = 0,
+    torch_threads: int | None = 1,
+    device: str = "cpu",
+) -> TrainResult:
+    """Trains `algo` on `env` with `reward` and writes the run to `out` (see the module doc).
+
+    :param reward: a `rewardc.Reward`, or the path of a `.reward` file.
+    :param timesteps: total environment steps (default: the hyperparameters' `n_timesteps`).
+        With `resume`, the total to reach, counting the steps already done.
+    :param hyperparams: a YAML file (or a mapping) of overrides of the zoo defaults.
+    :param overrides: more overrides, applied after `hyperparams` (the CLI's `--hp KEY=VALUE`).
+    :param params: reward param overrides (`Reward.with_params`).
+    :param her: HER with `RewardHerReplayBuffer`; default: on for goal-conditioned envs.
+    :param eval_freq: evaluate every this many timesteps (and at 0 and at the end); 0 only at the end.
+    :param checkpoint_freq: checkpoint every this many timesteps (and at the end); 0 only at the end.
+    :param torch_threads: torch threads while training (1 by default: on a shared 2-core
+        machine, more threads spin-wait); None leaves torch's setting alone.
+    """
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    algo = algo.lower()
+    out = Path(out)
+    reward, reward_path = _load_reward(reward, params)
+    out.mkdir(parents=True, exist_ok=True)
+    run = _Run(out, keep_checkpoints)
+    latest = run.latest() if resume else None
+    if not resume and (out / "run.json").exists():
+        raise FileExistsError(f"{out} already holds a run; pass resume=True (--resume) to continue it, or pick another directory")
+
+    # Hyperparameters: zoo defaults, then the file, then the explicit overrides.
+    file_overrides: dict[str, Any] = {}
+    source = "override"
+    if isinstance(hyperparams, Mapping):
+        file_overrides = dict(hyperparams)
+    elif hyperparams is not None:
+        file_overrides = hyper.load_file(hyperparams, env)
+        source = str(Path(hyperparams).resolve())
+    hp = hyper.resolve(env, algo, file_overrides, source=source)
+    for key, value in (overrides or {}).items():
+        hp = _override(hp, key, value)
+    total = int(timesteps if timesteps is not None else hp["n_timesteps"])
+
+    probe = _make_env(env, reward, her=False)
+    goal_env = _is_goal_env(probe)
+    action_dim = int(np.prod(probe.action_space.shape))
+    probe.close()
+    use_her = goal_env if her is None else bool(her)
+    if use_her and not goal_env:
+        raise ValueError(f"{env} is not goal-conditioned: HER needs `achieved_goal`/`desired_goal` observations")
+
+    record = {
+        "reward": _reward_record(reward, reward_path),
+        "env": env,
+        "algo": algo,
+        "seed": seed,
+        "timesteps": total,
+        "her": use_her,
+        "hyperparams": _jsonable(dict(hp)),
+        "hyperparam_sources": dict(hp.sources),
+        "evaluation": {"freq": eval_freq, "episodes": eval_episodes, "deterministic": True},
+        "checkpoint_freq": checkpoint_freq,
+        "versions": _versions(),
+        "command": list(sys.argv),
+    }
+    if resume and (out / "run.json").exists():
+        previous = json.loads((out / "run.json").read_text())
+        _check_same_run(previous, record)
+        record["started"] = previous.get("started")
+        record["model_kwargs"] = previous.get("model_kwargs")
+        record["resumed"] = previous.get("resumed", []) + [datetime.now(timezone.utc).isoformat()]
+    else:
+        record["started"] = datetime.now(timezone.utc).isoformat()
+    record["status"] = "running"
+    _write_json(out / "run.json", record)
+
+    old_threads = torch.get_num_threads()
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
+    try:
+        venv = DummyVecEnv([lambda: _make_env(env, reward, her=use_her)])
+        eval_venv = DummyVecEnv([lambda: _make_env(env, reward, her=False)])
+        normalize = hp.get("normalize", False)
+        norm_kwargs = dict(normalize) if isinstance(normalize, Mapping) else {}
+        if normalize and "gamma" in hp:
+            norm_kwargs.setdefault("gamma", hp["gamma"])  # as the zoo does
+        if latest is not None:
+            ckpt = run.checkpoints / latest["dir"]
+            if normalize:
+                venv = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), venv)
+            run.elapsed_before = float(latest["wall_time"])
+            for name, column in (("evaluations.csv", "timesteps"), ("progress.csv", "time/total_timesteps")):
+                _trim_csv(out / name, column, int(latest["timesteps"]))
+            run.evaluations = _read_evaluations(out / "evaluations.csv")
+            model = _algo_class(algo).load(ckpt / "model.zip", env=venv, device=device)
+            with warnings.catch_warnings():
+                # The checkpoint was taken mid-episode: SB3 closes that episode, as it should.
+                warnings.filterwarnings("ignore", message="The last trajectory in the replay buffer will be truncated")
+                model.load_replay_buffer(ckpt / "replay_buffer.pkl")
+        else:
+            if resume and (out / "model.zip").exists():
+                raise FileNotFoundError(f"{out} has no checkpoint to resume from (checkpoints/latest.json)")
+            if normalize:
+                venv = VecNormalize(venv, **norm_kwargs)
+            policy, kwargs = _model_kwargs(hp, algo, action_dim, use_her, buffer_cap=max(total, 1))
+            record["model_kwargs"] = _jsonable({k: v for k, v in kwargs.items() if k != "replay_buffer_class"})
+            _write_json(out / "run.json", record)
+            model = _algo_class(algo)(policy, venv, seed=seed, device=device, verbose=verbose, **kwargs)
+        if normalize:
+            eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **{k: v for k, v in norm_kwargs.items() if k != "norm_reward"})
+        eval_venv.seed(seed + 10_000)
+        model.set_logger(_logger(out, stdout=verbose > 0))
+
+        TermsCallback, EvaluationCallback, CheckpointCallback = _callbacks()
+        evaluation = EvaluationCallback(run, eval_venv, eval_freq, eval_episodes)
+        callbacks = [TermsCallback(), evaluation, CheckpointCallback(run, checkpoint_freq)]
+        remaining = total - int(model.num_timesteps)
+        if progress_bar is None:
+            progress_bar = sys.stdout.isatty()
+        if remaining > 0:
+            model.learn(
+                total_timesteps=remaining,
+                callback=callbacks,
+                reset_num_timesteps=latest is None,
+                progress_bar=progress_bar,
+            )
+        if not run.evaluations or int(run.evaluations[-1]["timesteps"]) != model.num_timesteps:
+            evaluation.init_callback(model)
+            evaluation.num_timesteps = model.num_timesteps
+            evaluation.evaluate()
+        latest_done = run.latest()
+        if latest_done is None or latest_done["timesteps"] != model.num_timesteps:
+            run.checkpoint(model)
+        model.save(out / "model.zip")
+        vec_normalize = model.get_vec_normalize_env()
+        if vec_normalize is not None:
+            vec_normalize.save(str(out / "vecnormalize.pkl"))
+        venv.close()
+        eval_venv.close()
+    except BaseException:
+        record["status"] = "failed"
+        record["wall_time"] = run.wall_time()
+        _write_json(out / "run.json", record)
+        raise
+    finally:
+        torch.set_num_threads(old_threads)
+
+    result = TrainResult(
+        out=out,
+        model_path=out / "model.zip",
+        timesteps=int(model.num_timesteps),
+        wall_time=run.wall_time(),
+        evaluations=list(run.evaluations),
+    )
+    record.update(
+        status="finished",
+        finished=datetime.now(timezone.utc).isoformat(),
+        timesteps_done=result.timesteps,
+        wall_time=result.wall_time,
+        final_evaluation=result.evaluations[-1] if result.evaluations else None,
+    )
+    _write_json(out / "run.json", record)
+    return result
+
+
+def _override(hp: hyper.Hyperparams, key: str, value: Any) -> hyper.Hyperparams:
+    """`--hp a.b=value`: a dotted key sets a key of a mapping (`replay_buffer_kwargs.n_sampled_goal=8`)."""
+    head, _, rest = key.partition(".")
+    if rest:
+        value = {rest: value}
+    return hyper.apply(hp, {head: value}, source="--hp")
+
+
+def _check_same_run(previous: Mapping[str, Any], now: Mapping[str, Any]) -> None:
+    """A resume must continue the same experiment: same reward program and params, env, algo and seed."""
+    for key in ("env", "algo", "seed", "her"):
+        if previous.get(key) != now.get(key):
+            raise ValueError(f"cannot resume: the run used {key} {previous.get(key)!r}, not {now.get(key)!r}")
+    # The checkpoint carries the model's hyperparameters: different ones now would be silently ignored.
+    if previous.get("hyperparams") != now.get("hyperparams"):
+        old, new = previous.get("hyperparams") or {}, now.get("hyperparams") or {}
+        changed = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        raise ValueError(f"cannot resume: the hyperparameters differ from the run's ({', '.join(changed)})")
+    for key in ("ir", "params"):
+        if previous.get("reward", {}).get(key) != now["reward"][key]:
+            raise ValueError(f"cannot resume: the reward's {key} differs from the run's")
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(_jsonable(data), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+# -- command line ---------------------------------------------------------------------------------
+
+
+def _key_value(text: str) -> tuple[str, Any]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    return key.strip(), hyper.parse_value(value)
+
+
+def _param_value(text: str) -> tuple[str, Any]:
+    """`--param NAME=VALUE`: a number, true/false, or `x,y,z` for a vec3."""
+    key, value = _key_value(text)
+    if isinstance(value, str) and "," in value:
+        value = tuple(float(x) for x in value.split(","))
+    elif isinstance(value, list):
+        value = tuple(float(x) for x in value)
+    return key, value
+
+
+def build_parser(prog: str = "rewardc train") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=prog,
+        description="Train a Stable-Baselines3 agent (with HER on goal-conditioned tasks) on a compiled reward.",
+    )
+    p.add_argument("reward", help="the .reward file")
+    p.add_argument("--env", default="FetchReach-v4", help="Gymnasium env id (default: %(default)s)")
+    p.add_argument("--algo", default="sac", choices=hyper.ALGOS, help="default: %(default)s")
+    p.add_argument("--timesteps", type=int, help="total environment steps (default: the zoo's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="the run directory")
+    p.add_argument("--hyperparams", metavar="FILE.yaml", help="overrides of the zoo defaults")
+    p.add_argument("--hp", metavar="KEY=VALUE", action="append", type=_key_value, default=[],
+                   help="one more hyperparameter override (YAML value; `a.b=v` sets key b of mapping a); repeatable")
+    p.add_argument("--param", metavar="NAME=VALUE", action="append", type=_param_value, default=[],
+                   help="override a reward param (number, true/false, or x,y,z); repeatable")
+    her = p.add_mutually_exclusive_group()
+    her.add_argument("--her", dest="her", action="store_true", default=None, help="use HER (default on goal envs)")
+    her.add_argument("--no-her", dest="her", action="store_false", help="train without HER")
+    p.add_argument("--eval-freq", type=int, default=500, help="evaluate every N timesteps (default: %(default)s)")
+    p.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default: %(default)s)")
+    p.add_argument("--checkpoint-freq", type=int, default=5000, help="checkpoint every N timesteps (default: %(default)s)")
+    p.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints to keep (default: %(default)s)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress-bar", dest="progress_bar", action="store_true", default=None,
+                     help="show a progress bar (default: when stdout is a terminal)")
+    bar.add_argument("--no-progress-bar", dest="progress_bar", action="store_false")
+    p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default: %(default)s; 0 = torch's choice)")
+    p.add_argument("--device", default="cpu", help="torch device (default: %(default)s)")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="print SB3's log table")
+    return p
+
+
+def _print_summary(result: TrainResult) -> None:
+    print(f"{'timesteps':>10}  {'success':>7}  {'reward':>9}  {'wall s':>7}")
+    for row in result.evaluations:
+        print(f"{int(row['timesteps']):>10}  {row['success_rate']:>7.2f}  {row['mean_reward']:>9.2f}  {row['wall_time']:>7.1f}")
+    print(f"model: {result.model_path}  ({result.timesteps} timesteps, {result.wall_time:.1f} s)")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`rewardc train ...`; `argv` excludes the program and subcommand names."""
+    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    try:
+        result = train(
+            args.reward,
+            out=args.out,
+            env=args.env,
+            algo=args.algo,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            hyperparams=args.hyperparams,
+            overrides=dict(args.hp),
+            params=dict(args.param),
+            her=args.her,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            keep_checkpoints=args.keep_checkpoints,
+            resume=args.resume,
+            progress_bar=args.progress_bar,
+            verbose=args.verbose,
+            torch_threads=args.torch_threads or None,
+            device=args.device,
+        )
+    except (ValueError, FileExistsError, FileNotFoundError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    _print_summary(result)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
