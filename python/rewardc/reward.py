@@ -18,6 +18,8 @@ Errors:
 
 from __future__ import annotations
 
+import json
+
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -72,6 +74,10 @@ class Input:
     type: str
     range: tuple[ParamValue, ParamValue] | None
     source: Source | None
+    #: For the previous-state copy of an input that a ``shaping`` potential
+    #: reads (named ``prev.NAME``): the name of that input. Hosts fill it from
+    #: the observation before the step.
+    previous_of: str | None = None
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -101,8 +107,11 @@ class _Spec:
 
     @staticmethod
     def of(native: _native.NativeReward) -> _Spec:
+        prev_of = [i.get("prev_of") for i in json.loads(native.ir)["inputs"]]
+        declared = list(native.inputs)
         inputs = tuple(
-            Input(name, ty, rng, None if src is None else Source(**src)) for name, ty, rng, src in native.inputs
+            Input(name, ty, rng, None if src is None else Source(**src), None if p is None else declared[p][0])
+            for (name, ty, rng, src), p in zip(declared, prev_of)
         )
         return _Spec(
             name=native.name,
