@@ -8,6 +8,7 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 REWARDC := target/release/rewardc
+DEMO_TIMESTEPS ?= 5000
 PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
          rewards/paper/axes_priority.reward rewards/paper/manhattan.reward
 # Everything the extension is built from: rebuild it when any of it changes.
@@ -35,12 +36,16 @@ $(VENV)/.built: $(VENV)/.installed $(NATIVE_SOURCES)
 
 venv: $(VENV)/.built
 
+# The main job: check the paper's rewards (with the lints that explain
+# them), evaluate them on a small batch, then train SAC+HER on FetchReach
+# with the sparse and the axes-priority reward and compare their learning.
 demo: build venv
 	$(REWARDC) check $(PAPER)
 	@for r in $(PAPER); do \
 	  echo "== $$r on examples/paper_batch.json"; \
 	  $(REWARDC) eval $$r --inputs examples/paper_batch.json || exit 1; \
 	done
+	$(PY) examples/demo_train.py --timesteps $(DEMO_TIMESTEPS) --out runs/demo
 
 test-rust:
 	$(CARGO) test --workspace
