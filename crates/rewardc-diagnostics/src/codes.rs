@@ -67,6 +67,23 @@ registry! {
     InvalidIr = "E0018", "invalid-ir", Error, "a serialized IR program is malformed";
     ShapingWithoutDiscount = "E0019", "shaping-without-discount", Error, "a `shaping` term is declared without a scalar param `gamma`";
     PotentialNotState = "E0020", "potential-not-state", Error, "a `shaping` potential reads an action or step info";
+    // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
+    DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
+    PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";
+    SqrtOfNegative = "W0003", "sqrt-of-negative", Warning, "`sqrt` of a value that can be negative (NaN)";
+    LogOfNonPositive = "W0004", "log-of-non-positive", Warning, "`log` of a value that can be zero (-inf) or negative (NaN)";
+    DivisionByZero = "W0005", "division-by-zero", Warning, "a division by a value that can be zero";
+    NanPower = "W0006", "nan-power", Warning, "`^` with a base that can be negative and an exponent that can be fractional (NaN)";
+    SuccessImpossible = "W0007", "success-impossible", Warning, "`success` is never true within the declared ranges";
+    SuccessCertain = "W0008", "success-certain", Warning, "`success` is always true within the declared ranges";
+    ConstantCondition = "W0009", "constant-condition", Warning, "an `if` condition has the same value for every input within the declared ranges";
+    UnusedInput = "W0010", "unused-input", Warning, "an input is not used by any term or `success`";
+    UnusedParam = "W0011", "unused-param", Warning, "a param is not used by any term or `success`";
+    UnusedLet = "W0012", "unused-let", Warning, "a let is not used by any term or `success`";
+    ZeroTerm = "W0013", "zero-term", Warning, "a term is zero for every input within the declared ranges";
+    HerUnrecomputable = "W0014", "her-unrecomputable", Warning, "a term or `success` reads a source HER cannot recompute for a relabeled goal";
+    SuccessNotGoalSpace = "W0015", "success-not-goal-space", Warning, "`success` reads inputs outside goal space";
+    PolicyInvariance = "W0016", "policy-invariance", Note, "a state-dependent term is not potential-based and may change the optimal policy";
 }
 
 impl Code {

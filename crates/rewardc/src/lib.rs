@@ -74,9 +74,13 @@ const FRONT_END_STACK: usize = 64 << 20;
 /// Parses and checks `text` (named `name` in diagnostics).
 pub fn compile(name: &str, text: &str) -> Result<Compiled, Failed> {
     let source = SourceFile::new(name, text);
-    let run = |source: &SourceFile| -> Result<Checked, Vec<Diagnostic>> {
+    let run = |source: &SourceFile| -> Result<(Checked, Vec<Diagnostic>), Vec<Diagnostic>> {
         let file = parse(&source.text).map_err(|d| vec![d])?;
-        check(&file, source)
+        let checked = check(&file, source)?;
+        // The lints (interval analysis, reward design, HER), minus what
+        // `# rewardc: allow(NAME)` comments silence.
+        let warnings = rewardc_analysis::lint(&file, &checked, source);
+        Ok((checked, warnings))
     };
     // Small sources cannot nest deeply enough to need the large stack.
     let result = if text.len() < 512 {
@@ -92,10 +96,10 @@ pub fn compile(name: &str, text: &str) -> Result<Compiled, Failed> {
         })
     };
     match result {
-        Ok(checked) => Ok(Compiled {
+        Ok((checked, warnings)) => Ok(Compiled {
             source,
             checked,
-            warnings: Vec::new(),
+            warnings,
         }),
         Err(diagnostics) => Err(Failed {
             source,

@@ -62,7 +62,10 @@ pub fn check_override(
         );
         if program.input_index(name).is_some() {
             return Err(d
-                .note(format!("`{name}` is an input of reward `{}`, not a param", program.name))
+                .note(format!(
+                    "`{name}` is an input of reward `{}`, not a param",
+                    program.name
+                ))
                 .help("inputs are given per transition, e.g. in the `--inputs` batch"));
         }
         if let Some(s) = suggest(name, program.params.iter().map(|p| p.name.as_str())) {

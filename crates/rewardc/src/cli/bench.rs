@@ -48,7 +48,11 @@ fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
             (0..n * w)
                 .map(|i| {
                     let (a, b) = (lo[i % w], hi[i % w]);
-                    let (a, b) = if a.is_finite() && b.is_finite() { (a, b) } else { (-1.0, 1.0) };
+                    let (a, b) = if a.is_finite() && b.is_finite() {
+                        (a, b)
+                    } else {
+                        (-1.0, 1.0)
+                    };
                     let u = next();
                     if input.ty == Type::Bool {
                         f64::from(u8::from(u < 0.5))
@@ -65,7 +69,8 @@ fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
 fn median_time(mut f: impl FnMut()) -> Duration {
     let mut times = Vec::new();
     let start = Instant::now();
-    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000) {
+    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000)
+    {
         let t = Instant::now();
         f();
         times.push(t.elapsed());
@@ -93,7 +98,9 @@ fn stream(data: &[Vec<f64>]) -> f64 {
 }
 
 pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
-    let Ok(bytes) = read(file) else { return super::EXIT_USAGE };
+    let Ok(bytes) = read(file) else {
+        return super::EXIT_USAGE;
+    };
     let name = file.display().to_string();
     let text = String::from_utf8_lossy(&bytes).into_owned();
     let compiled = match crate::compile(&name, &text) {
@@ -112,7 +119,10 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
     let mut runs = Vec::new();
     for &n in ns {
         let data = make_inputs(program, n);
-        let bools: Vec<Vec<u8>> = data.iter().map(|c| c.iter().map(|&x| x as u8).collect()).collect();
+        let bools: Vec<Vec<u8>> = data
+            .iter()
+            .map(|c| c.iter().map(|&x| x as u8).collect())
+            .collect();
         let columns = program
             .program()
             .inputs
@@ -130,31 +140,65 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
             let reward = Reward::new(program.clone(), backend);
             let mut ev = Evaluation::zeros(program, n);
             let t = median_time(|| {
-                reward.evaluate_into(&batch, &mut ev.outputs()).expect("batch fits");
+                reward
+                    .evaluate_into(&batch, &mut ev.outputs())
+                    .expect("batch fits");
                 black_box(&ev);
             });
-            runs.push(Run { n, backend: backend.name(), ns_per_transition: per(t), transitions_per_second: 1e9 / per(t) });
+            runs.push(Run {
+                n,
+                backend: backend.name(),
+                ns_per_transition: per(t),
+                transitions_per_second: 1e9 / per(t),
+            });
         }
         let t = median_time(|| {
             black_box(stream(black_box(&data)));
         });
-        runs.push(Run { n, backend: "memory-floor", ns_per_transition: per(t), transitions_per_second: 1e9 / per(t) });
+        runs.push(Run {
+            n,
+            backend: "memory-floor",
+            ns_per_transition: per(t),
+            transitions_per_second: 1e9 / per(t),
+        });
     }
-    let report = Report { compile_ms: compile.as_secs_f64() * 1e3, runs };
+    let report = Report {
+        compile_ms: compile.as_secs_f64() * 1e3,
+        runs,
+    };
     match format {
-        Format::Json => println!("{}", serde_json::to_string(&report).expect("report serializes")),
+        Format::Json => outln!(
+            "{}",
+            serde_json::to_string(&report).expect("report serializes")
+        ),
         Format::Human => {
-            println!("{}: compile (parse + check + lower + {}) {:.3} ms median", name, fastest.name(), report.compile_ms);
-            println!("{:>10}  {:<13} {:>14} {:>18} {:>12}", "n", "backend", "ns/transition", "transitions/s", "x floor");
+            outln!(
+                "{}: compile (parse + check + lower + {}) {:.3} ms median",
+                name,
+                fastest.name(),
+                report.compile_ms
+            );
+            outln!(
+                "{:>10}  {:<13} {:>14} {:>18} {:>12}",
+                "n",
+                "backend",
+                "ns/transition",
+                "transitions/s",
+                "x floor"
+            );
             for r in &report.runs {
                 let floor = report
                     .runs
                     .iter()
                     .find(|f| f.n == r.n && f.backend == "memory-floor")
                     .map_or(f64::NAN, |f| r.ns_per_transition / f.ns_per_transition);
-                println!(
+                outln!(
                     "{:>10}  {:<13} {:>14.3} {:>18.0} {:>12.2}",
-                    r.n, r.backend, r.ns_per_transition, r.transitions_per_second, floor
+                    r.n,
+                    r.backend,
+                    r.ns_per_transition,
+                    r.transitions_per_second,
+                    floor
                 );
             }
         }

@@ -32,7 +32,7 @@ pub fn run(files: &[PathBuf], format: Format, deny_warnings: bool) -> i32 {
                 .iter()
                 .flat_map(|(f, ds)| ds.iter().map(move |d| to_json(d, f)))
                 .collect();
-            println!(
+            outln!(
                 "{}",
                 serde_json::to_string_pretty(&json).expect("diagnostics serialize")
             );
@@ -40,20 +40,31 @@ pub fn run(files: &[PathBuf], format: Format, deny_warnings: bool) -> i32 {
         Format::Human => {
             for (file, diags) in &all {
                 for d in diags {
-                    println!("{}", render_human(d, file));
+                    outln!("{}", render_human(d, file));
                 }
             }
             let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+            let notes = count(Severity::Note);
+            let notes_text = if notes > 0 {
+                format!(", {}", plural(notes, "note"))
+            } else {
+                String::new()
+            };
             if errors > 0 || warnings > 0 {
-                println!(
-                    "{}: {}, {} in {}",
+                outln!(
+                    "{}: {}, {}{notes_text} in {}",
                     if errors > 0 { "error" } else { "warning" },
                     plural(errors, "error"),
                     plural(warnings, "warning"),
                     plural(all.len(), "file")
                 );
-            } else {
-                println!("ok: {} checked, no problems", plural(all.len(), "file"));
+            } else if notes > 0 && !io_error {
+                outln!(
+                    "ok: {} checked, no errors or warnings{notes_text}",
+                    plural(all.len(), "file")
+                );
+            } else if !io_error {
+                outln!("ok: {} checked, no problems", plural(all.len(), "file"));
             }
         }
     }

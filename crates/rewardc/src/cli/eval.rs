@@ -39,7 +39,7 @@ pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 
     };
     match reward.evaluate(&batch.view()) {
         Ok(ev) => {
-            println!("{}", batch_json::result(program, &ev));
+            outln!("{}", batch_json::result(program, &ev));
             EXIT_OK
         }
         Err(e) => {

@@ -1,9 +1,21 @@
 //! Subcommands of `rewardc`. Exit codes: 0 success, 1 errors in the input
 //! (or warnings under `--deny-warnings`), 2 usage or I/O errors.
 
+/// `println!` for command output: a closed pipe (`rewardc check ... | head`)
+/// ends the output quietly instead of panicking.
+macro_rules! outln {
+    () => {
+        $crate::cli::write_stdout(format_args!(""))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*))
+    };
+}
+
 mod bench;
 mod check;
 mod eval;
+mod ranges;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -48,6 +60,16 @@ enum Command {
         params: Vec<String>,
         #[arg(long, default_value = "interp")]
         backend: String,
+    },
+    /// Print the range of every let, term, the total and success, given the
+    /// inputs' declared ranges.
+    Ranges {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value = "human")]
+        format: Format,
+        /// Override a param: NAME=VALUE (a number, true/false, or x,y,z).
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
     },
     /// Print the checked IR of a reward as JSON.
     Ir { file: PathBuf },
@@ -101,16 +123,21 @@ where
             backend,
         } => eval::run(&file, &inputs, &params, &backend),
         Command::Bench { file, n, format } => bench::run(&file, &n, format),
+        Command::Ranges {
+            file,
+            format,
+            params,
+        } => ranges::run(&file, format, &params),
         Command::Ir { file } => match load(&file) {
             Ok(compiled) => {
-                println!("{}", compiled.program().program().to_json_pretty());
+                outln!("{}", compiled.program().program().to_json_pretty());
                 EXIT_OK
             }
             Err(code) => code,
         },
         Command::Explain { code } => match crate::diagnostics::lookup(&code) {
             Some(c) => {
-                print!("{}", c.info().explanation);
+                outln!("{}", c.info().explanation.trim_end());
                 EXIT_OK
             }
             None => {
@@ -120,6 +147,12 @@ where
             }
         },
     }
+}
+
+#[doc(hidden)]
+pub fn write_stdout(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{args}");
 }
 
 /// Reads a file, or reports the I/O error (exit 2).
