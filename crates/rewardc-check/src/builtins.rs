@@ -52,7 +52,10 @@ pub const BUILTINS: &[(&str, Builtin, usize, Shape)] = &[
 ];
 
 pub fn lookup(name: &str) -> Option<(Builtin, usize, Shape)> {
-    BUILTINS.iter().find(|b| b.0 == name).map(|b| (b.1, b.2, b.3))
+    BUILTINS
+        .iter()
+        .find(|b| b.0 == name)
+        .map(|b| (b.1, b.2, b.3))
 }
 
 /// How a call is written, for messages: `clamp(x, lo, hi)`.

@@ -66,7 +66,11 @@ fn remap(op: &mut Op, new_id: &[u32]) {
             r(lhs);
             r(rhs);
         }
-        Op::Select { cond, then, otherwise } => {
+        Op::Select {
+            cond,
+            then,
+            otherwise,
+        } => {
             r(cond);
             r(then);
             r(otherwise);

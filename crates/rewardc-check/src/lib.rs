@@ -44,8 +44,14 @@ pub fn check(file: &ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagn
     let (program, source_map) = compact::compact(program, source_map);
     let program = rewardc_ir::validate(program).map_err(|e| {
         // The checker only builds well-formed IR; anything else is a compiler bug.
-        vec![Diagnostic::new(rewardc_diagnostics::Code::InvalidIr, format!("internal error: lowering produced invalid IR: {e}"))
-            .primary(file.name.span, "while compiling this reward")]
+        vec![Diagnostic::new(
+            rewardc_diagnostics::Code::InvalidIr,
+            format!("internal error: lowering produced invalid IR: {e}"),
+        )
+        .primary(file.name.span, "while compiling this reward")]
     })?;
-    Ok(Checked { program, source_map })
+    Ok(Checked {
+        program,
+        source_map,
+    })
 }

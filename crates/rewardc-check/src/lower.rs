@@ -64,7 +64,9 @@ struct Typed {
 enum Context<'a> {
     Transition,
     /// A param's value or an input's range: literals and earlier params only.
-    Constant { what: &'a str },
+    Constant {
+        what: &'a str,
+    },
 }
 
 struct Lowerer<'f> {
@@ -87,7 +89,10 @@ struct Lowerer<'f> {
 }
 
 /// Lowers a file to (unvalidated, uncompacted) IR, or returns every error.
-pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> Result<(Program, SourceMap), Vec<Diagnostic>> {
+pub fn lower<'f>(
+    file: &'f ast::File,
+    line_of: &'f dyn Fn(Span) -> usize,
+) -> Result<(Program, SourceMap), Vec<Diagnostic>> {
     let mut all_names = HashMap::new();
     for d in &file.decls {
         if let Some(n) = d.kind.name() {
@@ -114,7 +119,10 @@ pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> Res
             terms: vec![],
             nodes: vec![],
         },
-        map: SourceMap { header: file.name.span, ..SourceMap::default() },
+        map: SourceMap {
+            header: file.name.span,
+            ..SourceMap::default()
+        },
         ranges: Vec::new(),
         line_of,
     };
@@ -124,11 +132,19 @@ pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> Res
     for decl in &file.decls {
         l.decl(decl);
     }
-    if file.decls.iter().all(|d| !matches!(d.kind, ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. })) {
+    if file.decls.iter().all(|d| {
+        !matches!(
+            d.kind,
+            ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. }
+        )
+    }) {
         l.diags.push(
-            Diagnostic::new(Code::MissingTerm, format!("reward `{}` declares no term", file.name.name))
-                .primary(file.name.span, "this reward has no term")
-                .help("add a term, e.g. `term sparse = if success then 0 else -1`"),
+            Diagnostic::new(
+                Code::MissingTerm,
+                format!("reward `{}` declares no term", file.name.name),
+            )
+            .primary(file.name.span, "this reward has no term")
+            .help("add a term, e.g. `term sparse = if success then 0 else -1`"),
         );
     }
     if !l.diags.is_empty() {
@@ -143,25 +159,36 @@ pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> Res
 }
 
 fn reserved(name: &ast::Ident) -> Diagnostic {
-    Diagnostic::new(Code::ReservedName, format!("`{}` is a keyword and cannot be used as a name", name.name))
-        .primary(name.span, "reserved keyword")
-        .help(format!("choose another name, e.g. `{}_`", name.name))
+    Diagnostic::new(
+        Code::ReservedName,
+        format!("`{}` is a keyword and cannot be used as a name", name.name),
+    )
+    .primary(name.span, "reserved keyword")
+    .help(format!("choose another name, e.g. `{}_`", name.name))
 }
 
 /// Computes the declared ranges from their (constant) bound nodes.
-fn evaluate_ranges(program: &mut Program, ranges: &[(usize, Typed, Typed, Span)]) -> Result<(), Vec<Diagnostic>> {
+fn evaluate_ranges(
+    program: &mut Program,
+    ranges: &[(usize, Typed, Typed, Span)],
+) -> Result<(), Vec<Diagnostic>> {
     if ranges.is_empty() {
         return Ok(());
     }
     let valid = rewardc_ir::validate(program.clone()).map_err(|e| {
-        vec![Diagnostic::new(Code::InvalidIr, format!("internal error: lowering produced invalid IR: {e}"))]
+        vec![Diagnostic::new(
+            Code::InvalidIr,
+            format!("internal error: lowering produced invalid IR: {e}"),
+        )]
     })?;
     let (params, _) = rewardc_interp::resolve_params(&valid, &[]);
     let mut diags = Vec::new();
     for &(index, lo, hi, span) in ranges {
         let lo = rewardc_interp::eval_constant(&valid.program().nodes, &params, lo.node);
         let hi = rewardc_interp::eval_constant(&valid.program().nodes, &params, hi.node);
-        let (Some(lo), Some(hi)) = (lo, hi) else { continue };
+        let (Some(lo), Some(hi)) = (lo, hi) else {
+            continue;
+        };
         let lanes = lo.lanes().into_iter().zip(hi.lanes());
         let name = &program.inputs[index].name;
         let axes = ["x", "y", "z"];
@@ -169,19 +196,29 @@ fn evaluate_ranges(program: &mut Program, ranges: &[(usize, Typed, Typed, Span)]
         for (k, (a, b)) in lanes.enumerate() {
             if a.is_nan() || b.is_nan() {
                 diags.push(
-                    Diagnostic::new(Code::InvalidRange, format!("the range of input `{name}` has a NaN bound"))
-                        .primary(span, "NaN bound")
-                        .help("write the range with finite or infinite numbers, e.g. `-1 .. 1`"),
+                    Diagnostic::new(
+                        Code::InvalidRange,
+                        format!("the range of input `{name}` has a NaN bound"),
+                    )
+                    .primary(span, "NaN bound")
+                    .help("write the range with finite or infinite numbers, e.g. `-1 .. 1`"),
                 );
                 ok = false;
                 break;
             }
             if a > b {
-                let which = if lo.ty() == Type::Vec3 { format!(" on `{}`", axes[k]) } else { String::new() };
+                let which = if lo.ty() == Type::Vec3 {
+                    format!(" on `{}`", axes[k])
+                } else {
+                    String::new()
+                };
                 diags.push(
-                    Diagnostic::new(Code::InvalidRange, format!("the range of input `{name}` is empty{which}: {a} > {b}"))
-                        .primary(span, "lower bound above upper bound")
-                        .help("write the range as `LO .. HI` with LO <= HI"),
+                    Diagnostic::new(
+                        Code::InvalidRange,
+                        format!("the range of input `{name}` is empty{which}: {a} > {b}"),
+                    )
+                    .primary(span, "lower bound above upper bound")
+                    .help("write the range as `LO .. HI` with LO <= HI"),
                 );
                 ok = false;
                 break;
@@ -202,7 +239,10 @@ impl<'f> Lowerer<'f> {
     fn emit(&mut self, ty: Type, op: Op, span: Span) -> Typed {
         self.nodes.push(Node { ty, op });
         self.node_spans.push(span);
-        Typed { node: (self.nodes.len() - 1) as NodeId, ty }
+        Typed {
+            node: (self.nodes.len() - 1) as NodeId,
+            ty,
+        }
     }
 
     fn error(&mut self, d: Diagnostic) {
@@ -228,20 +268,44 @@ impl<'f> Lowerer<'f> {
             return false;
         }
         if let Some(prev) = self.scope.get(&name.name) {
-            let d = Diagnostic::new(Code::Redefinition, format!("the name `{}` is declared more than once", name.name))
-                .primary(name.span, format!("`{}` redeclared here", name.name))
-                .secondary(prev.span, format!("first declared here as {} `{}`", prev.kind.word(), name.name))
-                .help("rename one of them");
+            let d = Diagnostic::new(
+                Code::Redefinition,
+                format!("the name `{}` is declared more than once", name.name),
+            )
+            .primary(name.span, format!("`{}` redeclared here", name.name))
+            .secondary(
+                prev.span,
+                format!(
+                    "first declared here as {} `{}`",
+                    prev.kind.word(),
+                    name.name
+                ),
+            )
+            .help("rename one of them");
             self.error(d);
             return false;
         }
-        self.scope.insert(name.name.clone(), Binding { kind, span: name.span, value, expr, input });
+        self.scope.insert(
+            name.name.clone(),
+            Binding {
+                kind,
+                span: name.span,
+                value,
+                expr,
+                input,
+            },
+        );
         true
     }
 
     fn decl(&mut self, decl: &'f ast::Decl) {
         match &decl.kind {
-            ast::DeclKind::Input { name, ty, range, source } => self.input(name, ty, range.as_ref(), source.as_ref()),
+            ast::DeclKind::Input {
+                name,
+                ty,
+                range,
+                source,
+            } => self.input(name, ty, range.as_ref(), source.as_ref()),
             ast::DeclKind::Param { name, value } => {
                 let what = format!("param `{}`", name.name);
                 let v = self.expr(value, Context::Constant { what: &what });
@@ -265,7 +329,11 @@ impl<'f> Lowerer<'f> {
             ast::DeclKind::Let { name, value } => {
                 let v = self.expr(value, Context::Transition);
                 if let Some(v) = v {
-                    self.program.lets.push(ir::Let { name: name.name.clone(), ty: v.ty, value: v.node });
+                    self.program.lets.push(ir::Let {
+                        name: name.name.clone(),
+                        ty: v.ty,
+                        value: v.node,
+                    });
                     self.map.lets.push(name.span);
                 }
                 self.declare_with(name, Kind::Let, v, Some(value), None);
@@ -277,13 +345,21 @@ impl<'f> Lowerer<'f> {
                         return Some(v);
                     }
                     let help = match v.ty {
-                        Type::Vec3 => "reduce it to a scalar, e.g. with `sum(...)`, `norm(...)` or `.x`",
+                        Type::Vec3 => {
+                            "reduce it to a scalar, e.g. with `sum(...)`, `norm(...)` or `.x`"
+                        }
                         _ => "turn it into a number, e.g. `if COND then 1 else 0`",
                     };
                     self.error(
-                        Diagnostic::new(Code::TypeMismatch, format!("term `{}` must be scalar, but its value is {}", name.name, v.ty))
-                            .primary(value.span, format!("this is {}", v.ty))
-                            .help(help),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!(
+                                "term `{}` must be scalar, but its value is {}",
+                                name.name, v.ty
+                            ),
+                        )
+                        .primary(value.span, format!("this is {}", v.ty))
+                        .help(help),
                     );
                     None
                 });
@@ -299,10 +375,15 @@ impl<'f> Lowerer<'f> {
             ast::DeclKind::Success { value } => {
                 if let Some((first, _)) = self.success {
                     self.error(
-                        Diagnostic::new(Code::DuplicateSuccess, "`success` is declared more than once")
-                            .primary(decl.keyword_span, "second `success` declared here")
-                            .secondary(first, "first declared here")
-                            .help("combine the conditions with `and` / `or` in one `success` declaration"),
+                        Diagnostic::new(
+                            Code::DuplicateSuccess,
+                            "`success` is declared more than once",
+                        )
+                        .primary(decl.keyword_span, "second `success` declared here")
+                        .secondary(first, "first declared here")
+                        .help(
+                            "combine the conditions with `and` / `or` in one `success` declaration",
+                        ),
                     );
                     return;
                 }
@@ -312,9 +393,12 @@ impl<'f> Lowerer<'f> {
                         return Some(v);
                     }
                     self.error(
-                        Diagnostic::new(Code::TypeMismatch, format!("`success` must be bool, but its value is {}", v.ty))
-                            .primary(value.span, format!("this is {}", v.ty))
-                            .help("compare it, e.g. `success d < threshold`"),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("`success` must be bool, but its value is {}", v.ty),
+                        )
+                        .primary(value.span, format!("this is {}", v.ty))
+                        .help("compare it, e.g. `success d < threshold`"),
                     );
                     None
                 });
@@ -380,12 +464,19 @@ impl<'f> Lowerer<'f> {
                 let span = lo.span.to(hi.span);
                 if t == Type::Bool {
                     self.error(
-                        Diagnostic::new(Code::InvalidRange, format!("bool input `{}` cannot have a range", name.name))
-                            .primary(span, "range of a bool")
-                            .help("remove the `in LO .. HI` clause"),
+                        Diagnostic::new(
+                            Code::InvalidRange,
+                            format!("bool input `{}` cannot have a range", name.name),
+                        )
+                        .primary(span, "range of a bool")
+                        .help("remove the `in LO .. HI` clause"),
                     );
                 } else if a.ty != t || b.ty != t {
-                    let (bad, bad_span) = if a.ty != t { (a.ty, lo.span) } else { (b.ty, hi.span) };
+                    let (bad, bad_span) = if a.ty != t {
+                        (a.ty, lo.span)
+                    } else {
+                        (b.ty, hi.span)
+                    };
                     self.error(
                         Diagnostic::new(
                             Code::InvalidRange,
@@ -400,12 +491,24 @@ impl<'f> Lowerer<'f> {
             }
         }
         let value = t.map(|t| {
-            self.program.inputs.push(ir::Input { name: name.name.clone(), ty: t, range: None, source, prev_of: None });
+            self.program.inputs.push(ir::Input {
+                name: name.name.clone(),
+                ty: t,
+                range: None,
+                source,
+                prev_of: None,
+            });
             self.map.inputs.push(name.span);
             if let Some((a, b, span)) = bounds {
                 self.ranges.push((index, a, b, span));
             }
-            self.emit(t, Op::Input { index: index as u32 }, name.span)
+            self.emit(
+                t,
+                Op::Input {
+                    index: index as u32,
+                },
+                name.span,
+            )
         });
         self.declare_with(name, Kind::Input, value, None, Some(index));
     }
@@ -418,7 +521,10 @@ impl<'f> Lowerer<'f> {
                 let line = (self.line_of)(*later);
                 d = d
                     .secondary(*later, "declared here, after its use")
-                    .help(format!("move the declaration of `{}` (line {line}) above this use", name.name));
+                    .help(format!(
+                        "move the declaration of `{}` (line {line}) above this use",
+                        name.name
+                    ));
                 self.error(d);
                 return;
             }
@@ -432,7 +538,11 @@ impl<'f> Lowerer<'f> {
 
     fn push_term(&mut self, name: &ast::Ident, v: Typed, potential: Option<NodeId>) {
         if self.program.terms.iter().all(|t| t.name != name.name) {
-            self.program.terms.push(ir::Term { name: name.name.clone(), value: v.node, potential });
+            self.program.terms.push(ir::Term {
+                name: name.name.clone(),
+                value: v.node,
+                potential,
+            });
             self.map.terms.push(name.span);
         }
     }
@@ -442,15 +552,34 @@ impl<'f> Lowerer<'f> {
     /// PHI reads only the state: goals, observations, inputs a host supplies.
     fn shaping(&mut self, name: &ast::Ident, value: &'f ast::Expr) -> Option<Typed> {
         let gamma = match self.scope.get("gamma") {
-            Some(Binding { kind: Kind::Param, value: Some(g), .. }) if g.ty == Type::Scalar => Some(*g),
-            Some(Binding { kind: Kind::Param, value: None, .. }) => return None,
-            Some(Binding { kind: Kind::Param, value: Some(g), span, .. }) => {
+            Some(Binding {
+                kind: Kind::Param,
+                value: Some(g),
+                ..
+            }) if g.ty == Type::Scalar => Some(*g),
+            Some(Binding {
+                kind: Kind::Param,
+                value: None,
+                ..
+            }) => return None,
+            Some(Binding {
+                kind: Kind::Param,
+                value: Some(g),
+                span,
+                ..
+            }) => {
                 let (ty, span) = (g.ty, *span);
                 self.error(
-                    Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`, but `gamma` is {ty}", name.name))
-                        .primary(name.span, "shaping needs a scalar discount")
-                        .secondary(span, format!("`gamma` is declared {ty} here"))
-                        .help("declare the discount as a number, e.g. `param gamma = 0.95`"),
+                    Diagnostic::new(
+                        Code::ShapingWithoutDiscount,
+                        format!(
+                            "shaping term `{}` needs a scalar param `gamma`, but `gamma` is {ty}",
+                            name.name
+                        ),
+                    )
+                    .primary(name.span, "shaping needs a scalar discount")
+                    .secondary(span, format!("`gamma` is declared {ty} here"))
+                    .help("declare the discount as a number, e.g. `param gamma = 0.95`"),
                 );
                 return None;
             }
@@ -464,16 +593,25 @@ impl<'f> Lowerer<'f> {
                 None
             }
         };
-        self.potential = Some(Potential { term: name.name.clone(), ..Potential::default() });
+        self.potential = Some(Potential {
+            term: name.name.clone(),
+            ..Potential::default()
+        });
         let next = self.expr(value, Context::Transition);
         let next = next.and_then(|v| {
             if v.ty == Type::Scalar {
                 return Some(v);
             }
             self.error(
-                Diagnostic::new(Code::TypeMismatch, format!("the potential of shaping term `{}` must be scalar, but it is {}", name.name, v.ty))
-                    .primary(value.span, format!("this is {}", v.ty))
-                    .help("reduce it to a scalar, e.g. `-sum(w * abs(achieved - goal))`"),
+                Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!(
+                        "the potential of shaping term `{}` must be scalar, but it is {}",
+                        name.name, v.ty
+                    ),
+                )
+                .primary(value.span, format!("this is {}", v.ty))
+                .help("reduce it to a scalar, e.g. `-sum(w * abs(achieved - goal))`"),
             );
             None
         });
@@ -482,8 +620,24 @@ impl<'f> Lowerer<'f> {
                 self.potential.as_mut().unwrap().prev = true;
                 let prev = self.expr(value, Context::Transition);
                 prev.map(|prev| {
-                    let scaled = self.emit(Type::Scalar, Op::Binary { op: BinaryOp::Mul, lhs: gamma.node, rhs: next.node }, value.span);
-                    let v = self.emit(Type::Scalar, Op::Binary { op: BinaryOp::Sub, lhs: scaled.node, rhs: prev.node }, value.span);
+                    let scaled = self.emit(
+                        Type::Scalar,
+                        Op::Binary {
+                            op: BinaryOp::Mul,
+                            lhs: gamma.node,
+                            rhs: next.node,
+                        },
+                        value.span,
+                    );
+                    let v = self.emit(
+                        Type::Scalar,
+                        Op::Binary {
+                            op: BinaryOp::Sub,
+                            lhs: scaled.node,
+                            rhs: prev.node,
+                        },
+                        value.span,
+                    );
                     self.push_term(name, v, Some(next.node));
                     v
                 })
@@ -497,7 +651,12 @@ impl<'f> Lowerer<'f> {
     /// A name inside a potential: inputs must be state, and over the previous
     /// state every input (but the goal, which is the same for both states)
     /// reads its previous-state copy, and lets and terms are re-lowered.
-    fn potential_name(&mut self, name: &ast::Ident, b: &Binding<'f>, ctx: Context<'_>) -> Option<Typed> {
+    fn potential_name(
+        &mut self,
+        name: &ast::Ident,
+        b: &Binding<'f>,
+        ctx: Context<'_>,
+    ) -> Option<Typed> {
         let p = self.potential.as_ref().expect("inside a potential");
         let prev = p.prev;
         match b.kind {
@@ -536,7 +695,13 @@ impl<'f> Lowerer<'f> {
                 if let Some(&(_, lo, hi, span)) = self.ranges.iter().find(|r| r.0 == index) {
                     self.ranges.push((new_index, lo, hi, span));
                 }
-                let t = self.emit(value.ty, Op::Input { index: new_index as u32 }, name.span);
+                let t = self.emit(
+                    value.ty,
+                    Op::Input {
+                        index: new_index as u32,
+                    },
+                    name.span,
+                );
                 self.prev_inputs.insert(index, t);
                 Some(t)
             }
@@ -546,13 +711,22 @@ impl<'f> Lowerer<'f> {
     }
 
     /// Lowers a let, term or success over the previous state (memoized).
-    fn prev_of_expr(&mut self, key: &str, expr: Option<&'f ast::Expr>, ctx: Context<'_>) -> Option<Typed> {
+    fn prev_of_expr(
+        &mut self,
+        key: &str,
+        expr: Option<&'f ast::Expr>,
+        ctx: Context<'_>,
+    ) -> Option<Typed> {
         if let Some(v) = self.potential.as_ref().and_then(|p| p.memo.get(key)) {
             return *v;
         }
         // A shaping term referenced from another potential has no plain expression.
         let v = self.expr(expr?, ctx);
-        self.potential.as_mut().expect("inside a potential").memo.insert(key.to_string(), v);
+        self.potential
+            .as_mut()
+            .expect("inside a potential")
+            .memo
+            .insert(key.to_string(), v);
         v
     }
 
@@ -562,15 +736,30 @@ impl<'f> Lowerer<'f> {
             K::Number { value, text } => {
                 if !value.is_finite() {
                     self.error(
-                        Diagnostic::new(Code::InvalidNumber, format!("number `{text}` does not fit in an f64"))
-                            .primary(e.span, "too large")
-                            .help("the largest finite value is about 1.8e308"),
+                        Diagnostic::new(
+                            Code::InvalidNumber,
+                            format!("number `{text}` does not fit in an f64"),
+                        )
+                        .primary(e.span, "too large")
+                        .help("the largest finite value is about 1.8e308"),
                     );
                     return None;
                 }
-                Some(self.emit(Type::Scalar, Op::Const { value: Value::Scalar(*value) }, e.span))
+                Some(self.emit(
+                    Type::Scalar,
+                    Op::Const {
+                        value: Value::Scalar(*value),
+                    },
+                    e.span,
+                ))
             }
-            K::Bool(b) => Some(self.emit(Type::Bool, Op::Const { value: Value::Bool(*b) }, e.span)),
+            K::Bool(b) => Some(self.emit(
+                Type::Bool,
+                Op::Const {
+                    value: Value::Bool(*b),
+                },
+                e.span,
+            )),
             K::Name(name) => {
                 let Some(b) = self.scope.get(&name.name).cloned() else {
                     self.unknown_name(name);
@@ -595,9 +784,12 @@ impl<'f> Lowerer<'f> {
             K::Success => {
                 if let Context::Constant { what } = ctx {
                     self.error(
-                        Diagnostic::new(Code::NonConstantParam, format!("{what} must be constant, but it uses `success`"))
-                            .primary(e.span, "`success` is not a constant")
-                            .help("params and ranges may use only literals and earlier params"),
+                        Diagnostic::new(
+                            Code::NonConstantParam,
+                            format!("{what} must be constant, but it uses `success`"),
+                        )
+                        .primary(e.span, "`success` is not a constant")
+                        .help("params and ranges may use only literals and earlier params"),
                     );
                     return None;
                 }
@@ -618,37 +810,62 @@ impl<'f> Lowerer<'f> {
             K::Unary { op, arg } => {
                 let a = self.expr(arg, ctx)?;
                 match (op, a.ty) {
-                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec3) => {
-                        Some(self.emit(a.ty, Op::Unary { op: UnaryOp::Neg, arg: a.node }, e.span))
-                    }
-                    (ast::UnaryOp::Not, Type::Bool) => {
-                        Some(self.emit(Type::Bool, Op::Unary { op: UnaryOp::Not, arg: a.node }, e.span))
-                    }
+                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec3) => Some(self.emit(
+                        a.ty,
+                        Op::Unary {
+                            op: UnaryOp::Neg,
+                            arg: a.node,
+                        },
+                        e.span,
+                    )),
+                    (ast::UnaryOp::Not, Type::Bool) => Some(self.emit(
+                        Type::Bool,
+                        Op::Unary {
+                            op: UnaryOp::Not,
+                            arg: a.node,
+                        },
+                        e.span,
+                    )),
                     (ast::UnaryOp::Neg, t) => {
                         self.error(
-                            Diagnostic::new(Code::TypeMismatch, format!("unary `-` takes a scalar or vec3, but its operand is {t}"))
-                                .primary(arg.span, format!("this is {t}"))
-                                .help("use `not` to negate a bool"),
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!("unary `-` takes a scalar or vec3, but its operand is {t}"),
+                            )
+                            .primary(arg.span, format!("this is {t}"))
+                            .help("use `not` to negate a bool"),
                         );
                         None
                     }
                     (ast::UnaryOp::Not, t) => {
                         self.error(
-                            Diagnostic::new(Code::TypeMismatch, format!("`not` takes a bool, but its operand is {t}"))
-                                .primary(arg.span, format!("this is {t}"))
-                                .help("compare it first, e.g. `not (x > 0)`"),
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!("`not` takes a bool, but its operand is {t}"),
+                            )
+                            .primary(arg.span, format!("this is {t}"))
+                            .help("compare it first, e.g. `not (x > 0)`"),
                         );
                         None
                     }
                 }
             }
-            K::Binary { op, op_span, lhs, rhs } => {
+            K::Binary {
+                op,
+                op_span,
+                lhs,
+                rhs,
+            } => {
                 let a = self.expr(lhs, ctx);
                 let b = self.expr(rhs, ctx);
                 let (a, b) = (a?, b?);
                 self.binary(*op, *op_span, e.span, (a, lhs.span), (b, rhs.span))
             }
-            K::If { cond, then, otherwise } => {
+            K::If {
+                cond,
+                then,
+                otherwise,
+            } => {
                 let c = self.expr(cond, ctx);
                 let t = self.expr(then, ctx);
                 let o = self.expr(otherwise, ctx);
@@ -657,62 +874,123 @@ impl<'f> Lowerer<'f> {
                         return Some(c);
                     }
                     self.error(
-                        Diagnostic::new(Code::TypeMismatch, format!("the condition of `if` must be bool, but it is {}", c.ty))
-                            .primary(cond.span, format!("this is {}", c.ty))
-                            .help("compare it, e.g. `if x > 0 then ...`"),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("the condition of `if` must be bool, but it is {}", c.ty),
+                        )
+                        .primary(cond.span, format!("this is {}", c.ty))
+                        .help("compare it, e.g. `if x > 0 then ...`"),
                     );
                     None
                 });
                 let (c, t, o) = (c?, t?, o?);
                 if t.ty != o.ty {
                     self.error(
-                        Diagnostic::new(Code::TypeMismatch, format!("the arms of `if` have different types: {} and {}", t.ty, o.ty))
-                            .primary(otherwise.span, format!("this is {}", o.ty))
-                            .secondary(then.span, format!("this is {}", t.ty))
-                            .help("both arms must have the same type"),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!(
+                                "the arms of `if` have different types: {} and {}",
+                                t.ty, o.ty
+                            ),
+                        )
+                        .primary(otherwise.span, format!("this is {}", o.ty))
+                        .secondary(then.span, format!("this is {}", t.ty))
+                        .help("both arms must have the same type"),
                     );
                     return None;
                 }
-                Some(self.emit(t.ty, Op::Select { cond: c.node, then: t.node, otherwise: o.node }, e.span))
+                Some(self.emit(
+                    t.ty,
+                    Op::Select {
+                        cond: c.node,
+                        then: t.node,
+                        otherwise: o.node,
+                    },
+                    e.span,
+                ))
             }
-            K::Component { arg, axis, axis_span } => {
+            K::Component {
+                arg,
+                axis,
+                axis_span,
+            } => {
                 let a = self.expr(arg, ctx)?;
                 if a.ty != Type::Vec3 {
                     let c = ["x", "y", "z"][*axis as usize];
                     self.error(
-                        Diagnostic::new(Code::TypeMismatch, format!("`.{c}` takes a vec3, but its operand is {}", a.ty))
-                            .primary(arg.span, format!("this is {}", a.ty))
-                            .secondary(*axis_span, "component access"),
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("`.{c}` takes a vec3, but its operand is {}", a.ty),
+                        )
+                        .primary(arg.span, format!("this is {}", a.ty))
+                        .secondary(*axis_span, "component access"),
                     );
                     return None;
                 }
-                Some(self.emit(Type::Scalar, Op::Component { arg: a.node, axis: *axis }, e.span))
+                Some(self.emit(
+                    Type::Scalar,
+                    Op::Component {
+                        arg: a.node,
+                        axis: *axis,
+                    },
+                    e.span,
+                ))
             }
             K::Call { func, args } => self.call(e, func, args, ctx),
         }
     }
 
-    fn binary(&mut self, op: ast::BinaryOp, op_span: Span, span: Span, a: (Typed, Span), b: (Typed, Span)) -> Option<Typed> {
+    fn binary(
+        &mut self,
+        op: ast::BinaryOp,
+        op_span: Span,
+        span: Span,
+        a: (Typed, Span),
+        b: (Typed, Span),
+    ) -> Option<Typed> {
         use ast::BinaryOp as A;
         let ((a, a_span), (b, b_span)) = (a, b);
         let sym = op.symbol();
         let mismatch = |want: &str, help: &str| {
             let (bad, bad_span) = match want {
-                "bool" => if a.ty != Type::Bool { (a.ty, a_span) } else { (b.ty, b_span) },
-                "scalar" => if a.ty != Type::Scalar { (a.ty, a_span) } else { (b.ty, b_span) },
-                _ => if a.ty == Type::Bool { (a.ty, a_span) } else { (b.ty, b_span) },
+                "bool" => {
+                    if a.ty != Type::Bool {
+                        (a.ty, a_span)
+                    } else {
+                        (b.ty, b_span)
+                    }
+                }
+                "scalar" => {
+                    if a.ty != Type::Scalar {
+                        (a.ty, a_span)
+                    } else {
+                        (b.ty, b_span)
+                    }
+                }
+                _ => {
+                    if a.ty == Type::Bool {
+                        (a.ty, a_span)
+                    } else {
+                        (b.ty, b_span)
+                    }
+                }
             };
             let side = if bad_span == a_span { "left" } else { "right" };
-            Diagnostic::new(Code::TypeMismatch, format!("`{sym}` takes {want} operands, but the {side} operand is {bad}"))
-                .primary(bad_span, format!("this is {bad}"))
-                .secondary(op_span, "operator")
-                .help(help.to_string())
+            Diagnostic::new(
+                Code::TypeMismatch,
+                format!("`{sym}` takes {want} operands, but the {side} operand is {bad}"),
+            )
+            .primary(bad_span, format!("this is {bad}"))
+            .secondary(op_span, "operator")
+            .help(help.to_string())
         };
         let (ir_op, ty) = match op {
             A::Add | A::Sub | A::Mul | A::Div => {
                 let ty = match (a.ty, b.ty) {
                     (Type::Scalar, Type::Scalar) => Type::Scalar,
-                    (Type::Vec3, Type::Vec3) | (Type::Vec3, Type::Scalar) | (Type::Scalar, Type::Vec3) => Type::Vec3,
+                    (Type::Vec3, Type::Vec3)
+                    | (Type::Vec3, Type::Scalar)
+                    | (Type::Scalar, Type::Vec3) => Type::Vec3,
                     _ => {
                         let d = mismatch("scalar or vec3", "arithmetic takes numbers; turn a bool into one with `if COND then 1 else 0`");
                         self.error(d);
@@ -737,7 +1015,10 @@ impl<'f> Lowerer<'f> {
             }
             A::Lt | A::Le | A::Gt | A::Ge | A::Eq | A::Ne => {
                 if (a.ty, b.ty) != (Type::Scalar, Type::Scalar) {
-                    let d = mismatch("scalar", "compare scalars, e.g. `norm(v) < 0.05` or `v.x > 0`");
+                    let d = mismatch(
+                        "scalar",
+                        "compare scalars, e.g. `norm(v) < 0.05` or `v.x > 0`",
+                    );
                     self.error(d);
                     return None;
                 }
@@ -757,16 +1038,40 @@ impl<'f> Lowerer<'f> {
                     self.error(d);
                     return None;
                 }
-                (if op == A::And { BinaryOp::And } else { BinaryOp::Or }, Type::Bool)
+                (
+                    if op == A::And {
+                        BinaryOp::And
+                    } else {
+                        BinaryOp::Or
+                    },
+                    Type::Bool,
+                )
             }
         };
-        Some(self.emit(ty, Op::Binary { op: ir_op, lhs: a.node, rhs: b.node }, span))
+        Some(self.emit(
+            ty,
+            Op::Binary {
+                op: ir_op,
+                lhs: a.node,
+                rhs: b.node,
+            },
+            span,
+        ))
     }
 
-    fn call(&mut self, e: &ast::Expr, func: &ast::Ident, args: &[ast::Expr], ctx: Context<'_>) -> Option<Typed> {
+    fn call(
+        &mut self,
+        e: &ast::Expr,
+        func: &ast::Ident,
+        args: &[ast::Expr],
+        ctx: Context<'_>,
+    ) -> Option<Typed> {
         let Some((builtin, arity, shape)) = builtins::lookup(&func.name) else {
-            let mut d = Diagnostic::new(Code::UnknownFunction, format!("unknown function `{}`", func.name))
-                .primary(func.span, "not a built-in function");
+            let mut d = Diagnostic::new(
+                Code::UnknownFunction,
+                format!("unknown function `{}`", func.name),
+            )
+            .primary(func.span, "not a built-in function");
             let names = builtins::BUILTINS.iter().map(|b| b.0);
             if let Some(s) = suggest(&func.name, names) {
                 d = d.help(format!("did you mean `{s}`?"));
@@ -787,9 +1092,21 @@ impl<'f> Lowerer<'f> {
             self.error(
                 Diagnostic::new(
                     Code::ArgumentCount,
-                    format!("`{}` takes {arity} argument{s}, but {} {} given", func.name, args.len(), if args.len() == 1 { "was" } else { "were" }),
+                    format!(
+                        "`{}` takes {arity} argument{s}, but {} {} given",
+                        func.name,
+                        args.len(),
+                        if args.len() == 1 { "was" } else { "were" }
+                    ),
                 )
-                .primary(e.span, format!("{} argument{}", args.len(), if args.len() == 1 { "" } else { "s" }))
+                .primary(
+                    e.span,
+                    format!(
+                        "{} argument{}",
+                        args.len(),
+                        if args.len() == 1 { "" } else { "s" }
+                    ),
+                )
                 .help(format!("call it as `{}`", builtins::signature(builtin))),
             );
             return None;
@@ -799,7 +1116,12 @@ impl<'f> Lowerer<'f> {
             me.error(
                 Diagnostic::new(
                     Code::TypeMismatch,
-                    format!("`{}` takes {want}, but argument {} is {}", func.name, i + 1, values[i].ty),
+                    format!(
+                        "`{}` takes {want}, but argument {} is {}",
+                        func.name,
+                        i + 1,
+                        values[i].ty
+                    ),
                 )
                 .primary(args[i].span, format!("this is {}", values[i].ty))
                 .help(format!("call it as `{}`", builtins::signature(builtin))),
@@ -825,11 +1147,19 @@ impl<'f> Lowerer<'f> {
                 }
             }
         }
-        let wide = if values.iter().any(|v| v.ty == Type::Vec3) { Type::Vec3 } else { Type::Scalar };
+        let wide = if values.iter().any(|v| v.ty == Type::Vec3) {
+            Type::Vec3
+        } else {
+            Type::Scalar
+        };
         let v = |i: usize| values[i].node;
         let span = e.span;
-        let unary = |me: &mut Self, op: UnaryOp, ty: Type, arg: NodeId| me.emit(ty, Op::Unary { op, arg }, span);
-        let bin = |me: &mut Self, op: BinaryOp, ty: Type, lhs: NodeId, rhs: NodeId| me.emit(ty, Op::Binary { op, lhs, rhs }, span);
+        let unary = |me: &mut Self, op: UnaryOp, ty: Type, arg: NodeId| {
+            me.emit(ty, Op::Unary { op, arg }, span)
+        };
+        let bin = |me: &mut Self, op: BinaryOp, ty: Type, lhs: NodeId, rhs: NodeId| {
+            me.emit(ty, Op::Binary { op, lhs, rhs }, span)
+        };
         Some(match builtin {
             Builtin::Abs => unary(self, UnaryOp::Abs, wide, v(0)),
             Builtin::Sqrt => unary(self, UnaryOp::Sqrt, wide, v(0)),
@@ -840,7 +1170,17 @@ impl<'f> Lowerer<'f> {
             Builtin::Min => bin(self, BinaryOp::Min, wide, v(0), v(1)),
             Builtin::Max => bin(self, BinaryOp::Max, wide, v(0), v(1)),
             Builtin::Clamp => {
-                let lower = bin(self, BinaryOp::Max, if values[0].ty == Type::Vec3 || values[1].ty == Type::Vec3 { Type::Vec3 } else { Type::Scalar }, v(0), v(1));
+                let lower = bin(
+                    self,
+                    BinaryOp::Max,
+                    if values[0].ty == Type::Vec3 || values[1].ty == Type::Vec3 {
+                        Type::Vec3
+                    } else {
+                        Type::Scalar
+                    },
+                    v(0),
+                    v(1),
+                );
                 bin(self, BinaryOp::Min, wide, lower.node, v(2))
             }
             Builtin::Norm => unary(self, UnaryOp::Norm, Type::Scalar, v(0)),
@@ -848,11 +1188,23 @@ impl<'f> Lowerer<'f> {
             Builtin::Sum => unary(self, UnaryOp::Sum, Type::Scalar, v(0)),
             Builtin::Dist | Builtin::Dist1 => {
                 let diff = bin(self, BinaryOp::Sub, Type::Vec3, v(0), v(1));
-                let op = if builtin == Builtin::Dist { UnaryOp::Norm } else { UnaryOp::Norm1 };
+                let op = if builtin == Builtin::Dist {
+                    UnaryOp::Norm
+                } else {
+                    UnaryOp::Norm1
+                };
                 unary(self, op, Type::Scalar, diff.node)
             }
             Builtin::Dot => bin(self, BinaryOp::Dot, Type::Scalar, v(0), v(1)),
-            Builtin::Vec3 => self.emit(Type::Vec3, Op::MakeVec3 { x: v(0), y: v(1), z: v(2) }, span),
+            Builtin::Vec3 => self.emit(
+                Type::Vec3,
+                Op::MakeVec3 {
+                    x: v(0),
+                    y: v(1),
+                    z: v(2),
+                },
+                span,
+            ),
         })
     }
 }

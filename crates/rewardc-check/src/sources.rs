@@ -4,12 +4,21 @@ use rewardc_diagnostics::{suggest, Code, Diagnostic};
 use rewardc_ir::{Source, Type};
 use rewardc_syntax::ast::SourceRef;
 
-const BASES: &[&str] = &["achieved_goal", "desired_goal", "observation", "action", "info"];
+const BASES: &[&str] = &[
+    "achieved_goal",
+    "desired_goal",
+    "observation",
+    "action",
+    "info",
+];
 
 /// Resolves a `from` clause for an input of type `ty`.
 pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnostic> {
     let base = src.base.name.as_str();
-    let slice = |start: u64, end: u64, make: fn(usize, usize) -> Source| -> Result<Source, Diagnostic> {
+    let slice = |start: u64,
+                 end: u64,
+                 make: fn(usize, usize) -> Source|
+     -> Result<Source, Diagnostic> {
         if end <= start || end - start != ty.width() as u64 {
             let width = end.saturating_sub(start);
             return Err(Diagnostic::new(
@@ -22,18 +31,28 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
         Ok(make(start as usize, end as usize))
     };
     let shape_error = |form: &str| {
-        Diagnostic::new(Code::InvalidSource, format!("source `{base}` is written `{form}`"))
-            .primary(src.span, "not a valid source")
-            .help(format!("write `from {form}`"))
+        Diagnostic::new(
+            Code::InvalidSource,
+            format!("source `{base}` is written `{form}`"),
+        )
+        .primary(src.span, "not a valid source")
+        .help(format!("write `from {form}`"))
     };
     match base {
         "achieved_goal" | "desired_goal" => {
             if src.field.is_some() || src.slice.is_some() {
-                return Err(Diagnostic::new(Code::InvalidSource, format!("source `{base}` takes no field or slice"))
-                    .primary(src.span, "not a valid source")
-                    .help(format!("write `from {base}`; the whole goal is read")));
+                return Err(Diagnostic::new(
+                    Code::InvalidSource,
+                    format!("source `{base}` takes no field or slice"),
+                )
+                .primary(src.span, "not a valid source")
+                .help(format!("write `from {base}`; the whole goal is read")));
             }
-            Ok(if base == "achieved_goal" { Source::AchievedGoal } else { Source::DesiredGoal })
+            Ok(if base == "achieved_goal" {
+                Source::AchievedGoal
+            } else {
+                Source::DesiredGoal
+            })
         }
         "observation" | "action" => {
             let Some((a, b)) = src.slice else {
@@ -46,7 +65,9 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
             }
         }
         "info" => match &src.field {
-            Some(f) if src.slice.is_none() => Ok(Source::Info { key: f.name.clone() }),
+            Some(f) if src.slice.is_none() => Ok(Source::Info {
+                key: f.name.clone(),
+            }),
             _ => Err(shape_error("info.NAME")),
         },
         _ => {

@@ -67,6 +67,7 @@ registry! {
     InvalidIr = "E0018", "invalid-ir", Error, "a serialized IR program is malformed";
     ShapingWithoutDiscount = "E0019", "shaping-without-discount", Error, "a `shaping` term is declared without a scalar param `gamma`";
     PotentialNotState = "E0020", "potential-not-state", Error, "a `shaping` potential reads an action or step info";
+    JitFailed = "E0021", "jit-failed", Error, "the JIT backend could not compile a valid program";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";

@@ -107,12 +107,22 @@ const WINDOW: usize = 100;
 /// The part of `line` to show so that 1-based column `col` is visible, with
 /// control characters made printable, and how many columns were cut on the left.
 fn window(line: &str, col: usize) -> (String, usize) {
-    let clean = |c: char| if c == '\t' { ' ' } else if c.is_control() { '\u{FFFD}' } else { c };
+    let clean = |c: char| {
+        if c == '\t' {
+            ' '
+        } else if c.is_control() {
+            '\u{FFFD}'
+        } else {
+            c
+        }
+    };
     let chars: Vec<char> = line.chars().map(clean).collect();
     if chars.len() <= WINDOW {
         return (chars.into_iter().collect(), 0);
     }
-    let start = col.saturating_sub(WINDOW / 2).min(chars.len().saturating_sub(WINDOW));
+    let start = col
+        .saturating_sub(WINDOW / 2)
+        .min(chars.len().saturating_sub(WINDOW));
     let end = (start + WINDOW).min(chars.len());
     let mut text = String::new();
     // "..." replaces three characters so the columns after it stay aligned.
@@ -224,7 +234,12 @@ mod tests {
 
 /// Renders a diagnostic that has no source location (e.g. about a command-line argument).
 pub fn render_plain(diag: &Diagnostic) -> String {
-    let mut out = format!("{}[{}]: {}\n", diag.severity.as_str(), diag.code.as_str(), diag.message);
+    let mut out = format!(
+        "{}[{}]: {}\n",
+        diag.severity.as_str(),
+        diag.code.as_str(),
+        diag.message
+    );
     for note in &diag.notes {
         let _ = writeln!(out, "  = note: {note}");
     }

@@ -5,8 +5,9 @@
 //! for bit, and its semantics are those of [`rewardc_ir::ops`].
 
 use nalgebra::Vector3;
-use rewardc_ir::{Node, NodeId,
-    ops, Batch, BatchError, BinaryOp, Column, Evaluation, Op, Outputs, UnaryOp, ValidProgram, Value,
+use rewardc_ir::{
+    ops, Batch, BatchError, BinaryOp, Column, Evaluation, Node, NodeId, Op, Outputs, UnaryOp,
+    ValidProgram, Value,
 };
 
 #[derive(Debug, Clone, Copy)]
@@ -145,7 +146,10 @@ pub fn eval_constant(nodes: &[Node], params: &[Value], id: NodeId) -> Option<Val
             match nodes[i].op {
                 Op::Input { .. } => return None,
                 Op::Param { index } if index as usize >= params.len() => return None,
-                ref op => op.operands().into_iter().for_each(|o| needed[o as usize] = true),
+                ref op => op
+                    .operands()
+                    .into_iter()
+                    .for_each(|o| needed[o as usize] = true),
             }
         }
     }
@@ -153,7 +157,12 @@ pub fn eval_constant(nodes: &[Node], params: &[Value], id: NodeId) -> Option<Val
     let mut vals = vec![Val::S(0.0); id + 1];
     for i in 0..=id {
         if needed[i] {
-            vals[i] = eval_op(&nodes[i].op, &vals, |_| unreachable!("constant nodes read no input"), &params);
+            vals[i] = eval_op(
+                &nodes[i].op,
+                &vals,
+                |_| unreachable!("constant nodes read no input"),
+                &params,
+            );
         }
     }
     Some(vals[id].to_value())
@@ -163,7 +172,10 @@ pub fn eval_constant(nodes: &[Node], params: &[Value], id: NodeId) -> Option<Val
 /// expression evaluated over the params before it (so a param defined from
 /// an overridden one follows it). Returns the values and the flat array the
 /// backends read.
-pub fn resolve_params(program: &ValidProgram, overrides: &[(usize, Value)]) -> (Vec<Value>, Vec<f64>) {
+pub fn resolve_params(
+    program: &ValidProgram,
+    overrides: &[(usize, Value)],
+) -> (Vec<Value>, Vec<f64>) {
     let p = program.program();
     let mut values: Vec<Value> = Vec::with_capacity(p.params.len());
     for (i, param) in p.params.iter().enumerate() {

@@ -149,7 +149,7 @@ impl ValidProgram {
             }
             let expected = n
                 .checked_mul(input.ty.width())
-                .ok_or(BatchError::OutputShape("n overflows".into()))?;
+                .ok_or_else(|| BatchError::OutputShape("n overflows".into()))?;
             if col.lanes() != expected {
                 return Err(BatchError::InputLength {
                     input: input.name.clone(),

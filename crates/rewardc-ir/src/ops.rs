@@ -94,6 +94,10 @@ pub fn norm1_3(v: [f64; 3]) -> f64 {
 }
 
 /// Ordered comparisons: every comparison with NaN is false, `!=` included.
+#[allow(
+    clippy::double_comparisons,
+    reason = "`a != b` is true for NaN; this is ordered not-equal"
+)]
 #[inline]
 pub fn compare(op: crate::BinaryOp, a: f64, b: f64) -> bool {
     use crate::BinaryOp::*;

@@ -170,9 +170,15 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
             return Err(format!("name `{}` is declared twice", input.name));
         }
         if let Some(of) = input.prev_of {
-            let ok = program.inputs.get(of as usize).is_some_and(|i| i.ty == input.ty && i.prev_of.is_none());
+            let ok = program
+                .inputs
+                .get(of as usize)
+                .is_some_and(|i| i.ty == input.ty && i.prev_of.is_none());
             if !ok {
-                return Err(format!("input `{}` is the previous state of input {of}, which does not fit", input.name));
+                return Err(format!(
+                    "input `{}` is the previous state of input {of}, which does not fit",
+                    input.name
+                ));
             }
         }
         if let Some(r) = &input.range {

@@ -31,8 +31,16 @@ fn finish(
     match result {
         Ok(compiled) => {
             let warnings = diagnostics_json(&compiled.warnings, &compiled.source);
-            let reward = rewardc::Reward::new(compiled.checked.program, backend);
-            Ok(NativeReward::new(reward, warnings))
+            match rewardc::Reward::new(compiled.checked.program, backend) {
+                Ok(reward) => Ok(NativeReward::new(reward, warnings)),
+                Err(d) => Err(compile_error(
+                    py,
+                    &Failed {
+                        source: compiled.source,
+                        diagnostics: vec![d],
+                    },
+                )),
+            }
         }
         Err(failed) => Err(compile_error(py, &failed)),
     }
@@ -75,10 +83,9 @@ fn from_ir(py: Python<'_>, ir: &str, backend: Option<&str>) -> PyResult<NativeRe
         .map_err(|e| ir_error(py, format!("the IR is not a reward program: {e}")))?;
     let valid = rewardc::ir::validate(program)
         .map_err(|e| ir_error(py, format!("the IR does not validate: {e}")))?;
-    Ok(NativeReward::new(
-        rewardc::Reward::new(valid, backend),
-        Vec::new(),
-    ))
+    let reward = rewardc::Reward::new(valid, backend)
+        .map_err(|d| ir_error(py, format!("the IR does not compile: {}", d.message)))?;
+    Ok(NativeReward::new(reward, Vec::new()))
 }
 
 /// Runs the Rust command line on `argv` (the first item is the program

@@ -7,12 +7,12 @@
 pub mod ast;
 mod parser;
 
-pub use parser::{parse, MAX_IFS_PER_DECLARATION, MAX_NESTING};
+pub use parser::{nesting_bound, parse, MAX_IFS_PER_DECLARATION, MAX_NESTING};
 
 /// The keywords of the language; none may be used as a declared name.
 pub const KEYWORDS: &[&str] = &[
-    "reward", "input", "param", "let", "success", "term", "shaping", "in", "from", "if", "then", "else",
-    "and", "or", "not", "true", "false",
+    "reward", "input", "param", "let", "success", "term", "shaping", "in", "from", "if", "then",
+    "else", "and", "or", "not", "true", "false",
 ];
 
 pub use rewardc_diagnostics::{Diagnostic, Span};

@@ -47,6 +47,13 @@ fn too_deep(span: Span) -> Diagnostic {
     .help("split the expression into `let` declarations")
 }
 
+/// An upper bound on how deeply pest will recurse on `text` (parentheses
+/// plus `if`s per declaration), for hosts that pick a stack size; a source
+/// the parser rejects for nesting gives `usize::MAX`.
+pub fn nesting_bound(text: &str) -> usize {
+    prescan_nesting(text).unwrap_or(usize::MAX)
+}
+
 /// The most `if`s one declaration may hold. pest parses an `if` inside
 /// another recursively; counting them (rather than their nesting, which
 /// needs a parse) bounds that recursion. Generous: real rewards hold a few.
@@ -54,9 +61,10 @@ pub const MAX_IFS_PER_DECLARATION: usize = 1024;
 
 /// Bounds the parser's recursion before pest runs: parentheses and `if`s
 /// are the only constructs pest parses recursively.
-fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
+fn prescan_nesting(text: &str) -> Result<usize, Diagnostic> {
     let bytes = text.as_bytes();
     let (mut depth, mut ifs, mut i) = (0usize, 0usize, 0usize);
+    let mut deepest = 0;
     let is_ident = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
     while i < bytes.len() {
         match bytes[i] {
@@ -75,7 +83,9 @@ fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
                 }
                 match &text[start..i] {
                     "if" => ifs += 1,
-                    "input" | "param" | "let" | "term" | "shaping" | "success" if depth == 0 => ifs = 0,
+                    "input" | "param" | "let" | "term" | "shaping" | "success" if depth == 0 => {
+                        ifs = 0
+                    }
                     _ => {}
                 }
                 if depth > MAX_NESTING || ifs > MAX_IFS_PER_DECLARATION {
@@ -88,9 +98,10 @@ fn prescan_nesting(text: &str) -> Result<(), Diagnostic> {
         if depth > MAX_NESTING {
             return Err(too_deep(Span::new(i, i + 1)));
         }
+        deepest = deepest.max(depth + ifs);
         i += 1;
     }
-    Ok(())
+    Ok(deepest)
 }
 
 /// How a grammar rule is named to a user.
@@ -158,7 +169,11 @@ fn previous_token(text: &str, pos: usize) -> Option<&str> {
     let op = |c: char| "=<>!".contains(c);
     let start = if word(last) || op(last) {
         let same = |c: char| if word(last) { word(c) } else { op(c) };
-        before.char_indices().rev().find(|&(_, c)| !same(c)).map_or(0, |(i, c)| i + c.len_utf8())
+        before
+            .char_indices()
+            .rev()
+            .find(|&(_, c)| !same(c))
+            .map_or(0, |(i, c)| i + c.len_utf8())
     } else {
         before.len() - last.len_utf8()
     };
@@ -189,7 +204,14 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
     });
     // Where a new declaration could start, say so once instead of listing
     // every keyword (and the end of the file).
-    const DECLS: [&str; 6] = ["`input`", "`param`", "`let`", "`success`", "`term`", "`shaping`"];
+    const DECLS: [&str; 6] = [
+        "`input`",
+        "`param`",
+        "`let`",
+        "`success`",
+        "`term`",
+        "`shaping`",
+    ];
     if expected.iter().any(|e| DECLS.contains(e)) {
         expected.retain(|e| !DECLS.contains(e) && *e != "end of file");
         expected.push("a declaration (`input`, `param`, `let`, `success`, `term` or `shaping`)");
@@ -198,8 +220,15 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
         expected.retain(|e| *e != "`.x`, `.y` or `.z`");
     }
     let rest = text[pos..].trim_start();
-    if ["<", ">", "==", "!="].iter().any(|op| rest.starts_with(op)) && expected.contains(&"an operator") {
-        let width = if rest.starts_with("==") || rest.starts_with("!=") || rest[1..].starts_with('=') { 2 } else { 1 };
+    if ["<", ">", "==", "!="].iter().any(|op| rest.starts_with(op))
+        && expected.contains(&"an operator")
+    {
+        let width =
+            if rest.starts_with("==") || rest.starts_with("!=") || rest[1..].starts_with('=') {
+                2
+            } else {
+                1
+            };
         return Diagnostic::new(Code::SyntaxError, "comparison operators cannot be chained")
             .primary(Span::new(pos, pos + width), "second comparison")
             .help("combine two comparisons with `and`, e.g. `0 < x and x < 1`");
@@ -243,7 +272,14 @@ fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
     pair.into_inner().filter(|p| {
         !matches!(
             p.as_rule(),
-            Rule::colon | Rule::dotdot | Rule::equals | Rule::lparen | Rule::rparen | Rule::comma | Rule::lbracket | Rule::rbracket
+            Rule::colon
+                | Rule::dotdot
+                | Rule::equals
+                | Rule::lparen
+                | Rule::rparen
+                | Rule::comma
+                | Rule::lbracket
+                | Rule::rbracket
         )
     })
 }
@@ -287,9 +323,7 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
                         let hi = build_expr(c.next().unwrap())?;
                         range = Some((lo, hi));
                     }
-                    Rule::from_clause => {
-                        source = Some(build_source(inner(clause).nth(1).unwrap()))
-                    }
+                    Rule::from_clause => source = Some(build_source(inner(clause).nth(1).unwrap())),
                     r => unreachable!("input clause {r:?}"),
                 }
             }

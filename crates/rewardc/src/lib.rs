@@ -71,19 +71,37 @@ pub fn check(
 /// this leaves room for it on any thread a host calls from.
 const FRONT_END_STACK: usize = 64 << 20;
 
-/// Parses and checks `text` (named `name` in diagnostics).
+/// Parses, checks and lints `text` (named `name` in diagnostics).
 pub fn compile(name: &str, text: &str) -> Result<Compiled, Failed> {
+    front_end(name, text, true)
+}
+
+/// Parses and checks `text` without running the lints: what a host that
+/// only evaluates needs (`Compiled::warnings` is empty).
+pub fn compile_unlinted(name: &str, text: &str) -> Result<Compiled, Failed> {
+    front_end(name, text, false)
+}
+
+/// Nesting up to this bound parses on any thread's stack; deeper sources
+/// get a thread with [`FRONT_END_STACK`].
+const INLINE_NESTING: usize = 32;
+
+fn front_end(name: &str, text: &str, lint: bool) -> Result<Compiled, Failed> {
     let source = SourceFile::new(name, text);
     let run = |source: &SourceFile| -> Result<(Checked, Vec<Diagnostic>), Vec<Diagnostic>> {
         let file = parse(&source.text).map_err(|d| vec![d])?;
         let checked = check(&file, source)?;
         // The lints (interval analysis, reward design, HER), minus what
         // `# rewardc: allow(NAME)` comments silence.
-        let warnings = rewardc_analysis::lint(&file, &checked, source);
+        let warnings = if lint {
+            rewardc_analysis::lint(&file, &checked, source)
+        } else {
+            Vec::new()
+        };
         Ok((checked, warnings))
     };
-    // Small sources cannot nest deeply enough to need the large stack.
-    let result = if text.len() < 512 {
+    // Shallow sources (all real ones) need no stack of their own.
+    let result = if rewardc_syntax::nesting_bound(text) <= INLINE_NESTING {
         run(&source)
     } else {
         std::thread::scope(|s| {

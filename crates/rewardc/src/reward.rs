@@ -4,19 +4,24 @@
 use crate::params::check_override;
 use rewardc_diagnostics::Diagnostic;
 use rewardc_ir::{Batch, BatchError, Evaluation, Outputs, ValidProgram, Value};
+use std::sync::Arc;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Backend {
-    /// The reference interpreter.
+    /// The reference interpreter (the oracle).
     Interp,
+    /// Native code from cranelift, bit-identical to the interpreter.
+    Jit,
 }
 
 impl Backend {
-    pub const ALL: &'static [Backend] = &[Backend::Interp];
+    /// Every backend, the default (fastest) last.
+    pub const ALL: &'static [Backend] = &[Backend::Interp, Backend::Jit];
 
     pub fn parse(name: &str) -> Option<Backend> {
         match name {
             "interp" => Some(Backend::Interp),
+            "jit" => Some(Backend::Jit),
             _ => None,
         }
     }
@@ -25,15 +30,25 @@ impl Backend {
     pub fn name(self) -> &'static str {
         match self {
             Backend::Interp => "interp",
+            Backend::Jit => "jit",
         }
     }
 }
 
 impl Default for Backend {
-    /// The backend used when the caller names none.
+    /// The backend used when the caller names none: the JIT, which the
+    /// differential tests hold to the interpreter bit for bit.
     fn default() -> Backend {
-        Backend::Interp
+        Backend::Jit
     }
+}
+
+/// What runs a program: the backend and anything it compiled.
+#[derive(Debug, Clone)]
+enum Engine {
+    Interp,
+    /// Shared: a reward and its `with_params` copies run the same code.
+    Jit(Arc<rewardc_jit::Kernel>),
 }
 
 impl std::fmt::Display for Backend {
@@ -51,19 +66,25 @@ pub struct Reward {
     /// The same, as the flat array backends read.
     flat: Vec<f64>,
     overrides: Vec<(usize, Value)>,
-    backend: Backend,
+    engine: Engine,
 }
 
 impl Reward {
-    pub fn new(program: ValidProgram, backend: Backend) -> Reward {
+    /// Prepares `program` for `backend` (the JIT compiles it here). A JIT
+    /// failure on validated IR is an internal error, reported as a diagnostic.
+    pub fn new(program: ValidProgram, backend: Backend) -> Result<Reward, Diagnostic> {
+        let engine = match backend {
+            Backend::Interp => Engine::Interp,
+            Backend::Jit => Engine::Jit(Arc::new(rewardc_jit::compile(&program)?)),
+        };
         let (values, flat) = rewardc_interp::resolve_params(&program, &[]);
-        Reward {
+        Ok(Reward {
             program,
             values,
             flat,
             overrides: Vec::new(),
-            backend,
-        }
+            engine,
+        })
     }
 
     pub fn program(&self) -> &ValidProgram {
@@ -71,7 +92,10 @@ impl Reward {
     }
 
     pub fn backend(&self) -> Backend {
-        self.backend
+        match self.engine {
+            Engine::Interp => Backend::Interp,
+            Engine::Jit(_) => Backend::Jit,
+        }
     }
 
     /// The current value of every param.
@@ -108,7 +132,7 @@ impl Reward {
             values,
             flat,
             overrides,
-            backend: self.backend,
+            engine: self.engine.clone(),
         }
     }
 
@@ -117,8 +141,9 @@ impl Reward {
         batch: &Batch<'_>,
         out: &mut Outputs<'_>,
     ) -> Result<(), BatchError> {
-        match self.backend {
-            Backend::Interp => rewardc_interp::evaluate_into(&self.program, &self.flat, batch, out),
+        match &self.engine {
+            Engine::Interp => rewardc_interp::evaluate_into(&self.program, &self.flat, batch, out),
+            Engine::Jit(kernel) => kernel.evaluate_into(&self.flat, batch, out),
         }
     }
 

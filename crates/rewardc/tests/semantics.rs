@@ -12,7 +12,7 @@ fn eval_scalar(expr: &str, xs: &[f64]) -> Vec<Vec<f64>> {
     Backend::ALL
         .iter()
         .map(|b| {
-            let reward = Reward::new(compiled.program().clone(), *b);
+            let reward = Reward::new(compiled.program().clone(), *b).unwrap();
             let batch = Batch {
                 n: xs.len(),
                 columns: vec![Column::Scalar(xs)],
@@ -75,7 +75,7 @@ fn total_sums_terms_from_the_first() {
     let src = "reward r\ninput x: scalar\nterm a = x\nterm b = x * 2\nterm c = -x\n";
     let compiled = rewardc::compile("t.reward", src).unwrap();
     for b in Backend::ALL {
-        let reward = Reward::new(compiled.program().clone(), *b);
+        let reward = Reward::new(compiled.program().clone(), *b).unwrap();
         let xs = [-0.0, 1.0, f64::INFINITY];
         let ev = reward
             .evaluate(&Batch {
@@ -94,7 +94,7 @@ fn total_sums_terms_from_the_first() {
 fn params_follow_overrides_of_the_params_they_use() {
     let src = "reward r\ninput x: scalar\nparam a = 2\nparam b = a * 3\nterm t = x * b\n";
     let compiled = rewardc::compile("t.reward", src).unwrap();
-    let reward = Reward::new(compiled.program().clone(), Backend::Interp);
+    let reward = Reward::new(compiled.program().clone(), Backend::Interp).unwrap();
     let xs = [1.0];
     let batch = Batch {
         n: 1,
@@ -121,7 +121,7 @@ fn params_follow_overrides_of_the_params_they_use() {
 fn wrong_batches_are_errors() {
     let compiled =
         rewardc::compile("t.reward", "reward r\ninput v: vec3\nterm t = sum(v)\n").unwrap();
-    let reward = Reward::new(compiled.program().clone(), Backend::Interp);
+    let reward = Reward::new(compiled.program().clone(), Backend::Interp).unwrap();
     let lanes = [1.0, 2.0];
     assert!(reward
         .evaluate(&Batch {
@@ -211,7 +211,7 @@ proptest! {
     fn the_front_end_never_panics(body in prop::collection::vec(prop::sample::select(TOKENS), 0..50)) {
         let src = format!("reward r\ninput v: vec3\ninput x: scalar\n{}", body.concat());
         if let Ok(c) = rewardc::compile("p.reward", &src) {
-            let reward = Reward::new(c.program().clone(), Backend::Interp);
+            let reward = Reward::new(c.program().clone(), Backend::Jit).unwrap();
             let p = reward.program().program();
             let (v, x) = ([0.5, -1.0, f64::NAN], [2.0]);
             let columns = p.inputs.iter().map(|i| match i.ty {

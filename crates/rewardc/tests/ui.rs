@@ -148,7 +148,7 @@ fn valid_programs_evaluate_as_expected() {
         )
         .unwrap();
         for backend in rewardc::Backend::ALL {
-            let reward = rewardc::Reward::new(compiled.program().clone(), *backend);
+            let reward = rewardc::Reward::new(compiled.program().clone(), *backend).unwrap();
             let got = rewardc::batch_json::evaluate(&reward, &text)
                 .unwrap_or_else(|e| panic!("{}: {e}", rel(case)));
             if let Err(e) = close(&got, &expected, &format!("{} ({backend:?})", rel(case))) {

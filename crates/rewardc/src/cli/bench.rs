@@ -112,8 +112,8 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
     };
     let fastest = *Backend::ALL.last().expect("a backend");
     let compile = median_time(|| {
-        let c = crate::compile(&name, &text).expect("compiled once already");
-        black_box(Reward::new(c.checked.program, fastest));
+        let c = crate::compile_unlinted(&name, &text).expect("compiled once already");
+        black_box(Reward::new(c.checked.program, fastest).expect("backend compiles"));
     });
     let program = compiled.program();
     let mut runs = Vec::new();
@@ -137,7 +137,13 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
         let batch = Batch { n, columns };
         let per = |d: Duration| d.as_secs_f64() * 1e9 / n.max(1) as f64;
         for &backend in Backend::ALL {
-            let reward = Reward::new(program.clone(), backend);
+            let reward = match Reward::new(program.clone(), backend) {
+                Ok(r) => r,
+                Err(d) => {
+                    eprint!("{}", crate::diagnostics::render_human(&d, &compiled.source));
+                    return EXIT_ERRORS;
+                }
+            };
             let mut ev = Evaluation::zeros(program, n);
             let t = median_time(|| {
                 reward

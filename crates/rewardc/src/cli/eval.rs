@@ -7,7 +7,7 @@ use std::path::Path;
 pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 {
     let Some(backend) = Backend::parse(backend) else {
         eprintln!("error: unknown backend `{backend}`");
-        eprintln!("help: the backends are `interp`");
+        eprintln!("help: the backends are `jit` (the default) and `interp`");
         return EXIT_USAGE;
     };
     let compiled = match load(file) {
@@ -25,7 +25,13 @@ pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 
             }
         }
     }
-    let reward = Reward::new(compiled.checked.program.clone(), backend).with_resolved(overrides);
+    let reward = match Reward::new(compiled.checked.program.clone(), backend) {
+        Ok(r) => r.with_resolved(overrides),
+        Err(d) => {
+            eprint!("{}", crate::diagnostics::render_human(&d, &compiled.source));
+            return EXIT_ERRORS;
+        }
+    };
     let text = match read(inputs) {
         Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
         Err(code) => return code,

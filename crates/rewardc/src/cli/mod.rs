@@ -58,7 +58,7 @@ enum Command {
         /// Override a param: NAME=VALUE (a number, true/false, or x,y,z).
         #[arg(long = "param", value_name = "NAME=VALUE")]
         params: Vec<String>,
-        #[arg(long, default_value = "interp")]
+        #[arg(long, default_value = "jit")]
         backend: String,
     },
     /// Print the range of every let, term, the total and success, given the
