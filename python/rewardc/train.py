@@ -435,6 +435,25 @@ def _load_reward(reward: Any, params: Mapping[str, Any] | None) -> tuple[Any, Pa
     return reward, path
 
 
+def _align_discount(reward: Any, gamma: float, params: Mapping[str, Any] | None) -> Any:
+    """A `shaping` term, `gamma * PHI(next) - PHI(prev)`, keeps the optimal
+    policy only when `gamma` is the agent's discount: set the reward's
+    `gamma` param to it, unless the caller chose one (then warn on a mismatch)."""
+    shaped = any(t.get("potential") is not None for t in json.loads(reward.ir)["terms"])
+    if not shaped or "gamma" not in reward.params:
+        return reward
+    current = float(reward.params["gamma"])
+    if params and "gamma" in params:
+        if current != gamma:
+            warnings.warn(
+                f"reward `{reward.name}` shapes with gamma = {current}, but the agent discounts with {gamma}: "
+                "its shaping terms are not potential-based for this agent",
+                stacklevel=3,
+            )
+        return reward
+    return reward if current == gamma else reward.with_params(gamma=gamma)
+
+
 def train(
     reward: Any,
     *,
@@ -495,6 +514,7 @@ def train(
     for key, value in (overrides or {}).items():
         hp = _override(hp, key, value)
     total = int(timesteps if timesteps is not None else hp["n_timesteps"])
+    reward = _align_discount(reward, float(hp.get("gamma", 0.99)), params)
 
     probe = _make_env(env, reward, her=False)
     goal_env = _is_goal_env(probe)

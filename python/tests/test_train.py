@@ -179,3 +179,21 @@ def test_hyperparameter_files(tmp_path):
     )
     hp = hyperparams.resolve("FetchReach-v4", "tqc", hyperparams.load_file(zoo, "FetchReach-v4"))
     assert hp["gamma"] == 0.98 and hp["policy_kwargs"] == {"net_arch": [128, 128], "n_critics": 1}
+
+
+def test_shaping_discount_follows_the_agent(tmp_path):
+    """A shaping term is potential-based only with the agent's own gamma."""
+    import warnings
+
+    import rewardc
+    from rewardc.train import _align_discount
+
+    shaped = rewardc.load(PAPER / "axes_priority_shaped.reward")
+    assert _align_discount(shaped, 0.98, None).params["gamma"] == 0.98
+    assert _align_discount(shaped, shaped.params["gamma"], None) is shaped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        kept = _align_discount(shaped, 0.98, {"gamma": 0.95})
+    assert kept.params["gamma"] == 0.95 and "not potential-based" in str(caught[0].message)
+    plain = rewardc.load(PAPER / "axes_priority.reward")
+    assert _align_discount(plain, 0.5, None) is plain
