@@ -1,6 +1,6 @@
 //! `rewardc eval`.
 
-use super::{load, read, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
+use super::{load, param_overrides, read, EXIT_ERRORS, EXIT_OK, EXIT_USAGE};
 use crate::{batch_json, Backend, Reward};
 use std::path::Path;
 
@@ -15,16 +15,10 @@ pub fn run(file: &Path, inputs: &Path, params: &[String], backend: &str) -> i32 
         Err(code) => return code,
     };
     let program = compiled.program().program();
-    let mut overrides = Vec::new();
-    for text in params {
-        match crate::params_override(program, text) {
-            Ok(o) => overrides.push(o),
-            Err(d) => {
-                eprint!("{}", crate::diagnostics::render_plain(&d));
-                return EXIT_ERRORS;
-            }
-        }
-    }
+    let overrides = match param_overrides(program, params) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
     let reward = match Reward::new(compiled.checked.program.clone(), backend) {
         Ok(r) => r.with_resolved(overrides),
         Err(d) => {

@@ -155,6 +155,23 @@ pub fn write_stdout(args: std::fmt::Arguments<'_>) {
     let _ = writeln!(std::io::stdout().lock(), "{args}");
 }
 
+/// Parses `--param NAME=VALUE` overrides against `program`, or reports the
+/// first bad one (exit 1).
+pub fn param_overrides(
+    program: &crate::Program,
+    params: &[String],
+) -> Result<Vec<(usize, crate::ir::Value)>, i32> {
+    params
+        .iter()
+        .map(|text| {
+            crate::params_override(program, text).map_err(|d| {
+                eprint!("{}", crate::diagnostics::render_plain(&d));
+                EXIT_ERRORS
+            })
+        })
+        .collect()
+}
+
 /// Reads a file, or reports the I/O error (exit 2).
 pub fn read(path: &std::path::Path) -> Result<Vec<u8>, i32> {
     std::fs::read(path).map_err(|e| {

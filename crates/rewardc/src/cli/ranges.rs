@@ -8,7 +8,7 @@
 //! `"success"` (`{"possible": .., "certain": ..}` or `null`) and `"nan"`
 //! (the names, `"total"` included, that may be NaN).
 
-use super::{load, Format, EXIT_ERRORS, EXIT_OK};
+use super::{load, param_overrides, Format, EXIT_OK};
 use rewardc_analysis::{analyze_with, input_range, AbstractValue, Interval, ParamValues};
 use serde_json::{json, Map, Value as Json};
 use std::path::Path;
@@ -20,16 +20,10 @@ pub fn run(file: &Path, format: Format, params: &[String]) -> i32 {
     };
     let valid = compiled.program();
     let program = valid.program();
-    let mut overrides = Vec::new();
-    for text in params {
-        match crate::params_override(program, text) {
-            Ok(o) => overrides.push(o),
-            Err(d) => {
-                eprint!("{}", crate::diagnostics::render_plain(&d));
-                return EXIT_ERRORS;
-            }
-        }
-    }
+    let overrides = match param_overrides(program, params) {
+        Ok(o) => o,
+        Err(code) => return code,
+    };
     let (values, _) = rewardc_interp::resolve_params(valid, &overrides);
     let ranges = analyze_with(valid, ParamValues::Given(&values));
     match format {
