@@ -136,7 +136,7 @@ def test_metadata(axes: rewardc.Reward) -> None:
     assert axes.has_success
     assert axes.params == {"threshold": 0.05, "weights": (10.0, 5.0, 1.0)}
     assert axes.param_types == {"threshold": "scalar", "weights": "vec3"}
-    assert axes.backend == "interp"
+    assert axes.backend == "jit"  # the default, held to the interpreter bit for bit
     assert json.loads(axes.ir)["name"] == "axes_priority"
     assert all(w["severity"] in ("warning", "note") and w["code"][0] == "W" for w in axes.warnings)
     text = repr(axes)
@@ -517,3 +517,22 @@ def test_cli_dispatches_python_subcommands(monkeypatch: pytest.MonkeyPatch) -> N
     with pytest.raises(SystemExit) as e:
         cli.main(["hello", "--x", "1"])
     assert e.value.code == 3 and seen == [["--x", "1"]]
+
+
+@pytest.mark.parametrize("name", ["vanilla", "z_priority", "axes_priority", "manhattan"])
+def test_backends_agree_bit_for_bit(name: str) -> None:
+    rng = np.random.default_rng(7)
+    n = 1001
+    batch = {k: rng.uniform(0.0, 2.0, size=(n, 3)) for k in ("grip", "achieved", "goal")}
+    batch["goal"][::7] = np.nan
+    batch["grip"][::11] = -0.0
+    jit = rewardc.load(PAPER / f"{name}.reward", backend="jit")
+    interp = rewardc.load(PAPER / f"{name}.reward", backend="interp")
+    used = {i.name for i in jit.inputs}
+    a = jit.evaluate(**{k: v for k, v in batch.items() if k in used})
+    b = interp.evaluate(**{k: v for k, v in batch.items() if k in used})
+    # Same bits, NaN included (NaN payloads may differ; NaN positions may not).
+    for x, y in [(a.total, b.total), *((a.terms[t], b.terms[t]) for t in jit.term_names)]:
+        assert np.array_equal(np.isnan(x), np.isnan(y))
+        assert np.array_equal(x[~np.isnan(x)].view(np.uint64), y[~np.isnan(y)].view(np.uint64))
+    assert np.array_equal(a.success, b.success)
