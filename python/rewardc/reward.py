@@ -125,8 +125,23 @@ class _Spec:
 _SHAPES = {"scalar": "(N,) or ()", "bool": "(N,) or ()", "vec3": "(N, 3) or (3,)"}
 
 
+_F64 = np.dtype(np.float64)
+# The shape of one row beyond the batch axis; bool never takes the fast path.
+_ROW = {"vec3": (3,), "scalar": (), "bool": None}
+
+
 def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
     """``value`` as the array the kernel reads for ``inp``, and its row count (None for a single row)."""
+    # The common case, a float64 C-order batch as numpy makes it, needs no conversion.
+    if (
+        type(value) is np.ndarray
+        and value.dtype == _F64
+        and value.flags.c_contiguous
+        and value.flags.aligned
+        and value.shape[1:] == _ROW[inp.type]
+        and value.ndim == (2 if inp.type == "vec3" else 1)
+    ):
+        return value, value.shape[0]
     try:
         a = np.asarray(value)
     except Exception as e:  # ragged nesting and the like
