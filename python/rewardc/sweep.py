@@ -1,0 +1,631 @@
+"""`rewardc sweep`: every reward x seed, in parallel, resumable, with a machine-readable summary.
+
+    rewardc sweep rewards/paper/*.reward --env FetchReach-v4 --seeds 3 \\
+        --timesteps 5000 --out studies/reach [--jobs 2] [--backend local|ray] [--address ADDR]
+
+Each run is one `rewardc train` process (`python -m rewardc.train`, one torch
+thread), so runs share nothing but the disk. The sweep directory holds:
+
+| path | what |
+| --- | --- |
+| `sweep.json` | the sweep: env, algo, timesteps, seeds, training options, one entry per reward |
+| `rewards/NAME.reward` | a copy of each reward as the sweep first saw it; runs train on the copy |
+| `hyperparams.yaml` | a copy of `--hyperparams`, if given; runs train with the copy |
+| `runs/NAME/seed_S/` | one `rewardc train` run directory (see `rewardc.train`), plus `train.log` (its output) and `DONE` |
+| `summary.json`, `summary.csv` | one row per run: reward, seed, status, timesteps, final success, wall time |
+
+Resuming: rerunning the same command skips every run that has its `DONE`
+marker (written only after `rewardc train` exited cleanly and its `run.json`
+says `finished`), resumes every interrupted run from its latest checkpoint
+(`rewardc train --resume`), and starts over a run that died before its first
+checkpoint. A larger `--timesteps` extends finished runs the same way. A
+reward that computes something else than when the sweep started (its checked
+IR differs; edited comments do not count) is an error: a sweep is one
+experiment, start another `--out` for a changed reward.
+
+Backends. `local` (the default) runs up to `--jobs` processes at once on
+this machine. `ray` submits the same runs as Ray tasks (`num_cpus=1` each)
+to a cluster (`--address`, e.g. `auto` or `ray://head:10001`) or to a local
+Ray instance started for the sweep; every node needs rewardc installed and
+`--out` on a filesystem all nodes share, since each task reads the reward
+copy and writes its run directory there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "EPOCH_STEPS",
+    "RunSpec",
+    "SUMMARY_COLUMNS",
+    "main",
+    "plan",
+    "run_one",
+    "summarize",
+    "sweep",
+]
+
+#: Environment steps in one epoch of the paper (baselines HER: 50 cycles x 2 episodes x 50 steps, one worker).
+EPOCH_STEPS = 2500
+#: The columns of `summary.csv` (and the keys of each run in `summary.json`).
+SUMMARY_COLUMNS = (
+    "reward",
+    "seed",
+    "status",
+    "timesteps",
+    "timesteps_done",
+    "final_success",
+    "best_success",
+    "wall_time",
+    "steps_per_second",
+    "dir",
+)
+DONE = "DONE"
+SWEEP_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a sweep: everything a worker needs, as plain data (it crosses into Ray tasks)."""
+
+    reward: str
+    reward_file: str
+    seed: int
+    out: str
+    env: str
+    algo: str
+    timesteps: int
+    eval_freq: int
+    eval_episodes: int
+    checkpoint_freq: int
+    hyperparams: str | None = None
+    hp: tuple[str, ...] = ()
+    #: `NAME=VALUE` reward param overrides (only those this reward declares)
+    params: tuple[str, ...] = ()
+    python: str = sys.executable
+
+    def command(self, resume: bool) -> list[str]:
+        """The `rewardc train` command line of this run."""
+        cmd = [
+            self.python, "-m", "rewardc.train", self.reward_file,
+            "--env", self.env, "--algo", self.algo,
+            "--timesteps", str(self.timesteps), "--seed", str(self.seed), "--out", self.out,
+            "--eval-freq", str(self.eval_freq), "--eval-episodes", str(self.eval_episodes),
+            "--checkpoint-freq", str(self.checkpoint_freq),
+            "--torch-threads", "1", "--no-progress-bar",
+        ]
+        if self.hyperparams:
+            cmd += ["--hyperparams", self.hyperparams]
+        for kv in self.hp:
+            cmd += ["--hp", kv]
+        for kv in self.params:
+            cmd += ["--param", kv]
+        if resume:
+            cmd.append("--resume")
+        return cmd
+
+
+# -- one run ---------------------------------------------------------------------------------------
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _evaluations(run_dir: Path) -> list[dict[str, float]]:
+    path = run_dir / "evaluations.csv"
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        rows = []
+        for row in csv.DictReader(f):
+            try:
+                rows.append({k: float(v) for k, v in row.items()})
+            except (TypeError, ValueError):
+                continue  # a row cut short by a kill
+        return rows
+
+
+def run_state(run_dir: Path, timesteps: int) -> str:
+    """`done` (skip), `resume` (continue from a checkpoint), or `fresh` (start, or start over)."""
+    done = _read_json(run_dir / DONE)
+    if done is not None and int(done.get("timesteps_done", -1)) >= timesteps:
+        return "done"
+    if (run_dir / "checkpoints" / "latest.json").exists():
+        return "resume"
+    return "fresh"
+
+
+def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
+    """Runs (or resumes, or skips) one run in a `rewardc train` subprocess; returns its summary row.
+
+    Safe to call from threads and from Ray tasks: all state is in the run directory.
+    """
+    if not isinstance(spec, RunSpec):
+        spec = RunSpec(**{**spec, "hp": tuple(spec.get("hp", ())), "params": tuple(spec.get("params", ()))})
+    run_dir = Path(spec.out)
+    state = run_state(run_dir, spec.timesteps)
+    if state == "done":
+        return _row(spec, run_dir, skipped=True)
+    if state == "fresh" and run_dir.exists():
+        # Died before its first checkpoint: nothing to resume, and its partial logs would be appended to.
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / DONE).unlink(missing_ok=True)
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    # The child imports the same rewardc as this process (a source checkout, a Ray worker's runtime env).
+    package_root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in [package_root, env.get("PYTHONPATH", "")] if p)
+    cmd = spec.command(resume=state == "resume")
+    with (run_dir / "train.log").open("a") as log:
+        log.write(f"\n# {datetime.now(timezone.utc).isoformat()} {' '.join(cmd)}\n")
+        log.flush()
+        code = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
+    record = _read_json(run_dir / "run.json") or {}
+    if code == 0 and record.get("status") == "finished":
+        _write_json(
+            run_dir / DONE,
+            {
+                "timesteps_done": record.get("timesteps_done"),
+                "wall_time": record.get("wall_time"),
+                "final_evaluation": record.get("final_evaluation"),
+                "finished": record.get("finished"),
+            },
+        )
+    return _row(spec, run_dir, exit_code=code)
+
+
+def _row(
+    spec: RunSpec, run_dir: Path, skipped: bool = False, exit_code: int | None = None, running: bool = False
+) -> dict[str, Any]:
+    """The summary row of a run, from what its directory holds (`running`: the caller knows it is in flight)."""
+    record = _read_json(run_dir / "run.json") or {}
+    evaluations = _evaluations(run_dir)
+    done = (run_dir / DONE).exists()
+    if done and run_state(run_dir, spec.timesteps) == "done":
+        status = "finished"
+    elif not run_dir.exists() or not record:
+        status = "pending"
+    elif record.get("status") == "failed" or (exit_code not in (None, 0)):
+        status = "failed"
+    elif running:
+        status = "running"
+    elif record.get("status") == "running":
+        status = "interrupted" if exit_code is None else "failed"
+    else:
+        status = "incomplete"
+    wall = record.get("wall_time")
+    if wall is None and evaluations:
+        wall = evaluations[-1].get("wall_time")
+    steps_done = record.get("timesteps_done")
+    if steps_done is None and evaluations:
+        steps_done = int(evaluations[-1]["timesteps"])
+    success = [e["success_rate"] for e in evaluations if e.get("success_rate") == e.get("success_rate")]
+    row = {
+        "reward": spec.reward,
+        "seed": spec.seed,
+        "status": status,
+        "timesteps": spec.timesteps,
+        "timesteps_done": steps_done,
+        "final_success": success[-1] if success else None,
+        "best_success": max(success) if success else None,
+        "wall_time": wall,
+        "steps_per_second": (steps_done / wall) if steps_done and wall else None,
+        "dir": str(run_dir),
+    }
+    if skipped:
+        row["skipped"] = True
+    if exit_code not in (None, 0):
+        row["exit_code"] = exit_code
+        row["log"] = str(run_dir / "train.log")
+    return row
+
+
+# -- planning --------------------------------------------------------------------------------------
+
+
+def _compile(path: Path) -> Any:
+    """The compiled reward of a file (a `CompileError` names the file's problems)."""
+    import rewardc
+
+    return rewardc.load(path)
+
+
+def _own_params(params: Sequence[str], declared: set[str]) -> tuple[str, ...]:
+    """The `NAME=VALUE` overrides whose NAME the reward declares."""
+    return tuple(kv for kv in params if kv.partition("=")[0].strip() in declared)
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def plan(
+    rewards: Sequence[str | os.PathLike[str]],
+    *,
+    out: str | os.PathLike[str],
+    env: str,
+    seeds: int | Sequence[int],
+    timesteps: int,
+    algo: str = "sac",
+    eval_freq: int = 500,
+    eval_episodes: int = 10,
+    checkpoint_freq: int | None = None,
+    hyperparams: str | os.PathLike[str] | None = None,
+    hp: Sequence[str] = (),
+    params: Sequence[str] = (),
+) -> list[RunSpec]:
+    """Writes (or extends) `out/sweep.json` and the reward copies; returns the runs, reward-major.
+
+    `params` (`NAME=VALUE`) override reward params, for each reward that declares
+    NAME (e.g. `gamma=0.98` for the shaped rewards when training with that discount).
+    Calling it again with more rewards or seeds adds them to the sweep; a
+    different env or algo, or a reward whose source changed, is a `ValueError`.
+    """
+    out = Path(out).resolve()
+    seed_list = list(range(seeds)) if isinstance(seeds, int) else [int(s) for s in seeds]
+    if not rewards:
+        raise ValueError("give at least one reward file")
+    if not seed_list:
+        raise ValueError("give at least one seed")
+    if checkpoint_freq is None:
+        # A handful of checkpoints per run: each holds the replay buffer, which costs time to write.
+        checkpoint_freq = max(eval_freq, (timesteps // 4 // max(eval_freq, 1)) * max(eval_freq, 1))
+    (out / "rewards").mkdir(parents=True, exist_ok=True)
+    meta = _read_json(out / "sweep.json") or {}
+    settings = {"env": env, "algo": algo}
+    for key, value in settings.items():
+        if meta.get(key) not in (None, value):
+            raise ValueError(f"{out} is a sweep with {key} `{meta[key]}`, not `{value}`; use another --out")
+    known: dict[str, Any] = dict(meta.get("rewards", {}))
+    names: list[str] = []
+    for path in map(Path, rewards):
+        text = path.read_text()
+        reward = _compile(path)
+        name, declared = str(reward.name), set(reward.params)
+        if name in names:
+            raise ValueError(f"two reward files declare `reward {name}`; a sweep needs distinct names")
+        copy = out / "rewards" / f"{name}.reward"
+        # Changed means computing something else (the checked IR, params included, differs): comments don't count.
+        if copy.exists() and _compile(copy).ir != reward.ir:
+            raise ValueError(
+                f"reward `{name}` ({path}) differs from the one this sweep started with ({copy}); "
+                "a changed reward is a new experiment: use another --out"
+            )
+        if not copy.exists():
+            copy.write_text(text)
+        own = list(_own_params(params, declared))
+        if name in known and known[name].get("params", []) != own:
+            raise ValueError(f"reward `{name}` ran with params {known[name].get('params', [])} in this sweep, not {own}")
+        known[name] = {
+            "source": str(path.resolve()),
+            "file": str(copy),
+            "sha256": known.get(name, {}).get("sha256", _digest(text)),  # of the copy's text
+            "params": own,
+        }
+        names.append(name)
+    hp_file = _hyperparams_copy(out, hyperparams, meta.get("hyperparams"))
+    if list(meta.get("hp", hp)) != list(hp):
+        raise ValueError(f"{out} is a sweep with --hp {meta['hp']}, not {list(hp)}; use another --out")
+    all_seeds = sorted(set(meta.get("seeds", [])) | set(seed_list))
+    meta.update(
+        format=SWEEP_FORMAT,
+        env=env,
+        algo=algo,
+        timesteps=max(int(timesteps), int(meta.get("timesteps", 0))),
+        seeds=all_seeds,
+        eval_freq=eval_freq,
+        eval_episodes=eval_episodes,
+        checkpoint_freq=checkpoint_freq,
+        hyperparams=hp_file,
+        hp=list(hp),
+        epoch_steps=EPOCH_STEPS,
+        rewards=known,
+        order=list(dict.fromkeys([*meta.get("order", []), *names])),
+    )
+    meta.setdefault("created", datetime.now(timezone.utc).isoformat())
+    _write_json(out / "sweep.json", meta)
+    return [
+        RunSpec(
+            reward=name,
+            reward_file=known[name]["file"],
+            seed=seed,
+            out=str(out / "runs" / name / f"seed_{seed}"),
+            env=env,
+            algo=algo,
+            timesteps=int(timesteps),
+            eval_freq=eval_freq,
+            eval_episodes=eval_episodes,
+            checkpoint_freq=checkpoint_freq,
+            hyperparams=meta["hyperparams"],
+            hp=tuple(hp),
+            params=tuple(known[name]["params"]),
+        )
+        for name in names
+        for seed in seed_list
+    ]
+
+
+def _hyperparams_copy(out: Path, given: str | os.PathLike[str] | None, recorded: str | None) -> str | None:
+    """`out/hyperparams.yaml`, a copy of `--hyperparams` (what the runs read); a different file is an error."""
+    if given is None:
+        if recorded:
+            raise ValueError(f"{out} is a sweep with --hyperparams {recorded}; give it again, or use another --out")
+        return None
+    text = Path(given).read_text()
+    copy = out / "hyperparams.yaml"
+    before = Path(recorded) if recorded else None
+    if before is not None and before.exists() and before.read_text() != text:
+        raise ValueError(f"--hyperparams {given} differs from the file this sweep started with ({before}); use another --out")
+    if not copy.exists():
+        copy.write_text(text)
+    return str(copy)
+
+
+def _all_specs(out: Path) -> list[RunSpec]:
+    """Every run `sweep.json` knows of (all rewards x all seeds)."""
+    meta = _read_json(out / "sweep.json")
+    if meta is None:
+        raise FileNotFoundError(f"{out} is not a sweep directory (no sweep.json)")
+    return [
+        RunSpec(
+            reward=name,
+            reward_file=meta["rewards"][name]["file"],
+            seed=seed,
+            out=str(out / "runs" / name / f"seed_{seed}"),
+            env=meta["env"],
+            algo=meta["algo"],
+            timesteps=int(meta["timesteps"]),
+            eval_freq=int(meta["eval_freq"]),
+            eval_episodes=int(meta["eval_episodes"]),
+            checkpoint_freq=int(meta["checkpoint_freq"]),
+            hyperparams=meta.get("hyperparams"),
+            hp=tuple(meta.get("hp", ())),
+            params=tuple(meta["rewards"][name].get("params", ())),
+        )
+        for name in meta.get("order", list(meta["rewards"]))
+        for seed in meta["seeds"]
+    ]
+
+
+def summarize(
+    out: str | os.PathLike[str], rows: Iterable[Mapping[str, Any]] = (), running: Iterable[tuple[str, int]] = ()
+) -> dict[str, Any]:
+    """Writes `summary.json` and `summary.csv` for every run of the sweep in `out`, and returns the summary.
+
+    `rows` (fresh results, e.g. with exit codes) take precedence over what the directories say;
+    `running` names the `(reward, seed)` runs in flight.
+    """
+    out = Path(out).resolve()
+    meta = _read_json(out / "sweep.json") or {}
+    fresh = {(r["reward"], r["seed"]): dict(r) for r in rows}
+    flying = set(running)
+    runs = [
+        fresh.get((s.reward, s.seed)) or _row(s, Path(s.out), running=(s.reward, s.seed) in flying)
+        for s in _all_specs(out)
+    ]
+    counts: dict[str, int] = {}
+    for r in runs:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    summary = {
+        "sweep": {k: meta.get(k) for k in ("env", "algo", "timesteps", "seeds", "eval_freq", "eval_episodes", "epoch_steps")},
+        "rewards": meta.get("order", []),
+        "counts": counts,
+        "updated": datetime.now(timezone.utc).isoformat(),
+        "runs": runs,
+    }
+    _write_json(out / "summary.json", summary)
+    tmp = out / "summary.csv.tmp"
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS, extrasaction="ignore", lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(runs)
+    os.replace(tmp, out / "summary.csv")
+    return summary
+
+
+# -- backends --------------------------------------------------------------------------------------
+
+
+def _run_local(specs: Sequence[RunSpec], jobs: int, on_done: Callable[[dict[str, Any]], None]) -> list[dict[str, Any]]:
+    results = []
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = [pool.submit(run_one, s) for s in specs]
+        for fut in as_completed(futures):
+            row = fut.result()
+            results.append(row)
+            on_done(row)
+    return results
+
+
+def _run_ray(
+    specs: Sequence[RunSpec], address: str | None, jobs: int | None, on_done: Callable[[dict[str, Any]], None]
+) -> list[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError as e:  # pragma: no cover - depends on the install
+        raise RuntimeError(
+            "the ray backend needs Ray: pip install -r python/requirements-ray.txt -c python/requirements.txt"
+        ) from e
+    started = False
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(run_one)
+        pending = {task.remote(asdict(s)): s for s in specs}
+        results = []
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                spec = pending.pop(ref)
+                try:
+                    row = ray.get(ref)
+                except Exception as e:  # a task that died (node lost, ...) is a failed run, not a failed sweep
+                    row = _row(spec, Path(spec.out), exit_code=-1)
+                    row["error"] = f"{type(e).__name__}: {e}"
+                results.append(row)
+                on_done(row)
+        return results
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def sweep(
+    rewards: Sequence[str | os.PathLike[str]],
+    *,
+    out: str | os.PathLike[str],
+    env: str = "FetchReach-v4",
+    seeds: int | Sequence[int] = 3,
+    timesteps: int = 5000,
+    algo: str = "sac",
+    jobs: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    eval_freq: int = 500,
+    eval_episodes: int = 10,
+    checkpoint_freq: int | None = None,
+    hyperparams: str | os.PathLike[str] | None = None,
+    hp: Sequence[str] = (),
+    params: Sequence[str] = (),
+    verbose: bool = True,
+) -> dict[str, Any]:
+    """Runs every reward x seed (see the module doc) and returns the summary (`summary.json`)."""
+    specs = plan(
+        rewards, out=out, env=env, seeds=seeds, timesteps=timesteps, algo=algo, eval_freq=eval_freq,
+        eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, hyperparams=hyperparams, hp=hp,
+        params=params,
+    )
+    out = Path(out).resolve()
+    jobs = jobs or os.cpu_count() or 1
+    lock = threading.Lock()
+    results: list[dict[str, Any]] = []
+    todo = [s for s in specs if run_state(Path(s.out), s.timesteps) != "done"]
+    started = time.perf_counter()
+
+    def say(text: str) -> None:
+        if verbose:
+            print(text, flush=True)
+
+    say(f"sweep {out}: {len(specs)} runs, {len(specs) - len(todo)} already finished, "
+        f"{len(todo)} to run on {backend} ({jobs if backend == 'local' or not address else 'cluster'} at a time)")
+
+    in_flight = {(s.reward, s.seed) for s in todo}
+
+    def on_done(row: dict[str, Any]) -> None:
+        with lock:
+            results.append(row)
+            in_flight.discard((row["reward"], row["seed"]))
+            summarize(out, results, running=in_flight)
+            success = row["final_success"]
+            say(f"  [{len(results)}/{len(todo)}] {row['reward']} seed {row['seed']}: {row['status']}"
+                + (f", success {success:.2f}" if success is not None else "")
+                + (f", {row['wall_time']:.0f} s" if row.get("wall_time") else "")
+                + (f" (see {row['log']})" if row.get("log") else ""))
+
+    summarize(out)
+    if todo:
+        if backend == "local":
+            _run_local(todo, jobs, on_done)
+        elif backend == "ray":
+            _run_ray(todo, address, None if address else jobs, on_done)
+        else:
+            raise ValueError(f"unknown backend `{backend}`; use `local` or `ray`")
+    summary = summarize(out, results)
+    say(f"done in {time.perf_counter() - started:.0f} s: "
+        + ", ".join(f"{n} {k}" for k, n in sorted(summary["counts"].items()))
+        + f"; summary in {out / 'summary.json'}")
+    return summary
+
+
+# -- command line ----------------------------------------------------------------------------------
+
+
+def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=prog,
+        description="Train every reward with every seed (one `rewardc train` process each), resumably.",
+    )
+    p.add_argument("rewards", nargs="+", metavar="REWARD", help=".reward files")
+    p.add_argument("--env", default="FetchReach-v4", help="Gymnasium env id (default: %(default)s)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..K-1 per reward (default: %(default)s)")
+    p.add_argument("--seed-list", type=lambda s: [int(x) for x in s.split(",")], help="explicit seeds, e.g. 3,4")
+    p.add_argument("--timesteps", type=int, required=True, help="environment steps per run")
+    p.add_argument("--out", required=True, help="the sweep directory")
+    p.add_argument("--algo", default="sac", choices=("sac", "td3", "ddpg", "tqc"), help="default: %(default)s")
+    p.add_argument("--jobs", type=int, help="runs at once (default: the number of CPUs)")
+    p.add_argument("--backend", default="local", choices=("local", "ray"), help="default: %(default)s")
+    p.add_argument("--address", help="Ray cluster address (`auto`, `ray://host:10001`); default: a local Ray instance")
+    p.add_argument("--eval-freq", type=int, default=500, help="evaluate every N timesteps (default: %(default)s)")
+    p.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default: %(default)s)")
+    p.add_argument("--checkpoint-freq", type=int, help="checkpoint every N timesteps (default: about 4 per run)")
+    p.add_argument("--hyperparams", metavar="FILE.yaml", help="hyperparameter overrides for every run")
+    p.add_argument("--hp", metavar="KEY=VALUE", action="append", default=[], help="one more override (repeatable)")
+    p.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
+                   help="override a reward param in every reward that declares it (repeatable), e.g. gamma=0.98")
+    p.add_argument("--dry-run", action="store_true", help="print the runs and their state, run nothing")
+    p.add_argument("-q", "--quiet", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`rewardc sweep ...`; `argv` excludes the program and subcommand names."""
+    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    seeds = args.seed_list if args.seed_list else args.seeds
+    try:
+        if args.dry_run:
+            specs = plan(
+                args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
+                eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                hyperparams=args.hyperparams, hp=args.hp, params=args.param,
+            )
+            for s in specs:
+                print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
+            return 0
+        summary = sweep(
+            args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
+            jobs=args.jobs, backend=args.backend, address=args.address, eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
+            hp=args.hp, params=args.param, verbose=not args.quiet,
+        )
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0 if all(r["status"] == "finished" for r in summary["runs"]) else 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
