@@ -65,18 +65,26 @@ fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Runs `f` until enough time has passed, returning the median duration.
-fn median_time(mut f: impl FnMut()) -> Duration {
+/// Runs `f` until enough time has passed and returns the median time of
+/// one call. Each sample times `reps` calls in a row, so that reading the
+/// clock (tens of nanoseconds) does not count against a short call.
+fn median_time(reps: usize, mut f: impl FnMut()) -> Duration {
     let mut times = Vec::new();
     let start = Instant::now();
-    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000)
-    {
+    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000) {
         let t = Instant::now();
-        f();
-        times.push(t.elapsed());
+        for _ in 0..reps {
+            f();
+        }
+        times.push(t.elapsed() / reps as u32);
     }
     times.sort();
     times[times.len() / 2]
+}
+
+/// Calls per sample for a batch of `n`: about 10^5 transitions per sample.
+fn reps_for(n: usize) -> usize {
+    (100_000 / n.max(1)).clamp(1, 10_000)
 }
 
 /// A plain streaming read of `data`: the time any evaluator must at least spend.
@@ -111,7 +119,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
         }
     };
     let fastest = *Backend::ALL.last().expect("a backend");
-    let compile = median_time(|| {
+    let compile = median_time(1, || {
         let c = crate::compile_unlinted(&name, &text).expect("compiled once already");
         black_box(Reward::new(c.checked.program, fastest).expect("backend compiles"));
     });
@@ -145,7 +153,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
                 }
             };
             let mut ev = Evaluation::zeros(program, n);
-            let t = median_time(|| {
+            let t = median_time(reps_for(n), || {
                 reward
                     .evaluate_into(&batch, &mut ev.outputs())
                     .expect("batch fits");
@@ -158,7 +166,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
                 transitions_per_second: 1e9 / per(t),
             });
         }
-        let t = median_time(|| {
+        let t = median_time(reps_for(n), || {
             black_box(stream(black_box(&data)));
         });
         runs.push(Run {
