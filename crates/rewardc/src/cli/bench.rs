@@ -71,7 +71,8 @@ fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
 fn median_time(reps: usize, mut f: impl FnMut()) -> Duration {
     let mut times = Vec::new();
     let start = Instant::now();
-    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000) {
+    while times.len() < 5 || (start.elapsed() < Duration::from_millis(300) && times.len() < 10_000)
+    {
         let t = Instant::now();
         for _ in 0..reps {
             f();
