@@ -41,7 +41,9 @@ venv: $(VENV)/.built
 # with the sparse and the axes-priority reward and compare their learning.
 demo: build venv
 	$(REWARDC) check $(PAPER)
-	@for r in $(PAPER); do \
+	@echo "== rewards/paper/vanilla.reward on examples/goal_batch.json"
+	$(REWARDC) eval rewards/paper/vanilla.reward --inputs examples/goal_batch.json
+	@for r in $(filter-out rewards/paper/vanilla.reward,$(PAPER)); do \
 	  echo "== $$r on examples/paper_batch.json"; \
 	  $(REWARDC) eval $$r --inputs examples/paper_batch.json || exit 1; \
 	done

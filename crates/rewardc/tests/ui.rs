@@ -160,3 +160,22 @@ fn valid_programs_evaluate_as_expected() {
     assert!(evaluated > 0, "no valid case has inputs");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// `make demo` evaluates the paper's rewards on the example batches.
+#[test]
+fn the_demo_batches_fit_the_paper_rewards() {
+    for (reward, batch) in [
+        ("vanilla", "goal_batch"),
+        ("z_priority", "paper_batch"),
+        ("axes_priority", "paper_batch"),
+        ("manhattan", "paper_batch"),
+    ] {
+        let compiled = compile_ok(&root().join(format!("rewards/paper/{reward}.reward")));
+        let text = std::fs::read_to_string(root().join(format!("examples/{batch}.json"))).unwrap();
+        let reward =
+            rewardc::Reward::new(compiled.program().clone(), rewardc::Backend::default()).unwrap();
+        let out = rewardc::batch_json::evaluate(&reward, &text)
+            .unwrap_or_else(|e| panic!("{batch} for {reward:?}: {e}"));
+        assert_eq!(out["total"].as_array().unwrap().len(), 4);
+    }
+}
