@@ -234,11 +234,18 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
             .help("combine two comparisons with `and`, e.g. `0 < x and x < 1`");
     }
     // `if` is the loosest operator: as an operand it needs parentheses.
-    let is_if = rest.starts_with("if") && !rest[2..].starts_with(|c: char| c.is_alphanumeric() || c == '_');
+    let is_if =
+        rest.starts_with("if") && !rest[2..].starts_with(|c: char| c.is_alphanumeric() || c == '_');
     if is_if && expected.contains(&"an expression") {
-        return Diagnostic::new(Code::SyntaxError, "an `if` expression used as an operand needs parentheses")
-            .primary(Span::new(pos, pos + 2), "`if` binds loosest of all operators")
-            .help("wrap it: e.g. `1 + (if c then 2 else 3)`");
+        return Diagnostic::new(
+            Code::SyntaxError,
+            "an `if` expression used as an operand needs parentheses",
+        )
+        .primary(
+            Span::new(pos, pos + 2),
+            "`if` binds loosest of all operators",
+        )
+        .help("wrap it: e.g. `1 + (if c then 2 else 3)`");
     }
     let found_end = text[pos..].trim_start().is_empty();
     let found: String = text[pos..]
