@@ -126,9 +126,6 @@ pub fn lower<'f>(
         ranges: Vec::new(),
         line_of,
     };
-    if KEYWORDS.contains(&file.name.name.as_str()) {
-        l.diags.push(reserved(&file.name));
-    }
     for decl in &file.decls {
         l.decl(decl);
     }
