@@ -99,6 +99,8 @@ class RunSpec:
     #: `NAME=VALUE` reward param overrides (only those this reward declares)
     params: tuple[str, ...] = ()
     python: str = sys.executable
+    #: normalize the training reward (`rewardc train --norm-reward`); off by default
+    norm_reward: bool = False
 
     def command(self, resume: bool) -> list[str]:
         """The `rewardc train` command line of this run."""
@@ -116,6 +118,8 @@ class RunSpec:
             cmd += ["--hp", kv]
         for kv in self.params:
             cmd += ["--param", kv]
+        if self.norm_reward:
+            cmd.append("--norm-reward")
         if resume:
             cmd.append("--resume")
         return cmd
@@ -280,6 +284,8 @@ def plan(
     hyperparams: str | os.PathLike[str] | None = None,
     hp: Sequence[str] = (),
     params: Sequence[str] = (),
+    norm_reward: bool = False,
+    study: Any = None,
 ) -> list[RunSpec]:
     """Writes (or extends) `out/sweep.json` and the reward copies; returns the runs, reward-major.
 
@@ -299,7 +305,7 @@ def plan(
         checkpoint_freq = max(eval_freq, (timesteps // 4 // max(eval_freq, 1)) * max(eval_freq, 1))
     (out / "rewards").mkdir(parents=True, exist_ok=True)
     meta = _read_json(out / "sweep.json") or {}
-    settings = {"env": env, "algo": algo}
+    settings = {"env": env, "algo": algo, "norm_reward": bool(norm_reward)}
     for key, value in settings.items():
         if meta.get(key) not in (None, value):
             raise ValueError(f"{out} is a sweep with {key} `{meta[key]}`, not `{value}`; use another --out")
@@ -346,10 +352,13 @@ def plan(
         hyperparams=hp_file,
         hp=list(hp),
         epoch_steps=EPOCH_STEPS,
+        norm_reward=bool(norm_reward),
         rewards=known,
         order=list(dict.fromkeys([*meta.get("order", []), *names])),
     )
     meta.setdefault("created", datetime.now(timezone.utc).isoformat())
+    if study is not None:
+        meta["study"] = {"file": str(study.path), "sha256": study.sha256(), "name": study.name}
     _write_json(out / "sweep.json", meta)
     return [
         RunSpec(
@@ -366,6 +375,7 @@ def plan(
             hyperparams=meta["hyperparams"],
             hp=tuple(hp),
             params=tuple(known[name]["params"]),
+            norm_reward=bool(norm_reward),
         )
         for name in names
         for seed in seed_list
@@ -408,6 +418,7 @@ def _all_specs(out: Path) -> list[RunSpec]:
             hyperparams=meta.get("hyperparams"),
             hp=tuple(meta.get("hp", ())),
             params=tuple(meta["rewards"][name].get("params", ())),
+            norm_reward=bool(meta.get("norm_reward", False)),
         )
         for name in meta.get("order", list(meta["rewards"]))
         for seed in meta["seeds"]
@@ -519,12 +530,14 @@ def sweep(
     hp: Sequence[str] = (),
     params: Sequence[str] = (),
     verbose: bool = True,
+    norm_reward: bool = False,
+    study: Any = None,
 ) -> dict[str, Any]:
     """Runs every reward x seed (see the module doc) and returns the summary (`summary.json`)."""
     specs = plan(
         rewards, out=out, env=env, seeds=seeds, timesteps=timesteps, algo=algo, eval_freq=eval_freq,
         eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, hyperparams=hyperparams, hp=hp,
-        params=params,
+        params=params, norm_reward=norm_reward, study=study,
     )
     out = Path(out).resolve()
     jobs = jobs or os.cpu_count() or 1
@@ -568,6 +581,34 @@ def sweep(
     return summary
 
 
+def study_arguments(study: Any, out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """The `sweep`/`plan` arguments of a `rewardc.study.Study` (results in the study's directory unless `out`).
+
+    The study's `[hyperparameters]` become `OUT/hyperparams.yaml`, the file every run reads.
+    """
+    target = Path(out) if out is not None else study.dir
+    target.mkdir(parents=True, exist_ok=True)
+    hyperparams = None
+    if study.hyperparameters:
+        hyperparams = target / ".study-hyperparams.yaml"
+        hyperparams.write_text(study.hyperparams_yaml())
+    return dict(
+        rewards=[str(p) for p in study.reward_files()],
+        out=str(target),
+        env=study.env,
+        seeds=list(study.seeds),
+        timesteps=study.timesteps,
+        algo=study.algo,
+        eval_freq=study.evaluation.freq,
+        eval_episodes=study.evaluation.episodes,
+        checkpoint_freq=study.checkpoint_freq,
+        hyperparams=None if hyperparams is None else str(hyperparams),
+        params=list(study.params),
+        norm_reward=study.norm_reward,
+        study=study,
+    )
+
+
 # -- command line ----------------------------------------------------------------------------------
 
 
@@ -576,12 +617,16 @@ def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
         prog=prog,
         description="Train every reward with every seed (one `rewardc train` process each), resumably.",
     )
-    p.add_argument("rewards", nargs="+", metavar="REWARD", help=".reward files")
+    p.add_argument("rewards", nargs="*", metavar="REWARD", help=".reward files (not with --study)")
+    p.add_argument("--study", metavar="FILE", help="run the study file (study.toml: rewards, env, algo, seeds, budget, "
+                   "evaluation, hyperparameters); results go next to it unless --out")
     p.add_argument("--env", default="FetchReach-v4", help="Gymnasium env id (default: %(default)s)")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..K-1 per reward (default: %(default)s)")
     p.add_argument("--seed-list", type=lambda s: [int(x) for x in s.split(",")], help="explicit seeds, e.g. 3,4")
-    p.add_argument("--timesteps", type=int, required=True, help="environment steps per run")
-    p.add_argument("--out", required=True, help="the sweep directory")
+    p.add_argument("--timesteps", type=int, help="environment steps per run (required without --study)")
+    p.add_argument("--out", help="the sweep directory (required without --study)")
+    p.add_argument("--norm-reward", action="store_true",
+                   help="normalize the training reward (off by default: it rescales the reward being studied)")
     p.add_argument("--algo", default="sac", choices=("sac", "td3", "ddpg", "tqc"), help="default: %(default)s")
     p.add_argument("--jobs", type=int, help="runs at once (default: the number of CPUs)")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="default: %(default)s")
@@ -600,14 +645,22 @@ def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """`rewardc sweep ...`; `argv` excludes the program and subcommand names."""
-    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    parser = build_parser()
+    args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     seeds = args.seed_list if args.seed_list else args.seeds
+    if args.study:
+        return _main_study(args)
+    if not args.rewards or args.timesteps is None or not args.out:
+        parser.error("give REWARD files, --timesteps and --out, or --study FILE")
+    if args.norm_reward:
+        print("warning: --norm-reward divides every training reward by the running std of the discounted return, "
+              "which rescales the reward being studied", file=sys.stderr)
     try:
         if args.dry_run:
             specs = plan(
                 args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
                 eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                hyperparams=args.hyperparams, hp=args.hp, params=args.param,
+                hyperparams=args.hyperparams, hp=args.hp, params=args.param, norm_reward=args.norm_reward,
             )
             for s in specs:
                 print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
@@ -616,9 +669,50 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
             jobs=args.jobs, backend=args.backend, address=args.address, eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
-            hp=args.hp, params=args.param, verbose=not args.quiet,
+            hp=args.hp, params=args.param, verbose=not args.quiet, norm_reward=args.norm_reward,
         )
     except (ValueError, FileNotFoundError, RuntimeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: rerun the same command to resume", file=sys.stderr)
+        return 130
+    return 0 if all(r["status"] == "finished" for r in summary["runs"]) else 1
+
+
+def _main_study(args: argparse.Namespace) -> int:
+    from .study import Study, StudyError
+
+    conflicting = [flag for flag, value in (
+        ("REWARD", args.rewards), ("--timesteps", args.timesteps), ("--seed-list", args.seed_list),
+        ("--eval-freq", args.eval_freq != 500), ("--eval-episodes", args.eval_episodes != 10),
+        ("--hyperparams", args.hyperparams), ("--hp", args.hp), ("--param", args.param),
+        ("--norm-reward", args.norm_reward), ("--checkpoint-freq", args.checkpoint_freq),
+    ) if value]
+    if conflicting:
+        print(f"error: {', '.join(conflicting)} cannot be combined with --study: the study file says it "
+              "(edit the file, or start another study)", file=sys.stderr)
+        return 2
+    try:
+        study = Study.load(args.study)
+        kwargs = study_arguments(study, args.out)
+        if study.norm_reward:
+            print("warning: this study normalizes the training reward, which rescales the reward being studied",
+                  file=sys.stderr)
+        estimate = study.estimate_seconds()
+        if estimate is not None and not args.quiet:
+            print(f"study {study.name}: {len(study.rewards)} rewards x {len(study.seeds)} seeds x "
+                  f"{study.timesteps} steps; budgeted at {estimate / 60:.0f} min "
+                  f"({study.budget.steps_per_second:g} steps/s per run, {study.budget.jobs} at a time)")
+        if args.dry_run:
+            kwargs.pop("study")
+            specs = plan(**kwargs, study=study)
+            for s in specs:
+                print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
+            return 0
+        jobs = args.jobs or (study.budget.jobs if args.backend == "local" else None)
+        summary = sweep(**kwargs, jobs=jobs, backend=args.backend, address=args.address, verbose=not args.quiet)
+    except (StudyError, ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -7,7 +7,7 @@ What a run directory holds:
 
 | file | what |
 | --- | --- |
-| `run.json` | reward (name, path, params, IR), env, algo, seed, timesteps, hyperparameters and their sources, versions, result |
+| `run.json` | reward (name, path, params, IR), env, algo, seed, timesteps, hyperparameters and their sources, the effective wrappers and normalization, provenance (git commit and dirty flag, versions, full command, CPU), result |
 | `evaluations.csv` | one row per evaluation: `timesteps, success_rate, mean_reward, std_reward, mean_ep_length, wall_time` |
 | `progress.csv`, `tb/` | SB3's logs (CSV, TensorBoard): `rollout/*`, `train/*`, `eval/*` (with `eval/success_rate`) and `rewardc/term/NAME` (the mean of each term per step) |
 | `checkpoints/step_N/` | `model.zip`, `replay_buffer.pkl` (and `vecnormalize.pkl`), every `--checkpoint-freq` steps and at the end; `checkpoints/latest.json` names the newest |
@@ -18,6 +18,14 @@ model, replay buffer, normalization statistics, timestep count and wall time
 (the random number generators are not restored, so a resumed run is not
 bit-identical to an uninterrupted one). Logged rows past the checkpoint are
 dropped, so the logs read as one run.
+
+Reward normalization is off unless `--norm-reward` is given (with a
+warning): `VecNormalize(norm_reward=True)` divides every training reward by
+the running std of the discounted return, which removes the scale of the
+very reward a reward study varies. Observation normalization follows the
+hyperparameters' `normalize` (on for the zoo's Fetch entries).
+`run.json` records what ran: `wrappers` (the training and evaluation
+wrapper chains) and `normalization`.
 
 `train(...)` is the same from Python.
 
@@ -34,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import os
 import platform
@@ -41,15 +50,18 @@ import shutil
 import sys
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
+from . import _io
+from . import checkpoint as _ckpt
 from . import hyperparams as hyper
+from ._io import RunFileError
 
 __all__ = ["EVALUATION_COLUMNS", "TrainResult", "main", "train"]
 
@@ -122,18 +134,37 @@ def _is_goal_env(env: Any) -> bool:
 
 
 def _csv_output_format():
-    from stable_baselines3.common.logger import CSVOutputFormat
+    from stable_baselines3.common.logger import CSVOutputFormat, filter_excluded_keys
 
     class AppendingCSVOutputFormat(CSVOutputFormat):
-        """SB3's CSV log, continuing an existing file (for `--resume`) instead of truncating it."""
+        """SB3's CSV log, continuing an existing file (for `--resume`) instead of truncating it.
+
+        Rows are appended; when a row brings new columns, the whole file is rewritten
+        with the wider header atomically (SB3 rewrites it in place, which a kill could
+        leave half-written).
+        """
 
         def __init__(self, filename: str):
-            old = Path(filename).read_text() if Path(filename).exists() else ""
-            super().__init__(filename)
-            if old:
-                self.file.write(old)
+            self.path = Path(filename)
+            self.file = self.path.open("a+")
+            self.file.seek(0)
+            header = self.file.readline().rstrip("\n")
+            self.file.seek(0, os.SEEK_END)
+            self.separator = ","
+            self.quotechar = '"'
+            self.keys: list[str] = header.split(self.separator) if header else []
+
+        def write(self, key_values: dict[str, Any], key_excluded: dict[str, tuple[str, ...]], step: int = 0) -> None:
+            extra = [k for k in filter_excluded_keys(key_values, key_excluded, "csv") if k not in self.keys]
+            if extra:
                 self.file.flush()
-                self.keys = old.splitlines()[0].split(self.separator)
+                rows = self.path.read_text().splitlines()[1:]
+                self.keys.extend(extra)
+                pad = self.separator * len(extra)
+                _io.write_text(self.path, "".join(f"{line}\n" for line in [self.separator.join(self.keys)] + [r + pad for r in rows]))
+                self.file.close()
+                self.file = self.path.open("a+")
+            super().write(key_values, key_excluded, step)  # no new keys left: SB3 appends the row
 
     return AppendingCSVOutputFormat
 
@@ -148,7 +179,7 @@ def _logger(out: Path, stdout: bool):
 
 
 def _trim_csv(path: Path, column: str, last: int) -> None:
-    """Drops the rows of `path` whose `column` is past `last` (rows logged after the checkpoint resumed from)."""
+    """Drops the rows of `path` past `last` in `column` (logged after the checkpoint resumed from), and rows a kill cut short."""
     if not path.exists():
         return
     with path.open(newline="") as f:
@@ -156,18 +187,33 @@ def _trim_csv(path: Path, column: str, last: int) -> None:
     if not rows or column not in rows[0]:
         return
     i = rows[0].index(column)
-    keep = [rows[0]] + [r for r in rows[1:] if r[i] == "" or float(r[i]) <= last]
-    with path.open("w", newline="") as f:
-        csv.writer(f, lineterminator="\n").writerows(keep)
+
+    def keep(row: list[str]) -> bool:
+        if len(row) != len(rows[0]):
+            return False
+        try:
+            return row[i] == "" or float(row[i]) <= last
+        except ValueError:
+            return False
+
+    kept = [rows[0]] + [r for r in rows[1:] if keep(r)]
+    if len(kept) != len(rows):
+        with _io.atomic_path(path) as tmp, tmp.open("w", newline="") as f:
+            csv.writer(f, lineterminator="\n").writerows(kept)
 
 
 def _read_evaluations(path: Path) -> list[dict[str, float]]:
+    """The rows of `evaluations.csv` (a row a kill cut short is skipped)."""
     if not path.exists():
         return []
+    rows = []
     with path.open(newline="") as f:
-        return [
-            {k: int(float(v)) if k == "timesteps" else float(v) for k, v in row.items()} for row in csv.DictReader(f)
-        ]
+        for row in csv.DictReader(f):
+            try:
+                rows.append({k: int(float(v)) if k == "timesteps" else float(v) for k, v in row.items()})
+            except (TypeError, ValueError):
+                continue
+    return rows
 
 
 # -- callbacks ------------------------------------------------------------------------------------
@@ -250,20 +296,29 @@ def _callbacks():
             return row
 
     class CheckpointCallback(BaseCallback):
-        """Saves model, replay buffer and normalization every `freq` timesteps."""
+        """Checkpoints every `freq` timesteps, and stops training after a checkpoint when `stop` was signalled.
 
-        def __init__(self, run: _Run, freq: int):
+        Both happen at a rollout's start: the previous step's transition is in the
+        replay buffer and its gradient steps are done, so the checkpoint is consistent.
+        """
+
+        def __init__(self, run: _Run, freq: int, stop: _ckpt.StopRequest | None = None):
             super().__init__()
-            self.run, self.freq = run, freq
+            self.run, self.freq, self.stop = run, freq, stop
             self.last = 0
 
         def _on_training_start(self) -> None:
             self.last = self.num_timesteps
 
-        def _on_step(self) -> bool:
+        def _on_rollout_start(self) -> None:
+            if self.stop is not None and self.stop.signum is not None:
+                self.run.checkpoint(self.model)
+                raise _ckpt.StopTraining
             if self.freq > 0 and self.num_timesteps // self.freq > self.last // self.freq:
                 self.run.checkpoint(self.model)
                 self.last = self.num_timesteps
+
+        def _on_step(self) -> bool:
             return True
 
     return TermsCallback, EvaluationCallback, CheckpointCallback
@@ -286,47 +341,27 @@ class _Run:
         return self.elapsed_before + time.perf_counter() - self.started
 
     def add_evaluation(self, row: dict[str, float]) -> None:
+        """Records an evaluation, rewriting `evaluations.csv` atomically (a kill never leaves half a row)."""
         self.evaluations.append(row)
-        path = self.out / "evaluations.csv"
-        new = not path.exists()
-        with path.open("a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=EVALUATION_COLUMNS, lineterminator="\n")
-            if new:
-                writer.writeheader()
-            writer.writerow({k: row[k] for k in EVALUATION_COLUMNS})
+        self.write_evaluations()
+
+    def write_evaluations(self) -> None:
+        with _io.atomic_path(self.out / "evaluations.csv") as tmp, tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=EVALUATION_COLUMNS, lineterminator="\n", extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(self.evaluations)
 
     @property
     def checkpoints(self) -> Path:
         return self.out / "checkpoints"
 
-    def latest(self) -> dict[str, Any] | None:
-        path = self.checkpoints / "latest.json"
-        return json.loads(path.read_text()) if path.exists() else None
+    def latest(self) -> _ckpt.Checkpoint | None:
+        """The newest complete checkpoint (a damaged `latest.json` or manifest is a `RunFileError`)."""
+        return _ckpt.read_latest(self.checkpoints)
 
     def checkpoint(self, model: Any) -> Path:
-        """Saves a resumable checkpoint and points `latest.json` at it."""
-        steps = int(model.num_timesteps)
-        where = self.checkpoints / f"step_{steps}"
-        where.mkdir(parents=True, exist_ok=True)
-        model.save(where / "model.zip")
-        model.save_replay_buffer(where / "replay_buffer.pkl")
-        vec_normalize = model.get_vec_normalize_env()
-        if vec_normalize is not None:
-            vec_normalize.save(str(where / "vecnormalize.pkl"))
-        state = {"timesteps": steps, "wall_time": self.wall_time(), "dir": where.name}
-        tmp = self.checkpoints / "latest.json.tmp"
-        tmp.write_text(json.dumps(state, indent=2) + "\n")
-        os.replace(tmp, self.checkpoints / "latest.json")
-        self._prune(keep=where.name)
-        return where
-
-    def _prune(self, keep: str) -> None:
-        old = sorted(
-            (p for p in self.checkpoints.glob("step_*") if p.is_dir() and p.name != keep),
-            key=lambda p: int(p.name.split("_")[1]),
-        )
-        for p in old[: max(0, len(old) - (self.keep - 1))]:
-            shutil.rmtree(p, ignore_errors=True)
+        """Saves a resumable checkpoint atomically and points `latest.json` at it (see `rewardc.checkpoint`)."""
+        return _ckpt.save(self.checkpoints, model, self.wall_time(), self.keep).dir
 
 
 def _algo_class(algo: str):
@@ -334,9 +369,13 @@ def _algo_class(algo: str):
         from sb3_contrib import TQC
 
         return TQC
+    if algo == "ddpg":
+        from .algos import EpsilonRandomDDPG
+
+        return EpsilonRandomDDPG
     import stable_baselines3 as sb3
 
-    return {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG}[algo]
+    return {"sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
 def _schedule(value: Any) -> Any:
@@ -374,6 +413,62 @@ def _model_kwargs(hp: Mapping[str, Any], algo: str, action_dim: int, her: bool, 
     else:
         kwargs.pop("replay_buffer_kwargs", None)
     return str(hp.get("policy", "MultiInputPolicy")), kwargs
+
+
+def _git(args: Sequence[str], cwd: Path) -> str | None:
+    import subprocess
+
+    try:
+        done = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, timeout=30, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout if done.returncode == 0 else None
+
+
+def _git_state(where: Path) -> dict[str, Any]:
+    """The commit of the checkout `where` is in, and whether its tracked files differ from it.
+
+    Untracked files do not make a tree dirty (run outputs are untracked); a modified or
+    staged tracked file does, and `changed` lists the first of them.
+    """
+    root = _git(["rev-parse", "--show-toplevel"], where)
+    if root is None:
+        return {"commit": None, "dirty": None, "root": None}
+    commit = (_git(["rev-parse", "HEAD"], where) or "").strip() or None
+    status = _git(["status", "--porcelain", "--untracked-files=no"], where)
+    changed = [line[3:] for line in (status or "").splitlines() if line.strip()]
+    return {
+        "commit": commit,
+        "dirty": None if status is None else bool(changed),
+        "changed": changed[:20],
+        "root": root.strip(),
+    }
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def provenance() -> dict[str, Any]:
+    """What a result needs to be traced: the code (git commit, dirty flag), the versions, the command, the machine."""
+    return {
+        "git": _git_state(Path(__file__).resolve().parent),
+        "versions": _versions(),
+        "command": [sys.executable, *sys.argv],
+        "cwd": os.getcwd(),
+        "machine": {
+            "cpu": _cpu_model(),
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
+            "hostname": platform.node(),
+        },
+    }
 
 
 def _versions() -> dict[str, str]:
@@ -454,6 +549,24 @@ def _align_discount(reward: Any, gamma: float, params: Mapping[str, Any] | None)
     return reward if current == gamma else reward.with_params(gamma=gamma)
 
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _holding_run_lock(fn: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Runs `fn` holding the lock of its `out` directory: two processes never write one run."""
+
+    @functools.wraps(fn)
+    def locked(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        out = Path(kwargs["out"])  # type: ignore[arg-type]
+        out.mkdir(parents=True, exist_ok=True)
+        with _ckpt.run_lock(out):
+            return fn(*args, **kwargs)
+
+    return locked
+
+
+@_holding_run_lock
 def train(
     reward: Any,
     *,
@@ -475,6 +588,7 @@ def train(
     verbose: int = 0,
     torch_threads: int | None = 1,
     device: str = "cpu",
+    norm_reward: bool = False,
 ) -> TrainResult:
     """Trains `algo` on `env` with `reward` and writes the run to `out` (see the module doc).
 
@@ -489,6 +603,10 @@ def train(
     :param checkpoint_freq: checkpoint every this many timesteps (and at the end); 0 only at the end.
     :param torch_threads: torch threads while training (1 by default: on a shared 2-core
         machine, more threads spin-wait); None leaves torch's setting alone.
+    :param norm_reward: normalize the training reward (`VecNormalize(norm_reward=True)`, the
+        zoo's `normalize: true`). Off by default: it divides every reward by the running
+        std of the discounted return, which removes the scale of the reward being
+        studied. Observation normalization follows the hyperparameters' `normalize`.
     """
     import torch
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -533,13 +651,15 @@ def train(
         "her": use_her,
         "hyperparams": _jsonable(dict(hp)),
         "hyperparam_sources": dict(hp.sources),
+        "norm_reward": bool(norm_reward),
         "evaluation": {"freq": eval_freq, "episodes": eval_episodes, "deterministic": True},
         "checkpoint_freq": checkpoint_freq,
         "versions": _versions(),
         "command": list(sys.argv),
+        "provenance": provenance(),
     }
-    if resume and (out / "run.json").exists():
-        previous = json.loads((out / "run.json").read_text())
+    if resume and (latest is not None or (out / "run.json").exists()):
+        previous = _io.read_json(out / "run.json", "the run's record")
         _check_same_run(previous, record)
         record["started"] = previous.get("started")
         record["model_kwargs"] = previous.get("model_kwargs")
@@ -547,7 +667,7 @@ def train(
     else:
         record["started"] = datetime.now(timezone.utc).isoformat()
     record["status"] = "running"
-    _write_json(out / "run.json", record)
+    # run.json is written once the model is built or loaded: a resume from a damaged checkpoint leaves it as it was.
 
     old_threads = torch.get_num_threads()
     if torch_threads:
@@ -555,24 +675,29 @@ def train(
     try:
         venv = DummyVecEnv([lambda: _make_env(env, reward, her=use_her)])
         eval_venv = DummyVecEnv([lambda: _make_env(env, reward, her=False)])
-        normalize = hp.get("normalize", False)
-        norm_kwargs = dict(normalize) if isinstance(normalize, Mapping) else {}
-        if normalize and "gamma" in hp:
-            norm_kwargs.setdefault("gamma", hp["gamma"])  # as the zoo does
+        normalize, norm_kwargs = _normalization(hp, norm_reward)
+        if resume:
+            # Stale temporaries of writers a kill interrupted (this process holds the run's lock).
+            _io.remove_stale_temps(out)
+            _io.remove_stale_temps(run.checkpoints)
         if latest is not None:
-            ckpt = run.checkpoints / latest["dir"]
-            if normalize:
-                venv = VecNormalize.load(str(ckpt / "vecnormalize.pkl"), venv)
-            run.elapsed_before = float(latest["wall_time"])
+            # Every file is verified and loaded before anything in the run directory changes.
+            model, venv = _ckpt.load(latest, _algo_class(algo), venv, device=device, normalize=bool(normalize))
+            run.elapsed_before = latest.wall_time
+            record["resumed_from"] = list(previous.get("resumed_from", [])) + [
+                {
+                    "checkpoint": latest.dir.name,
+                    "timesteps": latest.timesteps,
+                    "replay_buffer": _ckpt.replay_buffer_size(model),
+                    "at": record["resumed"][-1],
+                }
+            ]
+        # Rows logged after the checkpoint (all rows, when there is none) belong to a timeline that is gone.
+        if resume:
             for name, column in (("evaluations.csv", "timesteps"), ("progress.csv", "time/total_timesteps")):
-                _trim_csv(out / name, column, int(latest["timesteps"]))
+                _trim_csv(out / name, column, latest.timesteps if latest is not None else -1)
             run.evaluations = _read_evaluations(out / "evaluations.csv")
-            model = _algo_class(algo).load(ckpt / "model.zip", env=venv, device=device)
-            with warnings.catch_warnings():
-                # The checkpoint was taken mid-episode: SB3 closes that episode, as it should.
-                warnings.filterwarnings("ignore", message="The last trajectory in the replay buffer will be truncated")
-                model.load_replay_buffer(ckpt / "replay_buffer.pkl")
-        else:
+        if latest is None:
             if resume and (out / "model.zip").exists():
                 raise FileNotFoundError(f"{out} has no checkpoint to resume from (checkpoints/latest.json)")
             if normalize:
@@ -584,36 +709,51 @@ def train(
         if normalize:
             eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **{k: v for k, v in norm_kwargs.items() if k != "norm_reward"})
         eval_venv.seed(seed + 10_000)
+        record["wrappers"] = {"train": _wrapper_chain(model.get_env()), "eval": _wrapper_chain(eval_venv)}
+        record["normalization"] = _normalization_record(model.get_vec_normalize_env())
+        _write_json(out / "run.json", record)
         model.set_logger(_logger(out, stdout=verbose > 0))
 
         TermsCallback, EvaluationCallback, CheckpointCallback = _callbacks()
         evaluation = EvaluationCallback(run, eval_venv, eval_freq, eval_episodes)
-        callbacks = [TermsCallback(), evaluation, CheckpointCallback(run, checkpoint_freq)]
+        stop = _ckpt.StopRequest()
+        callbacks = [TermsCallback(), evaluation, CheckpointCallback(run, checkpoint_freq, stop)]
         remaining = total - int(model.num_timesteps)
         if progress_bar is None:
             progress_bar = sys.stdout.isatty()
         if remaining > 0:
-            model.learn(
-                total_timesteps=remaining,
-                callback=callbacks,
-                reset_num_timesteps=latest is None,
-                progress_bar=progress_bar,
-            )
+            with stop:  # SIGINT/SIGTERM: checkpoint at the next step, then stop (TrainingInterrupted)
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=callbacks,
+                    reset_num_timesteps=latest is None,
+                    progress_bar=progress_bar,
+                )
         if not run.evaluations or int(run.evaluations[-1]["timesteps"]) != model.num_timesteps:
             evaluation.init_callback(model)
             evaluation.num_timesteps = model.num_timesteps
             evaluation.evaluate()
-        latest_done = run.latest()
-        if latest_done is None or latest_done["timesteps"] != model.num_timesteps:
-            run.checkpoint(model)
-        model.save(out / "model.zip")
+        run.checkpoint(model)  # a no-op when the latest checkpoint is of this step
+        with _io.atomic_path(out / "model.zip") as tmp:
+            model.save(tmp)
         vec_normalize = model.get_vec_normalize_env()
         if vec_normalize is not None:
-            vec_normalize.save(str(out / "vecnormalize.pkl"))
+            with _io.atomic_path(out / "vecnormalize.pkl") as tmp:
+                vec_normalize.save(str(tmp))
         venv.close()
         eval_venv.close()
-    except BaseException:
-        record["status"] = "failed"
+    except RunFileError:
+        raise  # a damaged file of the run: nothing was written, run.json stays as it was
+    except _ckpt.StopTraining:
+        signum = stop.signum if stop.signum is not None else 2
+        record.update(status="interrupted", wall_time=run.wall_time(), timesteps_done=int(model.num_timesteps))
+        _write_json(out / "run.json", record)
+        venv.close()
+        eval_venv.close()
+        latest_saved = run.latest()
+        raise _ckpt.TrainingInterrupted(signum, int(model.num_timesteps), latest_saved.dir if latest_saved else None) from None
+    except BaseException as e:
+        record["status"] = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
         record["wall_time"] = run.wall_time()
         _write_json(out / "run.json", record)
         raise
@@ -638,6 +778,70 @@ def train(
     return result
 
 
+def _normalization(hp: Mapping[str, Any], norm_reward: bool) -> tuple[bool, dict[str, Any]]:
+    """Whether to wrap in `VecNormalize`, and its arguments.
+
+    The hyperparameters' `normalize` (the zoo's key: `true`, or a mapping of `VecNormalize`
+    arguments) decides observation normalization; the reward is normalized only with
+    `norm_reward` (or an explicit `normalize: {norm_reward: true}`), with a warning.
+    """
+    normalize = hp.get("normalize", False)
+    kwargs: dict[str, Any] = dict(normalize) if isinstance(normalize, Mapping) else {}
+    kwargs.setdefault("norm_obs", bool(normalize))
+    explicit = bool(kwargs.get("norm_reward", False))
+    kwargs["norm_reward"] = bool(norm_reward) or explicit
+    if not kwargs["norm_obs"] and not kwargs["norm_reward"]:
+        return False, {}
+    if "gamma" in hp:
+        kwargs.setdefault("gamma", hp["gamma"])  # as the zoo does
+    if kwargs["norm_reward"]:
+        warnings.warn(
+            "reward normalization is on: every training reward is divided by the running std of the "
+            "discounted return, which rescales the reward being studied",
+            stacklevel=3,
+        )
+    return True, kwargs
+
+
+def _wrapper_chain(venv: Any) -> list[str]:
+    """The wrappers around the task, outermost first (vector wrappers, then the first env's gym wrappers)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+    chain: list[str] = []
+    while isinstance(venv, VecEnvWrapper):
+        if isinstance(venv, VecNormalize):
+            chain.append(f"VecNormalize({_fmt_kwargs(_normalization_record(venv))})")
+        else:
+            chain.append(type(venv).__name__)
+        venv = venv.venv
+    chain.append(f"{type(venv).__name__}(n_envs={venv.num_envs})")
+    env = venv.envs[0] if hasattr(venv, "envs") else None
+    while env is not None:
+        chain.append(type(env).__name__)
+        env = getattr(env, "env", None)
+    return chain
+
+
+def _fmt_kwargs(values: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in values.items() if k not in ("observations", "reward"))
+
+
+def _normalization_record(vec_normalize: Any) -> dict[str, Any]:
+    """What the training environment normalizes (`observations`, `reward`), and with which settings."""
+    if vec_normalize is None:
+        return {"observations": False, "reward": False}
+    return {
+        "observations": bool(vec_normalize.norm_obs),
+        "reward": bool(vec_normalize.norm_reward),
+        "norm_obs": bool(vec_normalize.norm_obs),
+        "norm_reward": bool(vec_normalize.norm_reward),
+        "clip_obs": float(vec_normalize.clip_obs),
+        "clip_reward": float(vec_normalize.clip_reward),
+        "gamma": float(vec_normalize.gamma),
+        "epsilon": float(vec_normalize.epsilon),
+    }
+
+
 def _override(hp: hyper.Hyperparams, key: str, value: Any) -> hyper.Hyperparams:
     """`--hp a.b=value`: a dotted key sets a key of a mapping (`replay_buffer_kwargs.n_sampled_goal=8`)."""
     head, _, rest = key.partition(".")
@@ -648,8 +852,8 @@ def _override(hp: hyper.Hyperparams, key: str, value: Any) -> hyper.Hyperparams:
 
 def _check_same_run(previous: Mapping[str, Any], now: Mapping[str, Any]) -> None:
     """A resume must continue the same experiment: same reward program and params, env, algo and seed."""
-    for key in ("env", "algo", "seed", "her"):
-        if previous.get(key) != now.get(key):
+    for key in ("env", "algo", "seed", "her", "norm_reward"):
+        if key in previous and previous.get(key) != now.get(key):
             raise ValueError(f"cannot resume: the run used {key} {previous.get(key)!r}, not {now.get(key)!r}")
     # The checkpoint carries the model's hyperparameters: different ones now would be silently ignored.
     if previous.get("hyperparams") != now.get("hyperparams"):
@@ -662,9 +866,7 @@ def _check_same_run(previous: Mapping[str, Any], now: Mapping[str, Any]) -> None
 
 
 def _write_json(path: Path, data: Mapping[str, Any]) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_jsonable(data), indent=2) + "\n")
-    os.replace(tmp, path)
+    _io.write_json(path, _jsonable(data))
 
 
 # -- command line ---------------------------------------------------------------------------------
@@ -715,6 +917,8 @@ def build_parser(prog: str = "rewardc train") -> argparse.ArgumentParser:
     bar.add_argument("--progress-bar", dest="progress_bar", action="store_true", default=None,
                      help="show a progress bar (default: when stdout is a terminal)")
     bar.add_argument("--no-progress-bar", dest="progress_bar", action="store_false")
+    p.add_argument("--norm-reward", action="store_true",
+                   help="normalize the training reward (VecNormalize norm_reward); off by default: it rescales the reward being studied")
     p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default: %(default)s; 0 = torch's choice)")
     p.add_argument("--device", default="cpu", help="torch device (default: %(default)s)")
     p.add_argument("-v", "--verbose", action="count", default=0, help="print SB3's log table")
@@ -752,10 +956,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             verbose=args.verbose,
             torch_threads=args.torch_threads or None,
             device=args.device,
+            norm_reward=args.norm_reward,
         )
+    except RunFileError as e:
+        _ckpt.print_error(e)
+        return 2
     except (ValueError, FileExistsError, FileNotFoundError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except _ckpt.TrainingInterrupted as e:
+        print(f"error: {e}", file=sys.stderr)
+        print("  help: continue it with the same command and `--resume`", file=sys.stderr)
+        return 128 + e.signum
+    except KeyboardInterrupt:
+        print("error: interrupted; the latest complete checkpoint (if any) is intact: continue with `--resume`", file=sys.stderr)
+        return 130
     _print_summary(result)
     return 0
 
