@@ -39,6 +39,7 @@ import hashlib
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -49,6 +50,10 @@ from dataclasses import asdict, dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
+
+from . import _io
+from . import checkpoint as _ckpt
+from ._io import RunFileError
 
 __all__ = [
     "EPOCH_STEPS",
@@ -136,9 +141,28 @@ def _read_json(path: Path) -> dict[str, Any] | None:
 
 
 def _write_json(path: Path, data: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
+    _io.write_json(path, data)
+
+
+def _read_sweep(out: Path) -> dict[str, Any] | None:
+    """`sweep.json` (None before the sweep's first plan); a damaged one is a `RunFileError`, never overwritten."""
+    path = out / "sweep.json"
+    return _io.read_json(path, "the sweep's record") if path.exists() else None
+
+
+# The `rewardc train` processes of this sweep that are running (local backend), to pass an interrupt on to.
+_children: set[subprocess.Popen[bytes]] = set()
+_children_lock = threading.Lock()
+_stopping = threading.Event()
+
+
+def _interrupt_children() -> None:
+    """Asks every running training process to checkpoint and stop (SIGINT), and no new one to start."""
+    _stopping.set()
+    with _children_lock:
+        running = [p for p in _children if p.poll() is None]
+    for proc in running:
+        proc.send_signal(signal.SIGINT)
 
 
 def _evaluations(run_dir: Path) -> list[dict[str, float]]:
@@ -176,9 +200,18 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
     state = run_state(run_dir, spec.timesteps)
     if state == "done":
         return _row(spec, run_dir, skipped=True)
+    if _stopping.is_set():
+        return _row(spec, run_dir)
     if state == "fresh" and run_dir.exists():
         # Died before its first checkpoint: nothing to resume, and its partial logs would be appended to.
-        shutil.rmtree(run_dir)
+        # Not while a `rewardc train` still writes it (one a killed sweep left running holds its lock).
+        try:
+            with _ckpt.run_lock(run_dir):
+                shutil.rmtree(run_dir)
+        except RunFileError as e:
+            row = _row(spec, run_dir, exit_code=2)
+            row["error"] = str(e)
+            return row
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / DONE).unlink(missing_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -190,7 +223,16 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
     with (run_dir / "train.log").open("a") as log:
         log.write(f"\n# {datetime.now(timezone.utc).isoformat()} {' '.join(cmd)}\n")
         log.flush()
-        code = subprocess.call(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
+        with _children_lock:
+            _children.add(proc)
+        if _stopping.is_set():  # interrupted while this one was starting
+            proc.send_signal(signal.SIGINT)
+        try:
+            code = proc.wait()
+        finally:
+            with _children_lock:
+                _children.discard(proc)
     record = _read_json(run_dir / "run.json") or {}
     if code == 0 and record.get("status") == "finished":
         _write_json(
@@ -216,6 +258,8 @@ def _row(
         status = "finished"
     elif not run_dir.exists() or not record:
         status = "pending"
+    elif record.get("status") == "interrupted":
+        status = "interrupted"  # stopped by a signal after a checkpoint: the next sweep resumes it
     elif record.get("status") == "failed" or (exit_code not in (None, 0)):
         status = "failed"
     elif running:
@@ -304,7 +348,7 @@ def plan(
         # A handful of checkpoints per run: each holds the replay buffer, which costs time to write.
         checkpoint_freq = max(eval_freq, (timesteps // 4 // max(eval_freq, 1)) * max(eval_freq, 1))
     (out / "rewards").mkdir(parents=True, exist_ok=True)
-    meta = _read_json(out / "sweep.json") or {}
+    meta = _read_sweep(out) or {}
     settings = {"env": env, "algo": algo, "norm_reward": bool(norm_reward)}
     for key, value in settings.items():
         if meta.get(key) not in (None, value):
@@ -400,7 +444,7 @@ def _hyperparams_copy(out: Path, given: str | os.PathLike[str] | None, recorded:
 
 def _all_specs(out: Path) -> list[RunSpec]:
     """Every run `sweep.json` knows of (all rewards x all seeds)."""
-    meta = _read_json(out / "sweep.json")
+    meta = _read_sweep(out)
     if meta is None:
         raise FileNotFoundError(f"{out} is not a sweep directory (no sweep.json)")
     return [
@@ -452,12 +496,10 @@ def summarize(
         "runs": runs,
     }
     _write_json(out / "summary.json", summary)
-    tmp = out / "summary.csv.tmp"
-    with tmp.open("w", newline="") as f:
+    with _io.atomic_path(out / "summary.csv") as tmp, tmp.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=SUMMARY_COLUMNS, extrasaction="ignore", lineterminator="\n")
         writer.writeheader()
         writer.writerows(runs)
-    os.replace(tmp, out / "summary.csv")
     return summary
 
 
@@ -466,12 +508,23 @@ def summarize(
 
 def _run_local(specs: Sequence[RunSpec], jobs: int, on_done: Callable[[dict[str, Any]], None]) -> list[dict[str, Any]]:
     results = []
-    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = [pool.submit(run_one, s) for s in specs]
+    _stopping.clear()
+    pool = ThreadPoolExecutor(max_workers=max(1, jobs))
+    futures = [pool.submit(run_one, s) for s in specs]
+    try:
         for fut in as_completed(futures):
             row = fut.result()
             results.append(row)
             on_done(row)
+    except BaseException:
+        # Interrupted (or failed): start no more runs, let the running ones checkpoint and stop.
+        for fut in futures:
+            fut.cancel()
+        _interrupt_children()
+        raise
+    finally:
+        pool.shutdown(wait=True)
+        _stopping.clear()
     return results
 
 
@@ -643,8 +696,19 @@ def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
     return p
 
 
+def _terminate_as_interrupt() -> None:
+    """SIGTERM stops the sweep as Ctrl-C does: its runs checkpoint and stop, and a rerun resumes them."""
+
+    def interrupt(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, interrupt)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """`rewardc sweep ...`; `argv` excludes the program and subcommand names."""
+    _terminate_as_interrupt()
     parser = build_parser()
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     seeds = args.seed_list if args.seed_list else args.seeds
@@ -671,6 +735,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
             hp=args.hp, params=args.param, verbose=not args.quiet, norm_reward=args.norm_reward,
         )
+    except RunFileError as e:
+        _ckpt.print_error(e)
+        return 2
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -712,6 +779,9 @@ def _main_study(args: argparse.Namespace) -> int:
             return 0
         jobs = args.jobs or (study.budget.jobs if args.backend == "local" else None)
         summary = sweep(**kwargs, jobs=jobs, backend=args.backend, address=args.address, verbose=not args.quiet)
+    except RunFileError as e:
+        _ckpt.print_error(e)
+        return 2
     except (StudyError, ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
