@@ -596,7 +596,13 @@ def sweep(
     jobs = jobs or os.cpu_count() or 1
     lock = threading.Lock()
     results: list[dict[str, Any]] = []
-    todo = [s for s in specs if run_state(Path(s.out), s.timesteps) != "done"]
+    # Seed-major: every reward's seed 0, then every reward's seed 1, ... so that a sweep stopped
+    # early holds complete, paired seeds (the same seeds for every reward).
+    seed_rank = {seed: i for i, seed in enumerate(dict.fromkeys(s.seed for s in specs))}
+    todo = sorted(
+        (s for s in specs if run_state(Path(s.out), s.timesteps) != "done"),
+        key=lambda s: seed_rank[s.seed],
+    )
     started = time.perf_counter()
 
     def say(text: str) -> None:
