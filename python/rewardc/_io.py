@@ -152,8 +152,10 @@ def read_json(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
         text = target.read_bytes().decode()
     except FileNotFoundError:
         raise RunFileError(target, "is missing", f"{what} should be here; restore it from a backup") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise RunFileError(target, f"cannot be read ({type(e).__name__}: {e})", f"{what} is damaged") from None
+    except UnicodeDecodeError:
+        raise RunFileError(target, "is not UTF-8 text: it is corrupt", f"{what} is damaged; restore it from a backup") from None
+    except OSError as e:
+        raise RunFileError(target, f"cannot be read ({type(e).__name__}: {e})", f"{what} is unreadable") from None
     try:
         data = json.loads(text)
     except ValueError as e:

@@ -91,11 +91,12 @@ class Checkpoint:
                 )
 
 
+def _complete(where: Path) -> bool:
+    return (where / MANIFEST).is_file() or ((where / MODEL).is_file() and (where / REPLAY_BUFFER).is_file())
+
+
 def _older_help(damaged: Path) -> str:
-    older = sorted(
-        (p for p in damaged.parent.glob("step_*") if p.is_dir() and p != damaged and (p / MANIFEST).exists()),
-        key=_step_of,
-    )
+    older = sorted((p for p in damaged.parent.glob("step_*") if p.is_dir() and p != damaged and _complete(p)), key=_step_of)
     if older:
         return (
             f"the checkpoint `{damaged.name}` is damaged; to resume from `{older[-1].name}` instead, set "
@@ -119,7 +120,14 @@ def read_latest(checkpoints: Path) -> Checkpoint | None:
     pointer = checkpoints / LATEST
     if not pointer.exists():
         return None
-    latest = _io.read_json(pointer, "the pointer to the newest checkpoint")
+    try:
+        latest = _io.read_json(pointer, "the pointer to the newest checkpoint")
+    except RunFileError as e:
+        found = sorted((p for p in checkpoints.glob("step_*") if p.is_dir() and _complete(p)), key=_step_of)
+        if found:
+            n = _step_of(found[-1])
+            e.help = f'the pointer to the newest checkpoint is damaged; `{found[-1].name}` is there: write `{{"dir": "{found[-1].name}", "timesteps": {n}}}` to it'
+        raise
     name = latest.get("dir")
     if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
         raise RunFileError(pointer, f"names no checkpoint directory (`dir` is {name!r}): it is corrupt")
