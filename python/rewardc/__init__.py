@@ -36,6 +36,8 @@ _LAZY = {
     "RelabelError": "rewardc.wrappers",
     "SourceError": "rewardc.wrappers",
     "RewardHerReplayBuffer": "rewardc.her",
+    "RunFileError": "rewardc._io",
+    "TrainingInterrupted": "rewardc.checkpoint",
 }
 __all__ += list(_LAZY)
 

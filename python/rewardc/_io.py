@@ -180,7 +180,7 @@ def remove_stale_temps(directory: str | os.PathLike[str]) -> list[Path]:
 
     Only call it when no other process writes to `directory` (a run holds its lock).
     """
-    removed = []
+    removed: list[Path] = []
     root = Path(directory)
     if not root.is_dir():
         return removed

@@ -10,7 +10,8 @@ What a run directory holds:
 | `run.json` | reward (name, path, params, IR), env, algo, seed, timesteps, hyperparameters and their sources, the effective wrappers and normalization, provenance (git commit and dirty flag, versions, full command, CPU), result |
 | `evaluations.csv` | one row per evaluation: `timesteps, success_rate, mean_reward, std_reward, mean_ep_length, wall_time` |
 | `progress.csv`, `tb/` | SB3's logs (CSV, TensorBoard): `rollout/*`, `train/*`, `eval/*` (with `eval/success_rate`) and `rewardc/term/NAME` (the mean of each term per step) |
-| `checkpoints/step_N/` | `model.zip`, `replay_buffer.pkl` (and `vecnormalize.pkl`), every `--checkpoint-freq` steps and at the end; `checkpoints/latest.json` names the newest |
+| `checkpoints/step_N/` | `model.zip`, `replay_buffer.pkl` (and `vecnormalize.pkl`) and `checkpoint.json` (their sizes and SHA-256), every `--checkpoint-freq` steps, on SIGINT/SIGTERM and at the end; `checkpoints/latest.json` names the newest |
+| `.lock` | held (`flock`) while a process trains into the directory; a second one is refused |
 | `model.zip` (`vecnormalize.pkl`) | the final model (and its observation normalization) |
 
 `--resume` continues from `checkpoints/latest.json` in the same directory:
@@ -18,6 +19,18 @@ model, replay buffer, normalization statistics, timestep count and wall time
 (the random number generators are not restored, so a resumed run is not
 bit-identical to an uninterrupted one). Logged rows past the checkpoint are
 dropped, so the logs read as one run.
+
+Interruption (see `rewardc.checkpoint`). Every file is written atomically
+(a temporary file in the same directory, `fsync`, `os.replace`), a
+checkpoint directory is renamed into place only when all its files are on
+disk, and `latest.json` moves after that, so a run killed at any moment
+(SIGKILL included) resumes from its last checkpoint and loses at most one
+checkpoint interval. SIGINT or SIGTERM checkpoints at the next step and
+stops (exit code 130 or 143, `run.json` status `interrupted`); a second
+signal stops at once. `--resume` checks every checkpoint file against its
+manifest before loading it: a truncated or corrupt checkpoint, `run.json`
+or `latest.json` is a `RunFileError` naming the file (exit code 2 from the
+command line), and nothing in the directory is written.
 
 Reward normalization is off unless `--norm-reward` is given (with a
 warning): `VecNormalize(norm_reward=True)` divides every training reward by
@@ -133,7 +146,7 @@ def _is_goal_env(env: Any) -> bool:
 # -- logging --------------------------------------------------------------------------------------
 
 
-def _csv_output_format():
+def _csv_output_format() -> type[Any]:
     from stable_baselines3.common.logger import CSVOutputFormat, filter_excluded_keys
 
     class AppendingCSVOutputFormat(CSVOutputFormat):

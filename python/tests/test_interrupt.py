@@ -19,7 +19,6 @@ from pathlib import Path
 
 import pytest
 from conftest import PAPER
-
 from rewardc import _io
 from rewardc import checkpoint as ckpt
 from rewardc import sweep as sw
@@ -89,7 +88,8 @@ def _hashes(root: Path) -> dict[str, str]:
 
 def _resume_and_check(out: Path, resumed_at: int, before: list[int]) -> None:
     """`--resume` continues from the checkpoint at `resumed_at` with its replay buffer, to TOTAL, with consistent logs."""
-    done = subprocess.run(_train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=300)
+    done = subprocess.run(_train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=300,
+                          check=False)
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "run.json").read_text())
     assert record["status"] == "finished" and record["timesteps_done"] == TOTAL
@@ -238,7 +238,7 @@ def test_a_damaged_checkpoint_from_the_command_line_prints_no_traceback(finished
     done = subprocess.run(
         [sys.executable, "-m", "rewardc", "train", str(AXES), "--timesteps", "400", "--eval-freq", "0",
          "--checkpoint-freq", "100", "--hp", "learning_starts=50", "--out", str(out), "--resume"],
-        env=_env(), capture_output=True, text=True, timeout=120,
+        env=_env(), capture_output=True, text=True, timeout=120, check=False,
     )
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and "replay_buffer.pkl" in done.stderr.splitlines()[0], done.stderr
@@ -292,7 +292,8 @@ def test_a_kill_during_a_checkpoint_leaves_the_previous_one_latest_and_intact(tm
         "import sys; from pathlib import Path; sys.path.insert(0, sys.argv[2]); from test_interrupt import _FakeModel; "
         "from rewardc import checkpoint; checkpoint.save(Path(sys.argv[1]), _FakeModel(200, fail='kill'), 2.0, 2)"
     )
-    done = subprocess.run([sys.executable, "-c", script, str(checkpoints), str(Path(__file__).parent)], env=_env())
+    done = subprocess.run([sys.executable, "-c", script, str(checkpoints), str(Path(__file__).parent)], env=_env(),
+                          check=False)
     assert done.returncode == -signal.SIGKILL
     leftovers = [p for p in checkpoints.iterdir() if p.name.startswith(".")]
     assert len(leftovers) == 1 and leftovers[0].is_dir()  # the half-written checkpoint, never renamed into place
@@ -353,8 +354,9 @@ def test_a_second_signal_after_the_debounce_stops_at_once():
 def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs(tmp_path):
     out = tmp_path / "sweep"
     first, second = out / "runs" / "vanilla" / "seed_0", out / "runs" / "axes_priority" / "seed_0"
-    tiny = ["--timesteps", "300", "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "100",
-            "--hp", "learning_starts=100"]
+    # Small and mostly rollout (gradient steps from step 200 on): what is tested is the sweep's bookkeeping.
+    tiny = ["--timesteps", "300", "--eval-freq", "100", "--eval-episodes", "1", "--checkpoint-freq", "100",
+            "--hp", "learning_starts=200"]
     cmd = [sys.executable, "-m", "rewardc", "sweep", str(VANILLA), str(AXES), "--seeds", "1", "--jobs", "1",
            "--out", str(out), *tiny]
     proc = subprocess.Popen(cmd, env=_env(), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -374,7 +376,7 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
     assert sw.summarize(out)["counts"] == {"finished": 1, "interrupted": 1}
     done_mark = (first / sw.DONE).stat().st_mtime_ns
 
-    again = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300)
+    again = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300, check=False)
     assert again.returncode == 0, again.stderr
     assert "1 already finished" in again.stdout
     assert (first / sw.DONE).stat().st_mtime_ns == done_mark
