@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates grammar -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard docs/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python bench fmt-check clean
+.PHONY: all build venv demo test test-rust test-python lint lint-rust bench fmt-check clean
 
 all: build
 
@@ -55,7 +55,13 @@ test-rust:
 test-python: venv
 	$(PY) -m pytest python/tests -q
 
-test: test-rust test-python
+# The gates CI holds every change to (before the tests: they fail fastest).
+lint: lint-rust
+
+lint-rust: fmt-check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+test: lint test-rust test-python
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000

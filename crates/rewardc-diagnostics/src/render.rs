@@ -211,6 +211,23 @@ pub fn to_json(diag: &Diagnostic, file: &SourceFile) -> JsonDiagnostic {
     }
 }
 
+/// Renders a diagnostic that has no source location (e.g. about a command-line argument).
+pub fn render_plain(diag: &Diagnostic) -> String {
+    let mut out = format!(
+        "{}[{}]: {}\n",
+        diag.severity.as_str(),
+        diag.code.as_str(),
+        diag.message
+    );
+    for note in &diag.notes {
+        let _ = writeln!(out, "  = note: {note}");
+    }
+    if let Some(help) = &diag.help {
+        let _ = writeln!(out, "  = help: {help}");
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -230,21 +247,4 @@ mod tests {
         let j = to_json(&d, &file);
         assert_eq!((j.line, j.column, j.end_column), (2, 17, 21));
     }
-}
-
-/// Renders a diagnostic that has no source location (e.g. about a command-line argument).
-pub fn render_plain(diag: &Diagnostic) -> String {
-    let mut out = format!(
-        "{}[{}]: {}\n",
-        diag.severity.as_str(),
-        diag.code.as_str(),
-        diag.message
-    );
-    for note in &diag.notes {
-        let _ = writeln!(out, "  = note: {note}");
-    }
-    if let Some(help) = &diag.help {
-        let _ = writeln!(out, "  = help: {help}");
-    }
-    out
 }

@@ -41,7 +41,11 @@
 //! Calling the generated code is the one unsafe operation (`call_kernel`,
 //! reached only after `check_call`); freeing the code when the [`Kernel`]
 //! drops is the other `unsafe` block. `Kernel` is `Send + Sync` without an
-//! `unsafe impl`.
+//! `unsafe impl`. The rest of the workspace forbids `unsafe_code`; this
+//! crate denies it and allows it on exactly those items: `call_kernel`, its
+//! one call in [`Kernel::evaluate_into`], and `JitMemory`'s `drop`.
+
+#![deny(unsafe_code)]
 
 mod codegen;
 
@@ -200,7 +204,10 @@ impl Kernel {
                 // buffer of `n` rows for the total, for each term and (when
                 // declared) for success; the tables list exactly those
                 // buffers in ABI order, and every buffer outlives the call.
-                unsafe { call_kernel(self.entry, inputs, params, outputs, batch.n) }
+                #[allow(unsafe_code)]
+                unsafe {
+                    call_kernel(self.entry, inputs, params, outputs, batch.n)
+                };
             })
         });
         Ok(())
@@ -224,6 +231,7 @@ impl Kernel {
 /// rows of that input's type in the [`rewardc_ir::batch`] layout; `outputs`
 /// holds the total's, each term's and (if `p` declares success) success's
 /// buffer, each valid for writes of `n` rows and aliasing no input.
+#[allow(unsafe_code)]
 unsafe fn call_kernel(
     entry: usize,
     inputs: &[*const u8],
@@ -328,6 +336,7 @@ impl JitMemory {
 }
 
 impl Drop for JitMemory {
+    #[allow(unsafe_code)]
     fn drop(&mut self) {
         if let Some(module) = self.module.take() {
             let module = module.into_inner().unwrap_or_else(PoisonError::into_inner);
@@ -350,8 +359,12 @@ mod tests {
         assert_send_sync::<Kernel>();
     }
 
+    // The tests below assert x86-64 instructions, so they run only there;
+    // the differential tests check the values on every architecture.
+
     /// The machine code of a program with min, max, and products and sums
     /// of every shape, as cranelift prints it.
+    #[cfg(target_arch = "x86_64")]
     fn lowered_arithmetic() -> String {
         let text = r#"{
             "version": 1, "name": "arithmetic",
@@ -388,6 +401,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(target_arch = "x86_64")]
     fn no_fused_multiply_add() {
         // The host may well have FMA; cranelift only uses it for `fma`,
         // which the JIT never emits.
@@ -401,6 +415,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(target_arch = "x86_64")]
     fn min_max_lower_to_branch_free_ieee_sequences() {
         // cranelift lowers f64x2 `fmin` to `minpd` both ways, or-ed (so -0
         // wins), plus an unordered compare that forces NaN; `fmax` to

@@ -26,6 +26,10 @@ pub struct Decl {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "a file holds few declarations, built once, so the bytes `Input`'s inline range adds do not matter"
+)]
 pub enum DeclKind {
     Input {
         name: Ident,
