@@ -286,10 +286,12 @@ class StopRequest:
 
 
 @contextmanager
-def run_lock(out: Path) -> Iterator[None]:
+def run_lock(out: Path, wait: float = 0.0) -> Iterator[None]:
     """Holds `out/.lock` for the block: a second process training into the same directory gets a `RunFileError`.
 
-    The lock is the kernel's (`flock`): it goes away with the process, however it dies.
+    The lock is the kernel's (`flock`): it goes away with the process, however it dies
+    (a killed process holds it until the kernel has torn it down: `wait` seconds are
+    allowed for that).
     """
     try:
         import fcntl
@@ -299,16 +301,21 @@ def run_lock(out: Path) -> Iterator[None]:
     path = out / ".lock"
     f = open(path, "a+")  # noqa: SIM115 - held open for the block
     try:
-        try:
-            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            f.seek(0)
-            holder = f.read().strip() or "another process"
-            raise RunFileError(
-                path,
-                f"is held by process {holder}: another `rewardc train` is writing this run",
-                "wait for it to end or stop it; two processes writing one run would corrupt it",
-            ) from None
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() >= deadline:
+                    f.seek(0)
+                    holder = f.read().strip() or "another process"
+                    raise RunFileError(
+                        path,
+                        f"is held by process {holder}: another `rewardc train` is writing this run",
+                        "wait for it to end or stop it; two processes writing one run would corrupt it",
+                    ) from None
+                time.sleep(0.1)
         f.truncate(0)
         f.write(f"{os.getpid()}\n")
         f.flush()

@@ -82,6 +82,8 @@ SUMMARY_COLUMNS = (
     "dir",
 )
 DONE = "DONE"
+#: Seconds a run waits for the lock of its directory (held by a `rewardc train` that is still ending).
+LOCK_WAIT = 30.0
 SWEEP_FORMAT = 1
 
 
@@ -202,12 +204,14 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
         return _row(spec, run_dir, skipped=True)
     if _stopping.is_set():
         return _row(spec, run_dir)
-    if state == "fresh" and run_dir.exists():
-        # Died before its first checkpoint: nothing to resume, and its partial logs would be appended to.
-        # Not while a `rewardc train` still writes it (one a killed sweep left running holds its lock).
+    if run_dir.exists():
+        # Not while a `rewardc train` still writes the run: one a killed sweep left running holds its
+        # lock, and a process just killed holds it for a moment while the kernel tears it down.
         try:
-            with _ckpt.run_lock(run_dir):
-                shutil.rmtree(run_dir)
+            with _ckpt.run_lock(run_dir, wait=LOCK_WAIT):
+                if state == "fresh":
+                    # Died before its first checkpoint: nothing to resume, and its partial logs would be appended to.
+                    shutil.rmtree(run_dir)
         except RunFileError as e:
             row = _row(spec, run_dir, exit_code=2)
             row["error"] = str(e)
