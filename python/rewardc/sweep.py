@@ -627,6 +627,7 @@ def sweep(
             say(f"  [{len(results)}/{len(todo)}] {row['reward']} seed {row['seed']}: {row['status']}"
                 + (f", success {success:.2f}" if success is not None else "")
                 + (f", {row['wall_time']:.0f} s" if row.get("wall_time") else "")
+                + (f": {row['error']}" if row.get("error") else "")
                 + (f" (see {row['log']})" if row.get("log") else ""))
 
     summarize(out)
