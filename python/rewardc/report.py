@@ -1,67 +1,94 @@
-"""`rewardc report DIR`: learning curves, a convergence table and trajectory plots for a sweep.
+"""`rewardc report DIR`: learning curves, convergence, rliable aggregates and trajectory plots for a sweep.
 
-    rewardc report studies/fetchreach-v4 [--threshold 0.9] [--episodes 10]
+    rewardc report studies/fetchreach-v4-ddpg [--threshold 0.9] [--hold 3] [--allow-mixed]
 
-Reads a `rewardc sweep` directory (`DIR/runs/REWARD/seed_S/evaluations.csv`,
-and `model.zip` for the trajectories) and writes `DIR/report/`:
+Reads a `rewardc sweep` directory (`DIR/runs/REWARD/seed_S/{run.json,evaluations.csv}`,
+`model.zip` or `trajectories.npz` for the trajectories) and, if there is one,
+its study file `DIR/study.toml` (threshold, hold, baseline reward, epoch
+length and the study's own prose, `[report] text`), and writes `DIR/report/`:
 
 | file | what |
 | --- | --- |
-| `learning_curves.png` | evaluation success rate, mean over seeds with a 95 % bootstrap band, against timesteps and against the paper's epochs (2,500 steps) |
-| `convergence.csv`, `convergence.json` | per reward: timesteps (and epochs, wall-clock seconds) to reach and keep the threshold, bootstrap CIs over seeds, ratio to vanilla |
-| `trajectories_3d.png` | the end-effector's 3-D path in the far-goal episodes, per reward (the paper's Fig. 6) |
-| `axis_reach_frames.png` | per reward and axis, the frame at which the goal's coordinate is reached (the paper's Fig. 7) |
-| `axis_reach_frames.csv` | the numbers behind it, per run and episode |
-| `report.md` | all of the above, embedded |
+| `learning_curves.png` | evaluation success rate, mean over seeds with a 95 % bootstrap band, against timesteps and epochs |
+| `convergence.csv`, `runs.csv` | per reward / per run: convergence, success AUC, convergence score, comparisons with the baseline |
+| `aggregates.png` | IQM and mean of the success AUC and of the convergence score, 95 % stratified-bootstrap CIs (rliable) |
+| `performance_profile.png` | the fraction of runs whose success AUC exceeds each tau, with CIs (rliable) |
+| `probability_of_improvement.png` | P(reward > baseline) on success AUC, with CIs (rliable) |
+| `trajectories_3d.png`, `axis_reach_frames.png`/`.csv` | the end-effector's far-goal paths (the paper's Fig. 6) and when each axis is reached (Fig. 7) |
+| `report.md` | all of the above, embedded, with the study's text |
 
-Statistics. A run *converges* at the first evaluation at which its success
-rate is at least the threshold and stays so at every later evaluation. Runs
-that never do are censored at their budget: their time is at least the
-budget, so a mean that includes one is a lower bound and is written `>= X`.
-Intervals are 95 % percentile-bootstrap confidence intervals over seeds
-(resampling seeds with replacement, 10,000 resamples, as the rliable
-guidelines recommend for few runs: report an interval, not a bare mean).
-With 3 seeds a bootstrap interval is wide and only roughly calibrated; read
-it as "the spread these seeds allow", and run more seeds to narrow it. The
-ratio to vanilla resamples both rewards' seeds independently and takes the
-ratio of the means.
+Metrics, per run:
+
+- *Convergence*: the first evaluation from which the success rate stays at
+  or above the threshold for `hold` consecutive evaluations (`--hold K`,
+  default 3). A run that never holds is *censored* at its budget and marked
+  so (its time is at least the budget).
+- *Success AUC*: the area under the success curve as a fraction of the
+  evaluated span (1 = solved from the first evaluation).
+- *Convergence score*: `1 - steps / budget` (0 for a censored run): a
+  normalized score in [0, 1] for rliable's aggregates.
+
+Aggregates use rliable (Agarwal et al., 2021): interquartile mean (IQM) and
+mean over runs with 95 % percentile stratified-bootstrap confidence
+intervals, performance profiles, and the probability of improvement
+P(X > Y) of each reward over the baseline. rliable's P(X > Y) compares every
+run of X with every run of Y (a Mann-Whitney statistic). The runs are also
+*paired by seed*: every reward's seed S shares the network initialization,
+the first actions and the evaluation goals, so the report gives, per
+reward, the seed-by-seed differences to the baseline (wins/ties/losses and
+the mean paired difference with a bootstrap CI). With 5 seeds, no
+two-sided paired test can reach p < 0.05 (5 of 5 wins has p = 0.0625 by a
+sign test): an interval that excludes 0 is the strongest statement the
+data allow, and one that includes it means "not detectable with this setup".
+
+Consistency. The report refuses to aggregate runs that ran different code
+(a different git commit in their `run.json`), a reward whose IR differs
+between seeds, or runs with different reward normalization, unless
+`--allow-mixed`; it prints what differs. Runs from a dirty tree are listed
+in the report.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import math
 import os
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .records import RecordError, RunRecord, SweepRecord, read_evaluations, read_record
+
 __all__ = [
-    "Convergence",
+    "MixedRunsError",
+    "RewardStats",
     "Run",
-    "bootstrap_ci",
-    "convergence_table",
+    "aggregate",
+    "check_consistency",
     "load_runs",
     "main",
     "report",
     "steps_to_converge",
+    "success_auc",
 ]
 
+#: Default epoch length for sweeps without a study file (the earlier studies' axis).
 EPOCH_STEPS = 2500
-#: The paper's epochs to convergence on FetchPickAndPlace (DDPG+HER, 1000 epochs), by reward.
-PAPER_EPOCHS = {"vanilla": 650, "z_priority": 500, "axes_priority": 400, "manhattan": 700}
-BOOTSTRAP = 10_000
+RESAMPLES = 10_000
+HOLD = 3
+
+
+class MixedRunsError(ValueError):
+    """The runs of a sweep did not all run the same code, rewards or normalization."""
 
 
 @dataclass
 class Run:
-    """One training run: its evaluations and where it is."""
+    """One training run: its evaluations and its record."""
 
     reward: str
     seed: int
@@ -69,95 +96,115 @@ class Run:
     timesteps: np.ndarray
     success: np.ndarray
     wall_time: np.ndarray
-    record: dict[str, Any] = field(default_factory=dict)
+    record: RunRecord = field(default_factory=RunRecord)
 
     @property
     def budget(self) -> int:
-        return int(self.record.get("timesteps") or (self.timesteps[-1] if len(self.timesteps) else 0))
+        return int(self.record.timesteps or (self.timesteps[-1] if len(self.timesteps) else 0))
 
     @property
     def total_wall(self) -> float:
-        wall = self.record.get("wall_time")
+        wall = self.record.wall_time
         return float(wall) if wall is not None else (float(self.wall_time[-1]) if len(self.wall_time) else math.nan)
 
 
 # -- loading ---------------------------------------------------------------------------------------
 
 
-def _read_evaluations(path: Path) -> dict[str, np.ndarray]:
-    cols: dict[str, list[float]] = {}
-    with path.open(newline="") as f:
-        for row in csv.DictReader(f):
-            try:
-                values = {k: float(v) for k, v in row.items() if k is not None}
-            except (TypeError, ValueError):
-                continue
-            for k, v in values.items():
-                cols.setdefault(k, []).append(v)
-    return {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
+def _study(sweep_dir: Path) -> Any:
+    from .study import STUDY_FILE, Study
+
+    path = sweep_dir / STUDY_FILE
+    return Study.load(path) if path.exists() else None
 
 
-def load_runs(sweep_dir: str | os.PathLike[str], *, unfinished: bool = False) -> tuple[list[str], list[Run]]:
-    """The rewards (in sweep order, vanilla first if there is one) and every run with evaluations.
+def load_runs(sweep_dir: str | os.PathLike[str], *, unfinished: bool = False, baseline: str = "vanilla") -> tuple[list[str], list[Run]]:
+    """The rewards (in sweep order, the baseline first if there is one) and every run with evaluations.
 
     Runs whose `run.json` says they are not finished (still running, interrupted, failed) are
     left out unless `unfinished`: their curves stop early and would count as not converging.
     """
     sweep_dir = Path(sweep_dir)
-    meta: dict[str, Any] = {}
-    if (sweep_dir / "sweep.json").exists():
-        meta = json.loads((sweep_dir / "sweep.json").read_text())
+    meta = read_record(sweep_dir / "sweep.json", SweepRecord) if (sweep_dir / "sweep.json").exists() else SweepRecord()
     runs: list[Run] = []
     for path in sorted((sweep_dir / "runs").glob("*/seed_*/evaluations.csv")):
         run_dir = path.parent
-        cols = _read_evaluations(path)
-        if "timesteps" not in cols or "success_rate" not in cols or not len(cols["timesteps"]):
+        frame = read_evaluations(path)
+        if frame.empty:
             continue
-        order = np.argsort(cols["timesteps"], kind="stable")
-        record = {}
-        if (run_dir / "run.json").exists():
-            try:
-                record = json.loads((run_dir / "run.json").read_text())
-            except ValueError:
-                record = {}
-        if not unfinished and record.get("status", "finished") != "finished":
+        record = read_record(run_dir / "run.json", RunRecord) if (run_dir / "run.json").exists() else RunRecord()
+        if not unfinished and (record.status or "finished") != "finished":
             continue
+        wall = frame["wall_time"] if "wall_time" in frame else np.full(len(frame), np.nan)
         runs.append(
             Run(
                 reward=run_dir.parent.name,
                 seed=int(run_dir.name.split("_", 1)[1]),
                 dir=run_dir,
-                timesteps=cols["timesteps"][order],
-                success=cols["success_rate"][order],
-                wall_time=cols.get("wall_time", np.full(len(order), np.nan))[order],
+                timesteps=frame["timesteps"].to_numpy(dtype=np.float64),
+                success=frame["success_rate"].to_numpy(dtype=np.float64),
+                wall_time=np.asarray(wall, dtype=np.float64),
                 record=record,
             )
         )
-    names = [n for n in meta.get("order", []) if any(r.reward == n for r in runs)]
+    names = [n for n in meta.order if any(r.reward == n for r in runs)]
     names += sorted({r.reward for r in runs} - set(names))
-    if "vanilla" in names:
-        names.remove("vanilla")
-        names.insert(0, "vanilla")
+    if baseline in names:
+        names.remove(baseline)
+        names.insert(0, baseline)
     runs.sort(key=lambda r: (names.index(r.reward), r.seed))
     return names, runs
 
 
-# -- statistics ------------------------------------------------------------------------------------
+def check_consistency(runs: Sequence[Run]) -> list[str]:
+    """What differs between runs that should be one experiment (empty: nothing).
+
+    The git commit (all runs), the reward's IR and params (the seeds of each reward), and whether
+    the training reward was normalized (all runs). Runs that do not record a value (older records)
+    are not compared on it.
+    """
+    problems = []
+
+    def differing(label: str, groups: Mapping[Any, list[Run]]) -> None:
+        if len(groups) > 1:
+            parts = [f"{key} ({', '.join(f'{r.reward}/{r.seed}' for r in rs[:6])}{', ...' if len(rs) > 6 else ''})"
+                     for key, rs in groups.items()]
+            problems.append(f"{label} differ: " + "; ".join(parts))
+
+    commits: dict[Any, list[Run]] = {}
+    for r in runs:
+        if r.record.commit is not None:
+            commits.setdefault(r.record.commit[:12], []).append(r)
+    differing("git commits", commits)
+    for name in dict.fromkeys(r.reward for r in runs):
+        irs: dict[Any, list[Run]] = {}
+        for r in runs:
+            if r.reward == name and r.record.reward.ir is not None:
+                key = repr((r.record.reward.ir, sorted(r.record.reward.params.items())))
+                irs.setdefault(key, []).append(r)
+        if len(irs) > 1:
+            problems.append(f"reward `{name}`: the IR or params differ between seeds "
+                            + ", ".join("[" + " ".join(str(r.seed) for r in rs) + "]" for rs in irs.values()))
+    norm: dict[Any, list[Run]] = {}
+    for r in runs:
+        if r.record.reward_normalized is not None:
+            norm.setdefault(f"norm_reward={r.record.reward_normalized}", []).append(r)
+    differing("reward normalization settings", norm)
+    return problems
 
 
-def steps_to_converge(timesteps: Sequence[float], success: Sequence[float], threshold: float) -> float:
-    """The first evaluation timestep from which success stays >= `threshold` to the end; inf if none."""
+# -- metrics ---------------------------------------------------------------------------------------
+
+
+def steps_to_converge(timesteps: Sequence[float], success: Sequence[float], threshold: float, hold: int = HOLD) -> float:
+    """The first evaluation timestep from which success stays >= `threshold` for `hold` consecutive evaluations; inf if none."""
     t = np.asarray(timesteps, dtype=np.float64)
-    s = np.asarray(success, dtype=np.float64)
-    if not len(t):
-        return math.inf
-    ok = s >= threshold
-    if not ok[-1]:
-        return math.inf
-    # the last index that fails, then the next evaluation is the start of the final streak
-    fails = np.flatnonzero(~ok)
-    start = fails[-1] + 1 if len(fails) else 0
-    return float(t[start])
+    ok = np.asarray(success, dtype=np.float64) >= threshold
+    hold = max(1, int(hold))
+    for i in range(len(t) - hold + 1):
+        if ok[i : i + hold].all():
+            return float(t[i])
+    return math.inf
 
 
 def success_auc(timesteps: Sequence[float], success: Sequence[float]) -> float:
@@ -169,139 +216,175 @@ def success_auc(timesteps: Sequence[float], success: Sequence[float]) -> float:
     return float(np.sum((s[1:] + s[:-1]) / 2 * np.diff(t)) / (t[-1] - t[0]))
 
 
-def bootstrap_ci(
-    values: Sequence[float], *, resamples: int = BOOTSTRAP, level: float = 0.95, seed: int = 0
-) -> tuple[float, float]:
-    """The percentile-bootstrap CI of the mean of `values` (resampling with replacement)."""
-    x = np.asarray(values, dtype=np.float64)
+def _rliable() -> tuple[Any, Any, Any]:
+    """rliable's `library`, `metrics` and `plot_utils` modules.
+
+    rliable 1.2.0 needs arch < 8, and arch 7.2 calls pandas' private `deprecate_kwarg` with the
+    signature pandas had before 3.0 (pandas 3 added the warning class as the first argument);
+    arch 8 changed the bootstrap API rliable calls. So, while arch is imported, pandas'
+    decorator accepts the old call too; nothing else sees the change.
+    """
+    import inspect
+
+    import pandas.util._decorators as decorators
+
+    original = decorators.deprecate_kwarg
+    if next(iter(inspect.signature(original).parameters)) == "klass":
+
+        def compatible(old_arg_name: str, new_arg_name: str | None = None, *args: Any, **kwargs: Any) -> Any:
+            return original(FutureWarning, old_arg_name, new_arg_name, *args, **kwargs)
+
+        decorators.deprecate_kwarg = compatible  # type: ignore[assignment]
+    try:
+        from rliable import library, metrics, plot_utils
+    finally:
+        decorators.deprecate_kwarg = original
+    return library, metrics, plot_utils
+
+
+def _interval(scores: Mapping[str, Any], func: Callable[..., np.ndarray], resamples: int, seed: int = 0) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    import warnings
+
+    library, _, _ = _rliable()
+    with warnings.catch_warnings():
+        # arch 7 deprecates the `random_state` argument rliable passes; it still seeds the bootstrap.
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        return library.get_interval_estimates(scores, func, reps=resamples, random_state=np.random.RandomState(seed))
+
+
+def _ci_mean(values: Sequence[float], resamples: int = 2000) -> tuple[float, float]:
+    """The 95 % percentile-bootstrap CI of the mean (rliable's bootstrap); the value itself for fewer than 2."""
+    x = np.asarray([v for v in values if not math.isnan(v)], dtype=np.float64)
     if len(x) == 0:
         return (math.nan, math.nan)
     if len(x) == 1 or np.all(x == x[0]):
         return (float(x[0]), float(x[0]))
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, len(x), size=(resamples, len(x)))].mean(axis=1)
-    lo, hi = np.percentile(means, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
-    return float(lo), float(hi)
-
-
-def bootstrap_ratio_ci(
-    num: Sequence[float], den: Sequence[float], *, resamples: int = BOOTSTRAP, level: float = 0.95, seed: int = 0
-) -> tuple[float, float]:
-    """The percentile-bootstrap CI of mean(num) / mean(den), resampling each independently."""
-    a, b = np.asarray(num, dtype=np.float64), np.asarray(den, dtype=np.float64)
-    if not len(a) or not len(b):
-        return (math.nan, math.nan)
-    rng = np.random.default_rng(seed)
-    ma = a[rng.integers(0, len(a), size=(resamples, len(a)))].mean(axis=1)
-    mb = b[rng.integers(0, len(b), size=(resamples, len(b)))].mean(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = ma / mb
-    lo, hi = np.percentile(ratios, [100 * (1 - level) / 2, 100 * (1 + level) / 2])
-    return float(lo), float(hi)
+    _, ci = _interval({"x": x[:, None]}, lambda s: np.array([np.mean(s)]), resamples)
+    return float(ci["x"][0, 0]), float(ci["x"][1, 0])
 
 
 @dataclass
-class Convergence:
-    """One row of the convergence table."""
+class RewardStats:
+    """One reward's row of the convergence table."""
 
     reward: str
-    seeds: int
-    converged: int
-    #: per seed: timesteps to reach and keep the threshold (the budget for runs that never do)
+    seeds: list[int]
+    #: per seed: timesteps to converge, the budget for censored runs
     steps: list[float]
-    mean_steps: float
-    ci_steps: tuple[float, float]
-    #: whether the mean is a lower bound (some seeds never converged)
-    censored: bool
-    ratio_to_vanilla: float | None
-    ci_ratio: tuple[float, float] | None
-    #: per seed: wall-clock seconds to the converging evaluation (the run's total for the others)
-    wall_to_converge: list[float]
-    mean_wall_to_converge: float
-    mean_wall_total: float
-    final_success: float
-    ci_final_success: tuple[float, float]
-    steps_per_second: float
-    #: mean over seeds of the area under the success curve (trapezoid, as a fraction of the budget)
-    auc: float = math.nan
-    ci_auc: tuple[float, float] = (math.nan, math.nan)
-    #: `">="`/`"<="` when the ratio is only a bound (this reward's / vanilla's runs did not all converge)
-    ratio_bound: str = ""
+    censored: list[bool]
+    auc: list[float]
+    score: list[float]
+    final_success: list[float]
+    wall_total: list[float]
+    iqm_auc: float = math.nan
+    ci_iqm_auc: tuple[float, float] = (math.nan, math.nan)
+    mean_auc: float = math.nan
+    ci_mean_auc: tuple[float, float] = (math.nan, math.nan)
+    iqm_score: float = math.nan
+    ci_iqm_score: tuple[float, float] = (math.nan, math.nan)
+    median_steps: float = math.nan
+    #: rliable's P(this reward > baseline) on success AUC, with its CI (None for the baseline)
+    poi_auc: float | None = None
+    ci_poi_auc: tuple[float, float] | None = None
+    #: paired by seed, on success AUC: seeds where this reward is better / equal / worse than the baseline
+    paired_wins: tuple[int, int, int] | None = None
+    paired_diff_auc: float | None = None
+    ci_paired_diff_auc: tuple[float, float] | None = None
+    #: paired by seed, on steps to converge (negative: converges sooner); None if a pair is censored
+    paired_diff_steps: float | None = None
+    ci_paired_diff_steps: tuple[float, float] | None = None
+    paired_censored: int = 0
 
     @property
-    def mean_epochs(self) -> float:
-        return self.mean_steps / EPOCH_STEPS
-
-    def as_dict(self) -> dict[str, Any]:
-        d = dict(self.__dict__)
-        d["mean_epochs"] = self.mean_epochs
-        return d
+    def converged(self) -> int:
+        return sum(not c for c in self.censored)
 
 
-def convergence_table(
+def aggregate(
     names: Sequence[str],
     runs: Sequence[Run],
     *,
     threshold: float = 0.9,
-    vanilla: str = "vanilla",
-    resamples: int = BOOTSTRAP,
-) -> list[Convergence]:
-    """The convergence table (see the module doc), one row per reward in `names` order."""
-    per: dict[str, list[Run]] = {n: [r for r in runs if r.reward == n] for n in names}
-    steps: dict[str, list[float]] = {}
-    rows = []
+    hold: int = HOLD,
+    baseline: str = "vanilla",
+    resamples: int = RESAMPLES,
+) -> list[RewardStats]:
+    """Per reward: convergence, success AUC and convergence score per run; rliable aggregates; comparisons with `baseline`."""
+    _, metrics, _ = _rliable()
+    rows: list[RewardStats] = []
     for name in names:
-        rs = per[name]
-        s, wall = [], []
+        rs = [r for r in runs if r.reward == name]
+        steps, censored, score = [], [], []
         for r in rs:
-            t = steps_to_converge(r.timesteps, r.success, threshold)
-            if math.isinf(t):
-                s.append(float(r.budget))
-                wall.append(r.total_wall)
-            else:
-                s.append(t)
-                idx = int(np.flatnonzero(r.timesteps == t)[0])
-                wall.append(float(r.wall_time[idx]))
-        steps[name] = s
-        converged = sum(
-            1 for r in rs if not math.isinf(steps_to_converge(r.timesteps, r.success, threshold))
-        )
-        finals = [float(r.success[-1]) for r in rs]
-        aucs = [success_auc(r.timesteps, r.success) for r in rs]
-        total_steps = sum(float(r.timesteps[-1]) for r in rs)
-        total_wall = sum(r.total_wall for r in rs)
+            t = steps_to_converge(r.timesteps, r.success, threshold, hold)
+            censored.append(math.isinf(t))
+            steps.append(float(r.budget) if math.isinf(t) else t)
+            score.append(0.0 if math.isinf(t) else 1.0 - t / max(r.budget, 1))
         rows.append(
-            Convergence(
+            RewardStats(
                 reward=name,
-                seeds=len(rs),
-                converged=converged,
-                steps=s,
-                mean_steps=float(np.mean(s)) if s else math.nan,
-                ci_steps=bootstrap_ci(s, resamples=resamples),
-                censored=converged < len(rs),
-                ratio_to_vanilla=None,
-                ci_ratio=None,
-                wall_to_converge=wall,
-                mean_wall_to_converge=float(np.mean(wall)) if wall else math.nan,
-                mean_wall_total=float(np.mean([r.total_wall for r in rs])) if rs else math.nan,
-                final_success=float(np.mean(finals)) if finals else math.nan,
-                ci_final_success=bootstrap_ci(finals, resamples=resamples),
-                steps_per_second=total_steps / total_wall if total_wall else math.nan,
-                auc=float(np.mean(aucs)) if aucs else math.nan,
-                ci_auc=bootstrap_ci(aucs, resamples=resamples),
+                seeds=[r.seed for r in rs],
+                steps=steps,
+                censored=censored,
+                auc=[success_auc(r.timesteps, r.success) for r in rs],
+                score=score,
+                final_success=[float(r.success[-1]) for r in rs],
+                wall_total=[r.total_wall for r in rs],
+                median_steps=float(np.median(steps)) if steps else math.nan,
             )
         )
-    if vanilla in steps and steps[vanilla]:
-        base = steps[vanilla]
-        base_censored = next(r for r in rows if r.reward == vanilla).censored
+    if not rows:
+        return rows
+    auc = {r.reward: np.asarray(r.auc)[:, None] for r in rows if r.auc}
+    score = {r.reward: np.asarray(r.score)[:, None] for r in rows if r.score}
+    iqm = lambda s: np.array([metrics.aggregate_iqm(s)])  # noqa: E731
+    mean = lambda s: np.array([metrics.aggregate_mean(s)])  # noqa: E731
+    iqm_auc, ci_iqm_auc = _interval(auc, iqm, resamples)
+    mean_auc, ci_mean_auc = _interval(auc, mean, resamples)
+    iqm_score, ci_iqm_score = _interval(score, iqm, resamples)
+    for row in rows:
+        if row.reward not in auc:
+            continue
+        row.iqm_auc, row.ci_iqm_auc = float(iqm_auc[row.reward][0]), _pair(ci_iqm_auc[row.reward])
+        row.mean_auc, row.ci_mean_auc = float(mean_auc[row.reward][0]), _pair(ci_mean_auc[row.reward])
+        row.iqm_score, row.ci_iqm_score = float(iqm_score[row.reward][0]), _pair(ci_iqm_score[row.reward])
+    base = next((r for r in rows if r.reward == baseline), None)
+    if base is None:
+        return rows
+    pairs = {f"{r.reward},{baseline}": (auc[r.reward], auc[baseline]) for r in rows if r is not base}
+    if pairs:
+        poi, ci_poi = _interval(pairs, lambda x, y: np.array([metrics.probability_of_improvement(x, y)]), resamples)
         for row in rows:
-            if row.censored and base_censored and row.reward != vanilla:
-                continue  # both only bounded below: the ratio is not even bounded
-            row.ratio_to_vanilla = float(np.mean(row.steps) / np.mean(base))
-            row.ci_ratio = bootstrap_ratio_ci(row.steps, base, resamples=resamples)
-            if row.reward != vanilla:
-                row.ratio_bound = ">=" if row.censored else ("<=" if base_censored else "")
+            key = f"{row.reward},{baseline}"
+            if key in poi:
+                row.poi_auc, row.ci_poi_auc = float(poi[key][0]), _pair(ci_poi[key])
+    for row in rows:
+        if row is base:
+            continue
+        _paired(row, base, resamples)
     return rows
+
+
+def _pair(ci: np.ndarray) -> tuple[float, float]:
+    return float(ci[0, 0]) if ci.ndim == 2 else float(ci[0]), float(ci[1, 0]) if ci.ndim == 2 else float(ci[1])
+
+
+def _paired(row: RewardStats, base: RewardStats, resamples: int) -> None:
+    """Seed-by-seed differences to the baseline, over the seeds both have."""
+    common = [s for s in row.seeds if s in base.seeds]
+    if not common:
+        return
+    i = [row.seeds.index(s) for s in common]
+    j = [base.seeds.index(s) for s in common]
+    d_auc = np.asarray(row.auc)[i] - np.asarray(base.auc)[j]
+    row.paired_wins = (int((d_auc > 1e-12).sum()), int((np.abs(d_auc) <= 1e-12).sum()), int((d_auc < -1e-12).sum()))
+    row.paired_diff_auc = float(d_auc.mean())
+    row.ci_paired_diff_auc = _ci_mean(d_auc, resamples)
+    row.paired_censored = sum(1 for a, b in zip(i, j) if row.censored[a] or base.censored[b])
+    if row.paired_censored == 0:
+        d_steps = np.asarray(row.steps)[i] - np.asarray(base.steps)[j]
+        row.paired_diff_steps = float(d_steps.mean())
+        row.ci_paired_diff_steps = _ci_mean(d_steps, resamples)
 
 
 def _curve(runs: Sequence[Run], resamples: int, band: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -313,7 +396,7 @@ def _curve(runs: Sequence[Run], resamples: int, band: str) -> tuple[np.ndarray, 
     if band == "minmax":
         lo, hi = values.min(axis=0), values.max(axis=0)
     else:
-        cis = np.array([bootstrap_ci(values[:, j], resamples=resamples) for j in range(values.shape[1])])
+        cis = np.array([_ci_mean(values[:, j], resamples=min(resamples, 2000)) for j in range(values.shape[1])])
         lo, hi = (cis[:, 0], cis[:, 1]) if len(cis) else (np.array([]), np.array([]))
     return t, mean, lo, hi
 
@@ -356,7 +439,16 @@ def _style(name: str) -> str:
 
 
 def plot_learning_curves(
-    names: Sequence[str], runs: Sequence[Run], path: Path, *, env: str, threshold: float, band: str, resamples: int
+    names: Sequence[str],
+    runs: Sequence[Run],
+    path: Path,
+    *,
+    env: str,
+    threshold: float,
+    band: str,
+    resamples: int,
+    epoch_steps: int = EPOCH_STEPS,
+    paper_epochs: Mapping[str, float] | None = None,
 ) -> None:
     plt = _plt()
     colors = _colors(names)
@@ -364,7 +456,7 @@ def plot_learning_curves(
     band_label = "min-max over seeds" if band == "minmax" else "95% bootstrap CI over seeds"
     for ax, scale, xlabel in (
         (axes[0], 1.0, "environment timesteps"),
-        (axes[1], 1.0 / EPOCH_STEPS, f"paper epochs (1 epoch = {EPOCH_STEPS:,} steps)"),
+        (axes[1], 1.0 / epoch_steps, f"paper epochs (1 epoch = {epoch_steps:,} steps)"),
     ):
         for name in names:
             rs = [r for r in runs if r.reward == name]
@@ -380,9 +472,9 @@ def plot_learning_curves(
     axes[0].set_ylabel("evaluation success rate (fraction of episodes)")
     axes[0].set_title("against timesteps")
     axes[1].set_title("against the paper's epochs")
-    if env.startswith("FetchPickAndPlace"):
+    if paper_epochs:
         xmax = axes[1].get_xlim()[1]
-        for name, epochs in PAPER_EPOCHS.items():
+        for name, epochs in paper_epochs.items():
             if epochs <= xmax and name in colors:
                 axes[1].axvline(epochs, color=colors[name], lw=1, ls=":")
     handles, labels = axes[0].get_legend_handles_labels()
@@ -451,7 +543,7 @@ def _frames_stats(trajectories: Sequence[Any], tolerance: float) -> tuple[np.nda
         col = frames[:, a]
         ok = col[~np.isnan(col)]
         means.append(float(ok.mean()) if len(ok) else math.nan)
-        cis.append(bootstrap_ci(ok, resamples=2000) if len(ok) else (math.nan, math.nan))
+        cis.append(_ci_mean(ok, resamples=2000) if len(ok) else (math.nan, math.nan))
         reached.append(len(ok) / len(col) if len(col) else math.nan)
     return np.array(means), np.array(cis), np.array(reached)
 
@@ -502,6 +594,69 @@ def plot_axis_frames(
     plt.close(fig)
 
 
+
+
+def plot_aggregates(rows: Sequence[RewardStats], path: Path, *, title: str) -> None:
+    """rliable's interval-estimate plot: IQM and mean success AUC, IQM convergence score."""
+    plt = _plt()
+    _, _, plot_utils = _rliable()
+    names = [r.reward for r in rows]
+    colors = _colors(names)
+    point = {r.reward: np.array([r.iqm_auc, r.mean_auc, r.iqm_score]) for r in rows}
+    interval = {
+        r.reward: np.array([[r.ci_iqm_auc[0], r.ci_mean_auc[0], r.ci_iqm_score[0]],
+                            [r.ci_iqm_auc[1], r.ci_mean_auc[1], r.ci_iqm_score[1]]])
+        for r in rows
+    }
+    fig, _ = plot_utils.plot_interval_estimates(
+        point, interval, metric_names=["IQM success AUC", "mean success AUC", "IQM convergence score"],
+        algorithms=names, colors=colors, xlabel="", subfigure_width=3.6, row_height=max(0.5, 3.2 / len(names)),
+    )
+    fig.suptitle(title, y=1.04, fontsize=10)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_performance_profile(rows: Sequence[RewardStats], path: Path, *, title: str, resamples: int) -> None:
+    plt = _plt()
+    library, _, plot_utils = _rliable()
+    names = [r.reward for r in rows]
+    scores = {r.reward: np.asarray(r.auc)[:, None] for r in rows}
+    taus = np.linspace(0.0, 1.0, 101)
+    profiles, cis = library.create_performance_profile(scores, taus, reps=min(resamples, 2000))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plot_utils.plot_performance_profiles(
+        profiles, taus, performance_profile_cis=cis, colors=_colors(names), ax=ax,
+        xlabel=r"success AUC ($\tau$)", ylabel=r"fraction of runs with success AUC $> \tau$",
+        linestyles={n: _style(n) for n in names},
+    )
+    from matplotlib.lines import Line2D
+
+    colors = _colors(names)
+    ax.legend(handles=[Line2D([], [], color=colors[n], ls=_style(n), lw=2, label=n) for n in names],
+              loc="upper right", fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_probability_of_improvement(rows: Sequence[RewardStats], path: Path, *, baseline: str, title: str) -> None:
+    plt = _plt()
+    _, _, plot_utils = _rliable()
+    compared = [r for r in rows if r.poi_auc is not None and r.ci_poi_auc is not None]
+    if not compared:
+        return
+    estimates = {f"{r.reward},{baseline}": r.poi_auc for r in compared}
+    intervals = {f"{r.reward},{baseline}": np.array(r.ci_poi_auc) for r in compared}
+    fig, ax = plt.subplots(figsize=(6.5, 0.6 * len(compared) + 2.4))
+    plot_utils.plot_probability_of_improvement(estimates, intervals, ax=ax, xlabel=f"P(X > {baseline}) on success AUC")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 # -- the report ------------------------------------------------------------------------------------
 
 
@@ -513,40 +668,83 @@ def _fmt(x: float | None, digits: int = 0) -> str:
     return f"{x:,.{digits}f}"
 
 
-def _table_md(rows: Sequence[Convergence], threshold: float) -> str:
+def _ci(ci: tuple[float, float] | None, digits: int) -> str:
+    return "n/a" if ci is None else f"{_fmt(ci[0], digits)} to {_fmt(ci[1], digits)}"
+
+
+def _steps_cell(r: RewardStats) -> str:
+    per_seed = " ".join(("≥" if c else "") + f"{s:,.0f}" for s, c in zip(r.steps, r.censored))
+    return per_seed
+
+
+def tables(rows: Sequence[RewardStats], *, baseline: str) -> tuple[Any, Any]:
+    """The per-reward table and the per-run table, as DataFrames."""
+    import pandas as pd
+
+    per_reward = pd.DataFrame(
+        [
+            {
+                "reward": r.reward,
+                "runs": len(r.seeds),
+                "converged": r.converged,
+                "median_steps": r.median_steps,
+                "steps_per_seed": " ".join(f"{s:g}{'+' if c else ''}" for s, c in zip(r.steps, r.censored)),
+                "iqm_auc": r.iqm_auc, "iqm_auc_low": r.ci_iqm_auc[0], "iqm_auc_high": r.ci_iqm_auc[1],
+                "mean_auc": r.mean_auc, "mean_auc_low": r.ci_mean_auc[0], "mean_auc_high": r.ci_mean_auc[1],
+                "iqm_score": r.iqm_score, "iqm_score_low": r.ci_iqm_score[0], "iqm_score_high": r.ci_iqm_score[1],
+                "baseline": baseline,
+                "poi_auc": r.poi_auc,
+                "poi_auc_low": None if r.ci_poi_auc is None else r.ci_poi_auc[0],
+                "poi_auc_high": None if r.ci_poi_auc is None else r.ci_poi_auc[1],
+                "paired_wins": None if r.paired_wins is None else r.paired_wins[0],
+                "paired_ties": None if r.paired_wins is None else r.paired_wins[1],
+                "paired_losses": None if r.paired_wins is None else r.paired_wins[2],
+                "paired_diff_auc": r.paired_diff_auc,
+                "paired_diff_auc_low": None if r.ci_paired_diff_auc is None else r.ci_paired_diff_auc[0],
+                "paired_diff_auc_high": None if r.ci_paired_diff_auc is None else r.ci_paired_diff_auc[1],
+                "paired_diff_steps": r.paired_diff_steps,
+                "paired_diff_steps_low": None if r.ci_paired_diff_steps is None else r.ci_paired_diff_steps[0],
+                "paired_diff_steps_high": None if r.ci_paired_diff_steps is None else r.ci_paired_diff_steps[1],
+                "paired_censored": r.paired_censored,
+                "final_success_mean": float(np.mean(r.final_success)) if r.final_success else math.nan,
+                "wall_per_run": float(np.mean(r.wall_total)) if r.wall_total else math.nan,
+            }
+            for r in rows
+        ]
+    )
+    per_run = pd.DataFrame(
+        [
+            {"reward": r.reward, "seed": s, "steps_to_converge": st, "censored": c, "success_auc": a,
+             "convergence_score": sc, "final_success": f, "wall_time": w}
+            for r in rows
+            for s, st, c, a, sc, f, w in zip(r.seeds, r.steps, r.censored, r.auc, r.score, r.final_success, r.wall_total)
+        ]
+    )
+    return per_reward, per_run
+
+
+def _table_md(rows: Sequence[RewardStats], *, threshold: float, hold: int, baseline: str) -> str:
     out = [
-        f"| reward | seeds reaching {threshold:g} | timesteps to reach and keep {threshold:g} (95% CI) | paper epochs | "
-        "ratio to vanilla (95% CI) | final success (95% CI) | success AUC (95% CI) | wall s to converge | wall s per run | steps/s |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        f"| reward | runs holding {threshold:g} for {hold} evals | steps to converge, per seed (≥: censored) | "
+        f"IQM success AUC (95% CI) | IQM convergence score (95% CI) | P(> {baseline}) on AUC (95% CI) | "
+        f"paired by seed vs {baseline}: AUC wins/ties/losses, mean Δ AUC (95% CI) | mean Δ steps (95% CI) | final success |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
-        ge = ">= " if r.censored else ""
-        ratio = "n/a" if r.ratio_to_vanilla is None else (
-            f"{r.ratio_bound + ' ' if r.ratio_bound else ''}{r.ratio_to_vanilla:.2f} ({r.ci_ratio[0]:.2f}-{r.ci_ratio[1]:.2f})"
-        )
+        poi = "n/a" if r.poi_auc is None else f"{r.poi_auc:.2f} ({_ci(r.ci_poi_auc, 2)})"
+        if r.paired_wins is None:
+            paired, dsteps = "n/a", "n/a"
+        else:
+            w, t, lo = r.paired_wins
+            paired = f"{w}/{t}/{lo}, {r.paired_diff_auc:+.3f} ({_ci(r.ci_paired_diff_auc, 3)})"
+            dsteps = (f"{r.paired_diff_steps:+,.0f} ({_ci(r.ci_paired_diff_steps, 0)})" if r.paired_diff_steps is not None
+                      else f"n/a ({r.paired_censored} pair(s) censored)")
         out.append(
-            f"| {r.reward} | {r.converged}/{r.seeds} | {ge}{_fmt(r.mean_steps)} ({_fmt(r.ci_steps[0])}-{_fmt(r.ci_steps[1])}) | "
-            f"{ge}{r.mean_epochs:.2f} | {ratio} | {r.final_success:.2f} ({r.ci_final_success[0]:.2f}-{r.ci_final_success[1]:.2f}) | "
-            f"{r.auc:.3f} ({r.ci_auc[0]:.3f}-{r.ci_auc[1]:.3f}) | "
-            f"{ge}{_fmt(r.mean_wall_to_converge)} | {_fmt(r.mean_wall_total)} | {_fmt(r.steps_per_second, 1)} |"
+            f"| {r.reward} | {r.converged}/{len(r.seeds)} | {_steps_cell(r)} | {r.iqm_auc:.3f} ({_ci(r.ci_iqm_auc, 3)}) | "
+            f"{r.iqm_score:.3f} ({_ci(r.ci_iqm_score, 3)}) | {poi} | {paired} | {dsteps} | "
+            f"{np.mean(r.final_success):.2f} |"
         )
     return "\n".join(out)
-
-
-def _write_table(rows: Sequence[Convergence], out: Path, threshold: float) -> None:
-    (out / "convergence.json").write_text(json.dumps({"threshold": threshold, "rows": [r.as_dict() for r in rows]}, indent=2) + "\n")
-    with (out / "convergence.csv").open("w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["reward", "seeds", "converged", "mean_steps", "ci_low", "ci_high", "censored", "mean_epochs",
-                    "ratio_to_vanilla", "ratio_ci_low", "ratio_ci_high", "final_success", "final_ci_low",
-                    "final_ci_high", "auc", "auc_ci_low", "auc_ci_high", "mean_wall_to_converge", "mean_wall_total",
-                    "steps_per_second", "steps_per_seed"])
-        for r in rows:
-            w.writerow([r.reward, r.seeds, r.converged, r.mean_steps, r.ci_steps[0], r.ci_steps[1], r.censored,
-                        r.mean_epochs, r.ratio_to_vanilla, *(r.ci_ratio or (None, None)), r.final_success,
-                        *r.ci_final_success, r.auc, *r.ci_auc, r.mean_wall_to_converge, r.mean_wall_total,
-                        r.steps_per_second,
-                        " ".join(f"{s:g}" for s in r.steps)])
 
 
 def _axis_order(means: np.ndarray) -> str:
@@ -555,36 +753,99 @@ def _axis_order(means: np.ndarray) -> str:
     return " < ".join(a for a, _ in order) if order else "n/a"
 
 
+def _paired_power(seeds: int) -> str:
+    """What `seeds` paired seeds can show at best: the smallest two-sided sign-test p-value (all seeds agree)."""
+    p_min = 2 * 0.5**seeds if seeds else 1.0
+    if p_min >= 0.05:
+        return (f"With {seeds} paired seeds no two-sided paired test can reach p < 0.05 (a sign test gives at best "
+                f"p = {p_min:.4g}, when every seed agrees), so an interval that excludes 0 is the strongest evidence "
+                "these data can give, and one that includes 0 means the difference is not detectable with this setup.")
+    return (f"With {seeds} paired seeds a sign test reaches at best p = {p_min:.4g} (every seed agrees); an interval "
+            "that includes 0 means the difference is not detectable with this setup.")
+
+
+def _provenance_md(runs: Sequence[Run]) -> list[str]:
+    commits = sorted({r.record.commit for r in runs if r.record.commit})
+    dirty = [f"{r.reward}/{r.seed}" for r in runs if r.record.dirty]
+    unknown = [f"{r.reward}/{r.seed}" for r in runs if r.record.commit is None]
+    lines = []
+    if commits:
+        lines.append(f"Code: git commit {', '.join(f'`{c}`' for c in commits)}"
+                     + (f"; **from a dirty tree**: {', '.join(dirty)}" if dirty else "; clean tree (every run)") + ".")
+    if unknown:
+        lines.append(f"No commit recorded for {len(unknown)} run(s) (written before provenance was recorded).")
+    versions = next((r.record.provenance.versions for r in runs if r.record.provenance), None)
+    if versions:
+        lines.append("Versions: " + ", ".join(f"{k} {v}" for k, v in versions.items()) + ".")
+    cpus = sorted({r.record.provenance.machine.cpu or "?" for r in runs if r.record.provenance})
+    if cpus:
+        lines.append(f"CPU: {', '.join(cpus)}.")
+    norm = {r.record.reward_normalized for r in runs}
+    if norm == {False}:
+        lines.append("Training reward not normalized (observations normalized as `run.json` `normalization` says).")
+    elif True in norm:
+        lines.append("**The training reward was normalized** (`VecNormalize(norm_reward=True)`) in some or all runs.")
+    return lines
+
+
 def report(
     sweep_dir: str | os.PathLike[str],
     *,
-    threshold: float = 0.9,
+    threshold: float | None = None,
+    hold: int | None = None,
     band: str = "ci",
     trajectories: bool = True,
     episodes: int = 10,
     margin: float = 0.05,
     tolerance: float = 0.02,
-    vanilla: str = "vanilla",
-    resamples: int = BOOTSTRAP,
+    vanilla: str | None = None,
+    resamples: int = RESAMPLES,
     unfinished: bool = False,
+    allow_mixed: bool = False,
     verbose: bool = True,
 ) -> Path:
-    """Writes `DIR/report/` (see the module doc) and returns the path of `report.md`."""
+    """Writes `DIR/report/` (see the module doc) and returns the path of `report.md`.
+
+    `threshold`, `hold` and `vanilla` (the baseline) default to the study file's, else 0.9, 3, `vanilla`.
+    """
     from . import trajectories as traj_mod
 
     sweep_dir = Path(sweep_dir)
-    out = sweep_dir / "report"
-    out.mkdir(parents=True, exist_ok=True)
-    names, runs = load_runs(sweep_dir, unfinished=unfinished)
+    study = _study(sweep_dir)
+    if threshold is None:
+        threshold = study.evaluation.threshold if study else 0.9
+    if hold is None:
+        hold = study.evaluation.hold if study else HOLD
+    baseline = vanilla or (study.baseline if study else "vanilla")
+    epoch_steps = study.report.epoch_steps if study else EPOCH_STEPS
+    paper_epochs = dict(study.report.paper_epochs) if study else {}
+    names, runs = load_runs(sweep_dir, unfinished=unfinished, baseline=baseline)
     if not runs:
         raise FileNotFoundError(f"no runs with evaluations under {sweep_dir / 'runs'}")
-    meta = json.loads((sweep_dir / "sweep.json").read_text()) if (sweep_dir / "sweep.json").exists() else {}
-    env = str(meta.get("env") or runs[0].record.get("env") or "?")
-    algo = str(meta.get("algo") or runs[0].record.get("algo") or "?")
+    problems = check_consistency(runs)
+    if problems and not allow_mixed:
+        raise MixedRunsError(
+            "the runs are not one experiment: " + " | ".join(problems)
+            + " (rerun them with one commit and reward, or pass --allow-mixed to aggregate anyway)"
+        )
+    out = sweep_dir / "report"
+    out.mkdir(parents=True, exist_ok=True)
+    meta = read_record(sweep_dir / "sweep.json", SweepRecord) if (sweep_dir / "sweep.json").exists() else SweepRecord()
+    env = str(meta.env or runs[0].record.env or "?")
+    algo = str(meta.algo or runs[0].record.algo or "?")
 
-    rows = convergence_table(names, runs, threshold=threshold, vanilla=vanilla, resamples=resamples)
-    _write_table(rows, out, threshold)
-    plot_learning_curves(names, runs, out / "learning_curves.png", env=env, threshold=threshold, band=band, resamples=resamples)
+    rows = aggregate(names, runs, threshold=threshold, hold=hold, baseline=baseline, resamples=resamples)
+    per_reward, per_run = tables(rows, baseline=baseline)
+    per_reward.to_csv(out / "convergence.csv", index=False)
+    per_run.to_csv(out / "runs.csv", index=False)
+    label = f"{env}, {algo.upper()}: {len(runs)} runs"
+    plot_learning_curves(names, runs, out / "learning_curves.png", env=env, threshold=threshold, band=band,
+                         resamples=resamples, epoch_steps=epoch_steps, paper_epochs=paper_epochs)
+    plot_aggregates(rows, out / "aggregates.png", title=f"{label}; 95% stratified-bootstrap CIs (rliable)")
+    plot_performance_profile(rows, out / "performance_profile.png", title=f"{label}: performance profile",
+                             resamples=resamples)
+    plot_probability_of_improvement(rows, out / "probability_of_improvement.png", baseline=baseline,
+                                    title=f"{label}: probability of improvement")
 
     recorded: dict[str, list[Any]] = {}
     skipped: list[str] = []
@@ -600,41 +861,65 @@ def report(
             except FileNotFoundError:  # a recorded cache for other episodes, and no model to record these
                 skipped.append(f"{r.reward} seed {r.seed}")
         if recorded:
+            import pandas as pd
+
             plot_trajectories_3d(names, recorded, out / "trajectories_3d.png", env=env)
             plot_axis_frames(names, recorded, out / "axis_reach_frames.png", env=env, tolerance=tolerance)
-            with (out / "axis_reach_frames.csv").open("w", newline="") as f:
-                w = csv.writer(f, lineterminator="\n")
-                w.writerow(["reward", "seed_index", "episode", "frame_x", "frame_y", "frame_z", "success"])
-                for name, ts in recorded.items():
-                    for i, t in enumerate(ts):
-                        for e, fr in enumerate(t.reach_frames(tolerance)):
-                            w.writerow([name, i, e, *("" if math.isnan(v) else int(v) for v in fr), int(t.success[e])])
+            pd.DataFrame(
+                [
+                    {"reward": name, "seed_index": i, "episode": e,
+                     **{f"frame_{a}": (None if math.isnan(v) else int(v)) for a, v in zip("xyz", fr)},
+                     "success": int(t.success[e])}
+                    for name, ts in recorded.items()
+                    for i, t in enumerate(ts)
+                    for e, fr in enumerate(t.reach_frames(tolerance))
+                ]
+            ).astype({"frame_x": "Int64", "frame_y": "Int64", "frame_z": "Int64"}).to_csv(
+                out / "axis_reach_frames.csv", index=False
+            )
 
-    md = [f"# {env}: reward study ({algo.upper()}{'+HER' if runs[0].record.get('her', True) else ''})", ""]
+    title = (study.title if study and study.title else f"{env}: reward study ({algo.upper()}"
+             f"{'+HER' if runs[0].record.her in (True, None) else ''})")
     seeds = sorted({r.seed for r in runs})
+    budget = max(r.budget for r in runs)
+    freq = meta.eval_freq or runs[0].record.evaluation.get("freq")
+    episodes_per_eval = meta.eval_episodes or runs[0].record.evaluation.get("episodes")
+    md = [f"# {title}", ""]
     md += [
-        f"Rewards: {', '.join(f'`{n}`' for n in names)}; seeds: {', '.join(map(str, seeds))}; "
-        f"{len(runs)} runs, budget {max(r.budget for r in runs):,} timesteps "
-        f"({max(r.budget for r in runs) / EPOCH_STEPS:.2f} paper epochs of {EPOCH_STEPS:,} steps).",
+        f"Rewards: {', '.join(f'`{n}`' for n in names)}; seeds: {', '.join(map(str, seeds))}; {len(runs)} runs; "
+        f"budget {budget:,} timesteps ({budget / epoch_steps:.2f} epochs of {epoch_steps:,} steps); "
+        f"evaluation every {freq} steps on {episodes_per_eval} episodes (deterministic policy).",
         "",
+        *_provenance_md(runs),
+        "",
+    ]
+    if problems:
+        md += ["**Mixed runs (aggregated with `--allow-mixed`)**: " + " | ".join(problems), ""]
+    md += [
         "## Learning curves",
         "",
         "![learning curves](learning_curves.png)",
         "",
-        "## Convergence",
+        "## Convergence and comparisons",
         "",
-        _table_md(rows, threshold),
+        _table_md(rows, threshold=threshold, hold=hold, baseline=baseline),
         "",
-        f"A run converges at the first evaluation from which its success rate stays at or above {threshold:g}. "
-        "`>=`: some seeds never converged and count with their full budget, so the mean is a lower bound "
-        "(and a ratio to vanilla is a bound too; `n/a` when neither converged). "
-        "Success AUC: the area under the success curve as a fraction of the budget (1 = solved from the first "
-        "evaluation), more sensitive than the convergence time when rewards converge within an evaluation "
-        "interval of each other. Intervals: 95% percentile bootstrap over seeds. Wall-clock seconds are per "
-        "run, on the machine the sweep ran on (they include waiting for other processes on shared cores). "
-        "Also in `convergence.csv` / `convergence.json`.",
+        f"A run converges at the first evaluation from which its success rate stays at or above {threshold:g} for "
+        f"{hold} consecutive evaluations; a run that never does is censored at its budget (≥). Success AUC: the "
+        "area under the success curve as a fraction of the evaluated span. Convergence score: 1 - steps / budget "
+        "(0 when censored). IQM: interquartile mean over runs; intervals: 95% percentile stratified bootstrap "
+        f"({resamples:,} resamples, rliable). P(> {baseline}): rliable's probability of improvement (every run "
+        f"against every run). Paired by seed: every reward's seed S shares the network initialization, the first "
+        f"actions and the evaluation goals with {baseline}'s seed S; Δ = reward - {baseline} per seed, averaged, "
+        f"with a bootstrap CI over seeds. {_paired_power(len(seeds))} Also in `convergence.csv` and `runs.csv`.",
+        "",
+        "![aggregates](aggregates.png)",
+        "",
+        "![performance profile](performance_profile.png)",
         "",
     ]
+    if (out / "probability_of_improvement.png").exists() and any(r.poi_auc is not None for r in rows):
+        md += ["![probability of improvement](probability_of_improvement.png)", ""]
     if recorded:
         md += [
             "## Trajectories (paper Fig. 6 and 7)",
@@ -646,7 +931,7 @@ def report(
             "",
             "![frame at which each coordinate is reached](axis_reach_frames.png)",
             "",
-            f"| reward | mean frame x | mean frame y | mean frame z | order | episodes that succeed |",
+            "| reward | mean frame x | mean frame y | mean frame z | order | episodes that succeed |",
             "| --- | --- | --- | --- | --- | --- |",
         ]
         for name in names:
@@ -661,6 +946,9 @@ def report(
         md.append("")
         if skipped:
             md += [f"No model for: {', '.join(skipped)}.", ""]
+    text = study.text_file() if study else None
+    if text is not None and text.exists():
+        md += ["## Notes", "", text.read_text().strip(), ""]
     (out / "report.md").write_text("\n".join(md))
     if verbose:
         print(f"report: {out / 'report.md'}")
@@ -668,32 +956,41 @@ def report(
 
 
 def build_parser(prog: str = "rewardc report") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="Learning curves, convergence table and trajectory plots of a sweep.")
-    p.add_argument("dir", help="the sweep directory (`rewardc sweep --out DIR`)")
-    p.add_argument("--threshold", type=float, default=0.9, help="success rate to reach and keep (default: %(default)s)")
+    p = argparse.ArgumentParser(prog=prog, description="Learning curves, convergence, rliable aggregates and trajectory plots of a sweep.")
+    p.add_argument("dir", help="the sweep directory (`rewardc sweep --out DIR`, or a study's directory)")
+    p.add_argument("--threshold", type=float, help="success rate to reach and hold (default: the study's, else 0.9)")
+    p.add_argument("--hold", type=int, help=f"consecutive evaluations to hold it (default: the study's, else {HOLD})")
     p.add_argument("--band", choices=("ci", "minmax"), default="ci", help="spread of the curves (default: %(default)s)")
     p.add_argument("--no-trajectories", dest="trajectories", action="store_false", help="skip the trajectory figures")
     p.add_argument("--episodes", type=int, default=10, help="far-goal episodes per policy (default: %(default)s)")
     p.add_argument("--margin", type=float, default=0.05, help="min |goal - grip| per axis, m (default: %(default)s)")
     p.add_argument("--tolerance", type=float, default=0.02, help="a coordinate is reached within this, m (default: %(default)s)")
-    p.add_argument("--vanilla", default="vanilla", help="the reward ratios are taken against (default: %(default)s)")
-    p.add_argument("--resamples", type=int, default=BOOTSTRAP, help="bootstrap resamples (default: %(default)s)")
+    p.add_argument("--vanilla", help="the baseline reward (default: the study's, else `vanilla`)")
+    p.add_argument("--resamples", type=int, default=RESAMPLES, help="bootstrap resamples (default: %(default)s)")
     p.add_argument("--include-unfinished", dest="unfinished", action="store_true",
                    help="also show runs that have not finished (their curves stop early)")
+    p.add_argument("--allow-mixed", action="store_true",
+                   help="aggregate runs of different commits, reward IRs or reward normalization (listed in the report)")
     p.add_argument("-q", "--quiet", action="store_true")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """`rewardc report DIR`; `argv` excludes the program and subcommand names."""
+    from .study import StudyError
+
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         report(
-            args.dir, threshold=args.threshold, band=args.band, trajectories=args.trajectories,
+            args.dir, threshold=args.threshold, hold=args.hold, band=args.band, trajectories=args.trajectories,
             episodes=args.episodes, margin=args.margin, tolerance=args.tolerance, vanilla=args.vanilla,
-            resamples=args.resamples, unfinished=args.unfinished, verbose=not args.quiet,
+            resamples=args.resamples, unfinished=args.unfinished, allow_mixed=args.allow_mixed,
+            verbose=not args.quiet,
         )
-    except (FileNotFoundError, ValueError) as e:
+    except MixedRunsError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, ValueError, RecordError, StudyError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

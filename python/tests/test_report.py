@@ -61,56 +61,105 @@ def make_sweep(root: Path) -> Path:
     return root
 
 
+# With a hold of 3 evaluations (the default), by hand: the first index from which 3 evaluations in a row are >= 0.9.
+HOLD3 = {
+    "vanilla": [1500, 2000, math.inf],  # seed 2: 0.9 at 2000 and 1.0 at 3000, with 0.8 between
+    "fast": [500, 1000, 1000],
+    "two": [500, 1500],
+    "never": [math.inf, math.inf],
+}
+
+
 @pytest.mark.parametrize(
     "success, expected",
-    [(s, t) for seeds in CURVES.values() for s, t in seeds] + [([], math.inf), ([1.0], 0)],
+    [(s, t) for name, seeds in CURVES.items() for (s, _), t in zip(seeds, HOLD3[name])],
 )
-def test_steps_to_converge(success, expected):
-    assert rep.steps_to_converge(STEPS[: len(success)], success, 0.9) == expected
+def test_steps_to_converge_holds_for_three_evaluations(success, expected):
+    assert rep.steps_to_converge(STEPS, success, 0.9) == expected
 
 
-def test_bootstrap_ci_hand_cases():
-    assert rep.bootstrap_ci([1000, 1000, 1000]) == (1000, 1000)
-    # Two values a < b: the bootstrap mean is a, (a+b)/2 or b with probabilities 1/4, 1/2, 1/4,
-    # so its 2.5th and 97.5th percentiles are a and b.
-    assert rep.bootstrap_ci([500, 1500]) == (500, 1500)
-    lo, hi = rep.bootstrap_ci([1, 2, 3, 4, 5, 6, 7, 8])
-    assert 1 < lo < 4.5 < hi < 8
+def test_steps_to_converge_hold_cases():
+    # hold 1 is "first reaches"; a run that reaches the threshold on its last evaluation does not hold 3
+    assert rep.steps_to_converge([0, 1, 2], [0, 0, 1], 0.9, hold=1) == 2
+    assert rep.steps_to_converge([0, 1, 2], [0, 0, 1], 0.9, hold=3) == math.inf
+    assert rep.steps_to_converge([0, 1, 2, 3], [0, 1, 1, 1], 0.9, hold=3) == 1
+    assert rep.steps_to_converge([0, 1, 2, 3], [1, 1, 0, 1], 0.9, hold=2) == 0
+    assert rep.steps_to_converge([], [], 0.9) == math.inf
 
 
-def test_convergence_table_matches_hand_computation(tmp_path):
+def test_aggregate_matches_hand_computation(tmp_path):
     names, runs = rep.load_runs(make_sweep(tmp_path))
     assert names == ["vanilla", "fast", "two", "never"]  # vanilla first, then the sweep's order
-    rows = {r.reward: r for r in rep.convergence_table(names, runs, threshold=0.9)}
+    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
 
     v = rows["vanilla"]
-    assert v.steps == [1500, 2000, 3000]
-    assert v.mean_steps == pytest.approx(6500 / 3)
-    assert v.mean_epochs == pytest.approx(6500 / 3 / 2500)
-    assert (v.converged, v.seeds, v.censored) == (3, 3, False)
-    assert v.ratio_to_vanilla == pytest.approx(1.0)
-    assert v.ci_steps[0] >= 1500 and v.ci_steps[1] <= 3000
-    assert v.wall_to_converge == [wall(1500), wall(2000), wall(3000)]
-    assert v.mean_wall_total == pytest.approx(wall(3000))
-    assert v.final_success == pytest.approx(1.0)
+    assert v.steps == [1500, 2000, 3000] and v.censored == [False, False, True] and v.converged == 2
+    assert v.score == pytest.approx([1 - 1500 / 3000, 1 - 2000 / 3000, 0.0])
+    aucs = [rep.success_auc(STEPS, s) for s, _ in CURVES["vanilla"]]
+    assert v.auc == pytest.approx(aucs)
+    # IQM of 3 values trims nothing (25% of 3 rounds down to 0): the mean
+    assert v.iqm_auc == pytest.approx(np.mean(aucs)) and v.mean_auc == pytest.approx(np.mean(aucs))
+    assert min(aucs) <= v.ci_iqm_auc[0] <= v.iqm_auc <= v.ci_iqm_auc[1] <= max(aucs)
+    assert v.poi_auc is None and v.paired_wins is None
 
     f = rows["fast"]
-    assert f.steps == [500, 1000, 1000]
-    assert f.mean_steps == pytest.approx(2500 / 3)
-    assert f.ratio_to_vanilla == pytest.approx((2500 / 3) / (6500 / 3))  # 0.385: "almost thrice as fast"
-    assert f.ci_ratio[0] <= f.ratio_to_vanilla <= f.ci_ratio[1]
-    assert f.ci_ratio[0] >= 500 / 3000 and f.ci_ratio[1] <= 1000 / 1500
+    assert f.steps == [500, 1000, 1000] and not any(f.censored)
+    # fast's every run has a larger AUC than every vanilla run: P(fast > vanilla) = 1, and 3 of 3 paired wins
+    assert f.poi_auc == pytest.approx(1.0) and f.paired_wins == (3, 0, 0)
+    d = np.array(f.auc) - np.array(v.auc)
+    assert f.paired_diff_auc == pytest.approx(d.mean()) and f.ci_paired_diff_auc[0] > 0
+    assert f.paired_censored == 1 and f.paired_diff_steps is None  # vanilla seed 2 is censored
 
     t = rows["two"]
-    assert t.steps == [500, 1500] and t.mean_steps == 1000
-    assert t.ci_steps == (500, 1500)
+    assert t.seeds == [0, 1] and t.paired_censored == 0
+    assert t.paired_diff_steps == pytest.approx(((500 - 1500) + (1500 - 2000)) / 2)
 
     n = rows["never"]
-    assert (n.converged, n.censored) == (0, True)
-    assert n.steps == [3000, 3000]  # censored at the budget
-    assert n.ci_steps == (3000, 3000)
-    assert n.final_success == pytest.approx((0.5 + 0.8) / 2)
-    assert n.steps_per_second == pytest.approx(2 * 3000 / (2 * wall(3000)))
+    assert n.converged == 0 and n.steps == [3000, 3000] and n.score == [0.0, 0.0] and n.iqm_score == 0.0
+    # P(X > Y), by hand: the share of (never run, vanilla run) pairs in which never's AUC is larger (ties count half)
+    pairs = [(a > b) + 0.5 * (a == b) for a in n.auc for b in v.auc]
+    assert n.poi_auc == pytest.approx(sum(pairs) / len(pairs)) and 0 < n.poi_auc < 0.5
+
+
+def _run_json(d: Path, reward: str, commit: str | None = "a" * 40, ir: str = "same", dirty: bool = False) -> None:
+    record = {"timesteps": 3000, "wall_time": wall(3000), "env": "FetchReach-v4", "algo": "sac", "status": "finished",
+              "reward": {"name": reward, "ir": {"program": ir}, "params": {}},
+              "normalization": {"observations": True, "reward": False}}
+    if commit is not None:
+        record["provenance"] = {"git": {"commit": commit, "dirty": dirty}}
+    (d / "run.json").write_text(json.dumps(record))
+
+
+def test_report_refuses_runs_of_different_commits_unless_allowed(tmp_path, capsys):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name)
+    _run_json(sweep / "runs" / "fast" / "seed_1", "fast", commit="b" * 40)
+    with pytest.raises(rep.MixedRunsError, match="git commits differ: aaaaaaaaaaaa .*bbbbbbbbbbbb \\(fast/1\\)"):
+        rep.report(sweep, trajectories=False, resamples=200, verbose=False)
+    assert not (sweep / "report" / "report.md").exists()
+    assert rep.main([str(sweep), "--no-trajectories", "--resamples", "200", "-q"]) == 2
+    assert "git commits differ" in capsys.readouterr().err
+    md = rep.report(sweep, trajectories=False, resamples=200, verbose=False, allow_mixed=True)
+    assert "Mixed runs (aggregated with `--allow-mixed`)" in md.read_text()
+
+
+def test_report_refuses_a_reward_whose_ir_differs_between_seeds(tmp_path):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name)
+    _run_json(sweep / "runs" / "vanilla" / "seed_2", "vanilla", ir="edited")
+    with pytest.raises(rep.MixedRunsError, match="reward `vanilla`: the IR or params differ between seeds \\[0 1\\], \\[2\\]"):
+        rep.report(sweep, trajectories=False, resamples=200, verbose=False)
+
+
+def test_report_lists_runs_from_a_dirty_tree(tmp_path):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name, dirty=d.parent.name == "two" and d.name == "seed_1")
+    text = rep.report(sweep, trajectories=False, resamples=200, verbose=False).read_text()
+    assert "**from a dirty tree**: two/1" in text
+    assert "Training reward not normalized" in text
 
 
 def _nontrivial_png(path: Path) -> None:
@@ -123,20 +172,23 @@ def _nontrivial_png(path: Path) -> None:
 
 
 def test_report_writes_table_curves_and_markdown(tmp_path):
+    import pandas as pd
+
     sweep = make_sweep(tmp_path)
     md = rep.report(sweep, trajectories=False, resamples=2000, verbose=False)
     out = sweep / "report"
-    _nontrivial_png(out / "learning_curves.png")
+    for name in ("learning_curves.png", "aggregates.png", "performance_profile.png", "probability_of_improvement.png"):
+        _nontrivial_png(out / name)
     text = md.read_text()
-    assert "![learning curves](learning_curves.png)" in text
-    assert "| vanilla | 3/3 | 2,167 (" in text
-    assert "| never | 0/2 | >= 3,000 (3,000-3,000)" in text
-    with (out / "convergence.csv").open() as f:
-        table = {r["reward"]: r for r in csv.DictReader(f)}
-    assert float(table["fast"]["ratio_to_vanilla"]) == pytest.approx(2500 / 6500)
-    assert table["never"]["censored"] == "True"
-    data = json.loads((out / "convergence.json").read_text())
-    assert data["threshold"] == 0.9 and [r["reward"] for r in data["rows"]] == ["vanilla", "fast", "two", "never"]
+    assert "![learning curves](learning_curves.png)" in text and "![aggregates](aggregates.png)" in text
+    assert "| vanilla | 2/3 | 1,500 2,000 ≥3,000 |" in text
+    assert "| never | 0/2 | ≥3,000 ≥3,000 |" in text
+    assert "With 3 paired seeds no two-sided paired test can reach p < 0.05" in text
+    table = pd.read_csv(out / "convergence.csv").set_index("reward")
+    assert table.loc["fast", "paired_wins"] == 3 and table.loc["fast", "poi_auc"] == pytest.approx(1.0)
+    assert table.loc["never", "converged"] == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert len(runs) == 10 and runs["censored"].sum() == 3
 
 
 def test_reach_frames_by_hand():
@@ -212,18 +264,6 @@ def test_success_auc_by_hand():
     assert rep.success_auc([0, 500, 1000], [0, 1, 1]) == pytest.approx((0.5 * 500 + 1 * 500) / 1000)
     assert rep.success_auc([0, 1000], [1, 1]) == 1.0
     assert rep.success_auc([0], [0.5]) == 0.5
-
-
-def test_ratio_to_vanilla_is_a_bound_or_undefined_when_runs_are_censored(tmp_path):
-    names, runs = rep.load_runs(make_sweep(tmp_path))
-    rows = {r.reward: r for r in rep.convergence_table(names, runs, threshold=0.9)}
-    assert rows["never"].ratio_bound == ">=" and rows["never"].ratio_to_vanilla == pytest.approx(3000 / (6500 / 3))
-    assert rows["fast"].ratio_bound == ""
-    # with `never` as the reference, which never converges: `fast` is at most this fast, `never` has no ratio
-    rows = {r.reward: r for r in rep.convergence_table(names, runs, threshold=0.9, vanilla="never")}
-    assert rows["fast"].ratio_bound == "<=" and rows["fast"].ratio_to_vanilla == pytest.approx((2500 / 3) / 3000)
-    assert rows["vanilla"].ratio_bound == "<="
-    assert rows["never"].ratio_to_vanilla == pytest.approx(1.0)
 
 
 def test_report_draws_trajectories_from_recorded_episodes_without_models(tmp_path):
