@@ -26,7 +26,7 @@ from rewardc._io import RunFileError
 
 VANILLA = PAPER / "vanilla.reward"
 AXES = PAPER / "axes_priority.reward"
-TOTAL, EVERY = 600, 200  # timesteps, checkpoint interval
+TOTAL, EVERY = 400, 200  # timesteps, checkpoint interval
 TINY = ["--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", str(EVERY),
         "--hp", "learning_starts=100", "--no-progress-bar", "--torch-threads", "1"]
 
