@@ -720,6 +720,20 @@ def _terminate_as_interrupt() -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """`rewardc sweep ...`; `argv` excludes the program and subcommand names."""
     _terminate_as_interrupt()
+    try:
+        return _main(argv)
+    except RunFileError as e:
+        _ckpt.print_error(e)
+        return 2
+    except (ValueError, FileNotFoundError, RuntimeError) as e:  # a `StudyError` is a `ValueError`
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: rerun the same command to resume", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     seeds = args.seed_list if args.seed_list else args.seeds
@@ -730,36 +744,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.norm_reward:
         print("warning: --norm-reward divides every training reward by the running std of the discounted return, "
               "which rescales the reward being studied", file=sys.stderr)
-    try:
-        if args.dry_run:
-            specs = plan(
-                args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
-                eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                hyperparams=args.hyperparams, hp=args.hp, params=args.param, norm_reward=args.norm_reward,
-            )
-            for s in specs:
-                print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
-            return 0
-        summary = sweep(
+    if args.dry_run:
+        specs = plan(
             args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
-            jobs=args.jobs, backend=args.backend, address=args.address, eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
-            hp=args.hp, params=args.param, verbose=not args.quiet, norm_reward=args.norm_reward,
+            eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+            hyperparams=args.hyperparams, hp=args.hp, params=args.param, norm_reward=args.norm_reward,
         )
-    except RunFileError as e:
-        _ckpt.print_error(e)
-        return 2
-    except (ValueError, FileNotFoundError, RuntimeError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted: rerun the same command to resume", file=sys.stderr)
-        return 130
+        for s in specs:
+            print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
+        return 0
+    summary = sweep(
+        args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
+        jobs=args.jobs, backend=args.backend, address=args.address, eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
+        hp=args.hp, params=args.param, verbose=not args.quiet, norm_reward=args.norm_reward,
+    )
     return 0 if all(r["status"] == "finished" for r in summary["runs"]) else 1
 
 
 def _main_study(args: argparse.Namespace) -> int:
-    from .study import Study, StudyError
+    from .study import Study
 
     conflicting = [flag for flag, value in (
         ("REWARD", args.rewards), ("--timesteps", args.timesteps), ("--seed-list", args.seed_list),
@@ -771,34 +775,24 @@ def _main_study(args: argparse.Namespace) -> int:
         print(f"error: {', '.join(conflicting)} cannot be combined with --study: the study file says it "
               "(edit the file, or start another study)", file=sys.stderr)
         return 2
-    try:
-        study = Study.load(args.study)
-        kwargs = study_arguments(study, args.out)
-        if study.norm_reward:
-            print("warning: this study normalizes the training reward, which rescales the reward being studied",
-                  file=sys.stderr)
-        estimate = study.estimate_seconds()
-        if estimate is not None and not args.quiet:
-            print(f"study {study.name}: {len(study.rewards)} rewards x {len(study.seeds)} seeds x "
-                  f"{study.timesteps} steps; budgeted at {estimate / 60:.0f} min "
-                  f"({study.budget.steps_per_second:g} steps/s per run, {study.budget.jobs} at a time)")
-        if args.dry_run:
-            kwargs.pop("study")
-            specs = plan(**kwargs, study=study)
-            for s in specs:
-                print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
-            return 0
-        jobs = args.jobs or (study.budget.jobs if args.backend == "local" else None)
-        summary = sweep(**kwargs, jobs=jobs, backend=args.backend, address=args.address, verbose=not args.quiet)
-    except RunFileError as e:
-        _ckpt.print_error(e)
-        return 2
-    except (StudyError, ValueError, FileNotFoundError, RuntimeError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted: rerun the same command to resume", file=sys.stderr)
-        return 130
+    study = Study.load(args.study)
+    kwargs = study_arguments(study, args.out)
+    if study.norm_reward:
+        print("warning: this study normalizes the training reward, which rescales the reward being studied",
+              file=sys.stderr)
+    estimate = study.estimate_seconds()
+    if estimate is not None and not args.quiet:
+        print(f"study {study.name}: {len(study.rewards)} rewards x {len(study.seeds)} seeds x "
+              f"{study.timesteps} steps; budgeted at {estimate / 60:.0f} min "
+              f"({study.budget.steps_per_second:g} steps/s per run, {study.budget.jobs} at a time)")
+    if args.dry_run:
+        kwargs.pop("study")
+        specs = plan(**kwargs, study=study)
+        for s in specs:
+            print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
+        return 0
+    jobs = args.jobs or (study.budget.jobs if args.backend == "local" else None)
+    summary = sweep(**kwargs, jobs=jobs, backend=args.backend, address=args.address, verbose=not args.quiet)
     return 0 if all(r["status"] == "finished" for r in summary["runs"]) else 1
 
 
