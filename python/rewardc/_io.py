@@ -153,16 +153,22 @@ def read_json(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
     except FileNotFoundError:
         raise RunFileError(target, "is missing", f"{what} should be here; restore it from a backup") from None
     except UnicodeDecodeError:
-        raise RunFileError(target, "is not UTF-8 text: it is corrupt", f"{what} is damaged; restore it from a backup") from None
+        raise RunFileError(
+            target, "is not UTF-8 text: it is corrupt", f"{what} is damaged; restore it from a backup"
+        ) from None
     except OSError as e:
         raise RunFileError(target, f"cannot be read ({type(e).__name__}: {e})", f"{what} is unreadable") from None
     try:
         data = json.loads(text)
     except ValueError as e:
         problem = "is empty" if not text.strip() else f"is not valid JSON ({e})"
-        raise RunFileError(target, f"{problem}: it is truncated or corrupt", f"{what} is damaged; restore it from a backup") from None
+        raise RunFileError(
+            target, f"{problem}: it is truncated or corrupt", f"{what} is damaged; restore it from a backup"
+        ) from None
     if not isinstance(data, dict):
-        raise RunFileError(target, f"holds a JSON {type(data).__name__}, not an object: it is corrupt", f"{what} is damaged")
+        raise RunFileError(
+            target, f"holds a JSON {type(data).__name__}, not an object: it is corrupt", f"{what} is damaged"
+        )
     return data
 
 

@@ -96,7 +96,9 @@ def _complete(where: Path) -> bool:
 
 
 def _older_help(damaged: Path) -> str:
-    older = sorted((p for p in damaged.parent.glob("step_*") if p.is_dir() and p != damaged and _complete(p)), key=_step_of)
+    older = sorted(
+        (p for p in damaged.parent.glob("step_*") if p.is_dir() and p != damaged and _complete(p)), key=_step_of
+    )
     if older:
         return (
             f"the checkpoint `{damaged.name}` is damaged; to resume from `{older[-1].name}` instead, set "
@@ -125,8 +127,11 @@ def read_latest(checkpoints: Path) -> Checkpoint | None:
     except RunFileError as e:
         found = sorted((p for p in checkpoints.glob("step_*") if p.is_dir() and _complete(p)), key=_step_of)
         if found:
-            n = _step_of(found[-1])
-            e.help = f'the pointer to the newest checkpoint is damaged; `{found[-1].name}` is there: write `{{"dir": "{found[-1].name}", "timesteps": {n}}}` to it'
+            newest = found[-1].name
+            pointer_text = json.dumps({"dir": newest, "timesteps": _step_of(found[-1])})
+            e.help = (
+                f"the pointer to the newest checkpoint is damaged; `{newest}` is there: write `{pointer_text}` to it"
+            )
         raise
     name = latest.get("dir")
     if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
@@ -135,10 +140,8 @@ def read_latest(checkpoints: Path) -> Checkpoint | None:
     if not where.is_dir():
         raise RunFileError(where, f"is missing: `{pointer}` names it as the newest checkpoint", _older_help(where))
     manifest_path = where / MANIFEST
-    if manifest_path.exists():
-        manifest = _io.read_json(manifest_path, "the checkpoint's manifest")
-    else:  # a checkpoint from before manifests: the pointer has its timesteps and wall time
-        manifest = latest
+    # A checkpoint from before manifests: the pointer has its timesteps and wall time.
+    manifest = _io.read_json(manifest_path, "the checkpoint's manifest") if manifest_path.exists() else latest
     try:
         timesteps = int(manifest["timesteps"])
         wall_time = float(manifest.get("wall_time", 0.0))
@@ -171,7 +174,9 @@ def save(checkpoints: Path, model: Any, wall_time: float, keep: int) -> Checkpoi
         if vec_normalize is not None:
             vec_normalize.save(str(tmp / VEC_NORMALIZE))
         files = {
-            p.name: {"bytes": p.stat().st_size, "sha256": _io.file_digest(p)} for p in sorted(tmp.iterdir()) if p.is_file()
+            p.name: {"bytes": p.stat().st_size, "sha256": _io.file_digest(p)}
+            for p in sorted(tmp.iterdir())
+            if p.is_file()
         }
         manifest = {"format": FORMAT, "timesteps": steps, "wall_time": wall_time, "files": files}
         (tmp / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
@@ -196,7 +201,9 @@ def _guarded(path: Path, what: str, load_it: Callable[[Path], T]) -> T:
     except Exception as e:
         detail = (str(e).strip().splitlines() or [""])[0][:200]
         raise RunFileError(
-            path, f"cannot be loaded as {what} ({type(e).__name__}{': ' + detail if detail else ''})", _older_help(path.parent)
+            path,
+            f"cannot be loaded as {what} ({type(e).__name__}{': ' + detail if detail else ''})",
+            _older_help(path.parent),
         ) from e
 
 
@@ -282,7 +289,8 @@ class StopRequest:
         self.signum, self._first = signum, time.monotonic()
         # os.write, not print: a signal handler may run in the middle of another write to stderr.
         name = signal.Signals(signum).name
-        os.write(2, f"rewardc train: {name}: saving a checkpoint at the next step, then stopping (again to stop at once)\n".encode())
+        message = f"rewardc train: {name}: saving a checkpoint at the next step, then stopping (again to stop at once)"
+        os.write(2, (message + "\n").encode())
 
 
 @contextmanager

@@ -27,21 +27,46 @@ from rewardc._io import RunFileError
 VANILLA = PAPER / "vanilla.reward"
 AXES = PAPER / "axes_priority.reward"
 TOTAL, EVERY = 400, 200  # timesteps, checkpoint interval
-TINY = ["--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", str(EVERY),
-        "--hp", "learning_starts=100", "--no-progress-bar", "--torch-threads", "1"]
+TINY = [
+    "--eval-freq",
+    "100",
+    "--eval-episodes",
+    "2",
+    "--checkpoint-freq",
+    str(EVERY),
+    "--hp",
+    "learning_starts=100",
+    "--no-progress-bar",
+    "--torch-threads",
+    "1",
+]
 
 
 def _env() -> dict[str, str]:
     import rewardc
 
     root = str(Path(rewardc.__file__).resolve().parents[1])
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p),
-                PYTHONUNBUFFERED="1")
+    return dict(
+        os.environ,
+        PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p),
+        PYTHONUNBUFFERED="1",
+    )
 
 
 def _train_cmd(out: Path, *extra: str, reward: Path = VANILLA) -> list[str]:
-    return [sys.executable, "-m", "rewardc", "train", str(reward), "--timesteps", str(TOTAL), "--out", str(out),
-            *TINY, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "rewardc",
+        "train",
+        str(reward),
+        "--timesteps",
+        str(TOTAL),
+        "--out",
+        str(out),
+        *TINY,
+        *extra,
+    ]
 
 
 def _wait(proc: subprocess.Popen[str], done, what: str, timeout: float = 120) -> None:
@@ -87,14 +112,19 @@ def _hashes(root: Path) -> dict[str, str]:
 
 
 def _resume_and_check(out: Path, resumed_at: int, before: list[int]) -> None:
-    """`--resume` continues from the checkpoint at `resumed_at` with its replay buffer, to TOTAL, with consistent logs."""
-    done = subprocess.run(_train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=300,
-                          check=False)
+    """`--resume` goes on from the checkpoint at `resumed_at` with its replay buffer, to TOTAL, with consistent logs."""
+    done = subprocess.run(
+        _train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=300, check=False
+    )
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "run.json").read_text())
     assert record["status"] == "finished" and record["timesteps_done"] == TOTAL
     assert record["resumed_from"][-1] | {"at": None} == {
-        "checkpoint": f"step_{resumed_at}", "timesteps": resumed_at, "replay_buffer": resumed_at, "at": None}
+        "checkpoint": f"step_{resumed_at}",
+        "timesteps": resumed_at,
+        "replay_buffer": resumed_at,
+        "at": None,
+    }
     steps = _evaluated(out)
     assert steps == sorted(set(steps)) and steps[-1] == TOTAL  # one row per evaluation: none repeated, none lost
     assert [s for s in steps if s <= resumed_at] == [s for s in before if s <= resumed_at]
@@ -134,7 +164,11 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path, capsys):
     proc = subprocess.Popen(_train_cmd(out), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         # Past a checkpoint by at least one evaluation, so that rows after the checkpoint must be dropped.
-        _wait(proc, lambda: (_latest(out) or TOTAL) + 100 <= max(_evaluated(out), default=0), "evaluation past a checkpoint")
+        _wait(
+            proc,
+            lambda: (_latest(out) or TOTAL) + 100 <= max(_evaluated(out), default=0),
+            "evaluation past a checkpoint",
+        )
         # While it runs, a second process may not write the same run.
         assert main([str(VANILLA), "--timesteps", str(TOTAL), "--out", str(out), "--resume", *TINY]) == 2
         assert "/.lock` is held by process" in capsys.readouterr().err
@@ -146,7 +180,9 @@ def test_sigkill_loses_at_most_one_checkpoint_interval(tmp_path, capsys):
     reached = before[-1]  # the kill came after this step (its last evaluation) and before the next evaluation
     latest = _latest(out)
     assert latest is not None and reached - EVERY <= latest <= reached  # at most one interval lost
-    ckpt.read_latest(out / "checkpoints").verify(("model.zip", "replay_buffer.pkl"))  # the pointer names a complete checkpoint
+    ckpt.read_latest(out / "checkpoints").verify(
+        ("model.zip", "replay_buffer.pkl")
+    )  # the pointer names a complete checkpoint
     assert json.loads((out / "run.json").read_text())["status"] == "running"  # it had no chance to say otherwise
     _resume_and_check(out, latest, before)
 
@@ -160,8 +196,16 @@ def finished_run(tmp_path_factory):
     from rewardc.train import train
 
     out = tmp_path_factory.mktemp("finished") / "run"
-    train(AXES, out=out, timesteps=300, eval_freq=0, eval_episodes=1, checkpoint_freq=100, progress_bar=False,
-          overrides={"learning_starts": 50})
+    train(
+        AXES,
+        out=out,
+        timesteps=300,
+        eval_freq=0,
+        eval_episodes=1,
+        checkpoint_freq=100,
+        progress_bar=False,
+        overrides={"learning_starts": 50},
+    )
     return out
 
 
@@ -193,7 +237,11 @@ DAMAGES = {
     "corrupt-latest": ("checkpoints/latest.json", lambda p: p.write_bytes(b"\x00\xff garbage"), "corrupt"),
     "corrupt-manifest": ("checkpoints/step_300/checkpoint.json", _truncate, "truncated or corrupt"),
     # Without a manifest the loaders see the damage: their errors become the same one-line error.
-    "unverified-truncated-buffer": ("checkpoints/step_300/replay_buffer.pkl", _truncate, "cannot be loaded as a replay buffer"),
+    "unverified-truncated-buffer": (
+        "checkpoints/step_300/replay_buffer.pkl",
+        _truncate,
+        "cannot be loaded as a replay buffer",
+    ),
     "unverified-corrupt-model": ("checkpoints/step_300/model.zip", _truncate, "cannot be loaded as a model"),
 }
 
@@ -211,8 +259,24 @@ def test_a_damaged_run_file_is_a_clear_error_and_nothing_is_overwritten(finished
     damage(out / name)
     before = _hashes(out)
 
-    code = run(["train", str(AXES), "--timesteps", "400", "--eval-freq", "0", "--checkpoint-freq", "100",
-                "--hp", "learning_starts=50", "--out", str(out), "--resume", "--no-progress-bar"])
+    code = run(
+        [
+            "train",
+            str(AXES),
+            "--timesteps",
+            "400",
+            "--eval-freq",
+            "0",
+            "--checkpoint-freq",
+            "100",
+            "--hp",
+            "learning_starts=50",
+            "--out",
+            str(out),
+            "--resume",
+            "--no-progress-bar",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2, err
     lines = err.strip().splitlines()
@@ -220,11 +284,19 @@ def test_a_damaged_run_file_is_a_clear_error_and_nothing_is_overwritten(finished
     assert lines[1].startswith("  help: ") and len(lines) == 2, err
     assert _hashes(out) == before  # nothing rewritten: not run.json, not the logs, not the damaged file
 
-    with pytest.raises(RunFileError) as caught:  # the same from Python, naming the file
-        from rewardc.train import train
+    from rewardc.train import train
 
-        train(AXES, out=out, timesteps=400, eval_freq=0, checkpoint_freq=100, resume=True, progress_bar=False,
-              overrides={"learning_starts": 50})
+    with pytest.raises(RunFileError) as caught:  # the same from Python, naming the file
+        train(
+            AXES,
+            out=out,
+            timesteps=400,
+            eval_freq=0,
+            checkpoint_freq=100,
+            resume=True,
+            progress_bar=False,
+            overrides={"learning_starts": 50},
+        )
     assert caught.value.path == out / name
     assert _hashes(out) == before
 
@@ -236,9 +308,29 @@ def test_a_damaged_checkpoint_from_the_command_line_prints_no_traceback(finished
     shutil.copytree(finished_run, out)
     _flip(out / "checkpoints" / "step_300" / "replay_buffer.pkl")
     done = subprocess.run(
-        [sys.executable, "-m", "rewardc", "train", str(AXES), "--timesteps", "400", "--eval-freq", "0",
-         "--checkpoint-freq", "100", "--hp", "learning_starts=50", "--out", str(out), "--resume"],
-        env=_env(), capture_output=True, text=True, timeout=120, check=False,
+        [
+            sys.executable,
+            "-m",
+            "rewardc",
+            "train",
+            str(AXES),
+            "--timesteps",
+            "400",
+            "--eval-freq",
+            "0",
+            "--checkpoint-freq",
+            "100",
+            "--hp",
+            "learning_starts=50",
+            "--out",
+            str(out),
+            "--resume",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     assert done.returncode == 2
     assert "Traceback" not in done.stderr and "replay_buffer.pkl" in done.stderr.splitlines()[0], done.stderr
@@ -292,8 +384,9 @@ def test_a_kill_during_a_checkpoint_leaves_the_previous_one_latest_and_intact(tm
         "import sys; from pathlib import Path; sys.path.insert(0, sys.argv[2]); from test_interrupt import _FakeModel; "
         "from rewardc import checkpoint; checkpoint.save(Path(sys.argv[1]), _FakeModel(200, fail='kill'), 2.0, 2)"
     )
-    done = subprocess.run([sys.executable, "-c", script, str(checkpoints), str(Path(__file__).parent)], env=_env(),
-                          check=False)
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(checkpoints), str(Path(__file__).parent)], env=_env(), check=False
+    )
     assert done.returncode == -signal.SIGKILL
     leftovers = [p for p in checkpoints.iterdir() if p.name.startswith(".")]
     assert len(leftovers) == 1 and leftovers[0].is_dir()  # the half-written checkpoint, never renamed into place
@@ -307,9 +400,14 @@ def test_a_kill_during_a_checkpoint_leaves_the_previous_one_latest_and_intact(tm
 def test_atomic_write_keeps_the_old_file_when_interrupted(tmp_path):
     path = tmp_path / "run.json"
     _io.write_json(path, {"status": "running"})
-    with pytest.raises(KeyboardInterrupt), _io.atomic_path(path) as tmp:
-        tmp.write_text('{"status": "fin')
-        raise KeyboardInterrupt
+
+    def interrupted() -> None:
+        with _io.atomic_path(path) as tmp:
+            tmp.write_text('{"status": "fin')
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        interrupted()
     assert json.loads(path.read_text()) == {"status": "running"} and os.listdir(tmp_path) == ["run.json"]
 
 
@@ -341,9 +439,13 @@ def test_a_second_signal_after_the_debounce_stops_at_once():
         os.kill(os.getpid(), signal.SIGINT)  # the same Ctrl-C, passed on by a sweep: ignored
         time.sleep(0.01)
         time.sleep(ckpt.StopRequest.DEBOUNCE)
-        with pytest.raises(KeyboardInterrupt):
+
+        def interrupt_again() -> None:
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.5)
+
+        with pytest.raises(KeyboardInterrupt):
+            interrupt_again()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
@@ -355,15 +457,43 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
     out = tmp_path / "sweep"
     first, second = out / "runs" / "vanilla" / "seed_0", out / "runs" / "axes_priority" / "seed_0"
     # Small and mostly rollout (gradient steps from step 200 on): what is tested is the sweep's bookkeeping.
-    tiny = ["--timesteps", "300", "--eval-freq", "100", "--eval-episodes", "1", "--checkpoint-freq", "100",
-            "--hp", "learning_starts=200"]
-    cmd = [sys.executable, "-m", "rewardc", "sweep", str(VANILLA), str(AXES), "--seeds", "1", "--jobs", "1",
-           "--out", str(out), *tiny]
-    proc = subprocess.Popen(cmd, env=_env(), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    tiny = [
+        "--timesteps",
+        "300",
+        "--eval-freq",
+        "100",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "100",
+        "--hp",
+        "learning_starts=200",
+    ]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rewardc",
+        "sweep",
+        str(VANILLA),
+        str(AXES),
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        "--out",
+        str(out),
+        *tiny,
+    ]
+    proc = subprocess.Popen(
+        cmd, env=_env(), start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
-        _wait(proc, lambda: (first / sw.DONE).exists() and _latest(second) is not None, "a finished and a checkpointed run",
-              timeout=180)
+        _wait(
+            proc,
+            lambda: (first / sw.DONE).exists() and _latest(second) is not None,
+            "a finished and a checkpointed run",
+            timeout=180,
+        )
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the sweep and its run get it (the run also from the sweep)
         _, stderr = proc.communicate(timeout=60)
     finally:
