@@ -26,17 +26,6 @@ fn compile(
     (file, checked, source)
 }
 
-/// Whether `src` compiles (`shaping` is still being built; its tests skip until it does).
-fn compiles(src: &str) -> bool {
-    let source = SourceFile::new("test.reward", src);
-    let ok =
-        rewardc_syntax::parse(src).is_ok_and(|file| rewardc_check::check(&file, &source).is_ok());
-    if !ok {
-        eprintln!("skipped, does not compile yet:\n{src}");
-    }
-    ok
-}
-
 fn diags(src: &str) -> Vec<Diagnostic> {
     let (file, checked, source) = compile(src);
     lint(&file, &checked, &source)
@@ -599,10 +588,8 @@ fn policy_invariance_is_a_note() {
     quiet(&fetch("term cost = -0.01"), Code::PolicyInvariance);
     // A `shaping` term is potential-based by construction.
     let shaped = fetch("param gamma = 0.98\nshaping approach = -0.1 * dist(grip, goal)");
-    if compiles(&shaped) {
-        quiet(&shaped, Code::PolicyInvariance);
-        quiet(&shaped, Code::UnusedParam);
-    }
+    quiet(&shaped, Code::PolicyInvariance);
+    quiet(&shaped, Code::UnusedParam);
     // Without a success signal there is no task to be invariant to.
     quiet(
         "reward t\ninput x: scalar\nterm t = -x",
