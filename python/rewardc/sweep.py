@@ -46,8 +46,8 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
-from datetime import datetime, timezone
+from dataclasses import asdict, dataclass
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -57,8 +57,8 @@ from ._io import RunFileError
 
 __all__ = [
     "EPOCH_STEPS",
-    "RunSpec",
     "SUMMARY_COLUMNS",
+    "RunSpec",
     "main",
     "plan",
     "run_one",
@@ -112,12 +112,29 @@ class RunSpec:
     def command(self, resume: bool) -> list[str]:
         """The `rewardc train` command line of this run."""
         cmd = [
-            self.python, "-m", "rewardc.train", self.reward_file,
-            "--env", self.env, "--algo", self.algo,
-            "--timesteps", str(self.timesteps), "--seed", str(self.seed), "--out", self.out,
-            "--eval-freq", str(self.eval_freq), "--eval-episodes", str(self.eval_episodes),
-            "--checkpoint-freq", str(self.checkpoint_freq),
-            "--torch-threads", "1", "--no-progress-bar",
+            self.python,
+            "-m",
+            "rewardc.train",
+            self.reward_file,
+            "--env",
+            self.env,
+            "--algo",
+            self.algo,
+            "--timesteps",
+            str(self.timesteps),
+            "--seed",
+            str(self.seed),
+            "--out",
+            self.out,
+            "--eval-freq",
+            str(self.eval_freq),
+            "--eval-episodes",
+            str(self.eval_episodes),
+            "--checkpoint-freq",
+            str(self.checkpoint_freq),
+            "--torch-threads",
+            "1",
+            "--no-progress-bar",
         ]
         if self.hyperparams:
             cmd += ["--hyperparams", self.hyperparams]
@@ -225,7 +242,7 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
     env["PYTHONPATH"] = os.pathsep.join(p for p in [package_root, env.get("PYTHONPATH", "")] if p)
     cmd = spec.command(resume=state == "resume")
     with (run_dir / "train.log").open("a") as log:
-        log.write(f"\n# {datetime.now(timezone.utc).isoformat()} {' '.join(cmd)}\n")
+        log.write(f"\n# {datetime.now(UTC).isoformat()} {' '.join(cmd)}\n")
         log.flush()
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
         with _children_lock:
@@ -376,7 +393,9 @@ def plan(
             copy.write_text(text)
         own = list(_own_params(params, declared))
         if name in known and known[name].get("params", []) != own:
-            raise ValueError(f"reward `{name}` ran with params {known[name].get('params', [])} in this sweep, not {own}")
+            raise ValueError(
+                f"reward `{name}` ran with params {known[name].get('params', [])} in this sweep, not {own}"
+            )
         known[name] = {
             "source": str(path.resolve()),
             "file": str(copy),
@@ -404,7 +423,7 @@ def plan(
         rewards=known,
         order=list(dict.fromkeys([*meta.get("order", []), *names])),
     )
-    meta.setdefault("created", datetime.now(timezone.utc).isoformat())
+    meta.setdefault("created", datetime.now(UTC).isoformat())
     if study is not None:
         meta["study"] = {"file": str(study.path), "sha256": study.sha256(), "name": study.name}
     _write_json(out / "sweep.json", meta)
@@ -440,7 +459,9 @@ def _hyperparams_copy(out: Path, given: str | os.PathLike[str] | None, recorded:
     copy = out / "hyperparams.yaml"
     before = Path(recorded) if recorded else None
     if before is not None and before.exists() and before.read_text() != text:
-        raise ValueError(f"--hyperparams {given} differs from the file this sweep started with ({before}); use another --out")
+        raise ValueError(
+            f"--hyperparams {given} differs from the file this sweep started with ({before}); use another --out"
+        )
     if not copy.exists():
         copy.write_text(text)
     return str(copy)
@@ -493,10 +514,12 @@ def summarize(
     for r in runs:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     summary = {
-        "sweep": {k: meta.get(k) for k in ("env", "algo", "timesteps", "seeds", "eval_freq", "eval_episodes", "epoch_steps")},
+        "sweep": {
+            k: meta.get(k) for k in ("env", "algo", "timesteps", "seeds", "eval_freq", "eval_episodes", "epoch_steps")
+        },
         "rewards": meta.get("order", []),
         "counts": counts,
-        "updated": datetime.now(timezone.utc).isoformat(),
+        "updated": datetime.now(UTC).isoformat(),
         "runs": runs,
     }
     _write_json(out / "summary.json", summary)
@@ -549,7 +572,11 @@ def _run_ray(
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
         started = True
     try:
-        task = ray.remote(num_cpus=1, max_retries=0)(run_one)
+        # By reference to the installed module, also when this one runs as `python -m rewardc.sweep`
+        # (`__main__`, whose functions Ray would pickle by value, with this process's locks).
+        from rewardc.sweep import run_one as run_one_task
+
+        task = ray.remote(num_cpus=1, max_retries=0)(run_one_task)
         pending = {task.remote(asdict(s)): s for s in specs}
         results = []
         while pending:
@@ -592,9 +619,20 @@ def sweep(
 ) -> dict[str, Any]:
     """Runs every reward x seed (see the module doc) and returns the summary (`summary.json`)."""
     specs = plan(
-        rewards, out=out, env=env, seeds=seeds, timesteps=timesteps, algo=algo, eval_freq=eval_freq,
-        eval_episodes=eval_episodes, checkpoint_freq=checkpoint_freq, hyperparams=hyperparams, hp=hp,
-        params=params, norm_reward=norm_reward, study=study,
+        rewards,
+        out=out,
+        env=env,
+        seeds=seeds,
+        timesteps=timesteps,
+        algo=algo,
+        eval_freq=eval_freq,
+        eval_episodes=eval_episodes,
+        checkpoint_freq=checkpoint_freq,
+        hyperparams=hyperparams,
+        hp=hp,
+        params=params,
+        norm_reward=norm_reward,
+        study=study,
     )
     out = Path(out).resolve()
     jobs = jobs or os.cpu_count() or 1
@@ -613,8 +651,10 @@ def sweep(
         if verbose:
             print(text, flush=True)
 
-    say(f"sweep {out}: {len(specs)} runs, {len(specs) - len(todo)} already finished, "
-        f"{len(todo)} to run on {backend} ({jobs if backend == 'local' or not address else 'cluster'} at a time)")
+    say(
+        f"sweep {out}: {len(specs)} runs, {len(specs) - len(todo)} already finished, "
+        f"{len(todo)} to run on {backend} ({jobs if backend == 'local' or not address else 'cluster'} at a time)"
+    )
 
     in_flight = {(s.reward, s.seed) for s in todo}
 
@@ -624,11 +664,13 @@ def sweep(
             in_flight.discard((row["reward"], row["seed"]))
             summarize(out, results, running=in_flight)
             success = row["final_success"]
-            say(f"  [{len(results)}/{len(todo)}] {row['reward']} seed {row['seed']}: {row['status']}"
+            say(
+                f"  [{len(results)}/{len(todo)}] {row['reward']} seed {row['seed']}: {row['status']}"
                 + (f", success {success:.2f}" if success is not None else "")
                 + (f", {row['wall_time']:.0f} s" if row.get("wall_time") else "")
                 + (f": {row['error']}" if row.get("error") else "")
-                + (f" (see {row['log']})" if row.get("log") else ""))
+                + (f" (see {row['log']})" if row.get("log") else "")
+            )
 
     summarize(out)
     if todo:
@@ -639,9 +681,11 @@ def sweep(
         else:
             raise ValueError(f"unknown backend `{backend}`; use `local` or `ray`")
     summary = summarize(out, results)
-    say(f"done in {time.perf_counter() - started:.0f} s: "
+    say(
+        f"done in {time.perf_counter() - started:.0f} s: "
         + ", ".join(f"{n} {k}" for k, n in sorted(summary["counts"].items()))
-        + f"; summary in {out / 'summary.json'}")
+        + f"; summary in {out / 'summary.json'}"
+    )
     return summary
 
 
@@ -682,15 +726,22 @@ def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
         description="Train every reward with every seed (one `rewardc train` process each), resumably.",
     )
     p.add_argument("rewards", nargs="*", metavar="REWARD", help=".reward files (not with --study)")
-    p.add_argument("--study", metavar="FILE", help="run the study file (study.toml: rewards, env, algo, seeds, budget, "
-                   "evaluation, hyperparameters); results go next to it unless --out")
+    p.add_argument(
+        "--study",
+        metavar="FILE",
+        help="run the study file (study.toml: rewards, env, algo, seeds, budget, "
+        "evaluation, hyperparameters); results go next to it unless --out",
+    )
     p.add_argument("--env", default="FetchReach-v4", help="Gymnasium env id (default: %(default)s)")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..K-1 per reward (default: %(default)s)")
     p.add_argument("--seed-list", type=lambda s: [int(x) for x in s.split(",")], help="explicit seeds, e.g. 3,4")
     p.add_argument("--timesteps", type=int, help="environment steps per run (required without --study)")
     p.add_argument("--out", help="the sweep directory (required without --study)")
-    p.add_argument("--norm-reward", action="store_true",
-                   help="normalize the training reward (off by default: it rescales the reward being studied)")
+    p.add_argument(
+        "--norm-reward",
+        action="store_true",
+        help="normalize the training reward (off by default: it rescales the reward being studied)",
+    )
     p.add_argument("--algo", default="sac", choices=("sac", "td3", "ddpg", "tqc"), help="default: %(default)s")
     p.add_argument("--jobs", type=int, help="runs at once (default: the number of CPUs)")
     p.add_argument("--backend", default="local", choices=("local", "ray"), help="default: %(default)s")
@@ -700,8 +751,13 @@ def build_parser(prog: str = "rewardc sweep") -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-freq", type=int, help="checkpoint every N timesteps (default: about 4 per run)")
     p.add_argument("--hyperparams", metavar="FILE.yaml", help="hyperparameter overrides for every run")
     p.add_argument("--hp", metavar="KEY=VALUE", action="append", default=[], help="one more override (repeatable)")
-    p.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
-                   help="override a reward param in every reward that declares it (repeatable), e.g. gamma=0.98")
+    p.add_argument(
+        "--param",
+        metavar="NAME=VALUE",
+        action="append",
+        default=[],
+        help="override a reward param in every reward that declares it (repeatable), e.g. gamma=0.98",
+    )
     p.add_argument("--dry-run", action="store_true", help="print the runs and their state, run nothing")
     p.add_argument("-q", "--quiet", action="store_true")
     return p
@@ -742,22 +798,48 @@ def _main(argv: Sequence[str] | None) -> int:
     if not args.rewards or args.timesteps is None or not args.out:
         parser.error("give REWARD files, --timesteps and --out, or --study FILE")
     if args.norm_reward:
-        print("warning: --norm-reward divides every training reward by the running std of the discounted return, "
-              "which rescales the reward being studied", file=sys.stderr)
+        print(
+            "warning: --norm-reward divides every training reward by the running std of the discounted return, "
+            "which rescales the reward being studied",
+            file=sys.stderr,
+        )
     if args.dry_run:
         specs = plan(
-            args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
-            eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-            hyperparams=args.hyperparams, hp=args.hp, params=args.param, norm_reward=args.norm_reward,
+            args.rewards,
+            out=args.out,
+            env=args.env,
+            seeds=seeds,
+            timesteps=args.timesteps,
+            algo=args.algo,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            hyperparams=args.hyperparams,
+            hp=args.hp,
+            params=args.param,
+            norm_reward=args.norm_reward,
         )
         for s in specs:
             print(f"{run_state(Path(s.out), s.timesteps):>6}  {' '.join(s.command(resume=False)[1:])}")
         return 0
     summary = sweep(
-        args.rewards, out=args.out, env=args.env, seeds=seeds, timesteps=args.timesteps, algo=args.algo,
-        jobs=args.jobs, backend=args.backend, address=args.address, eval_freq=args.eval_freq,
-        eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, hyperparams=args.hyperparams,
-        hp=args.hp, params=args.param, verbose=not args.quiet, norm_reward=args.norm_reward,
+        args.rewards,
+        out=args.out,
+        env=args.env,
+        seeds=seeds,
+        timesteps=args.timesteps,
+        algo=args.algo,
+        jobs=args.jobs,
+        backend=args.backend,
+        address=args.address,
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        checkpoint_freq=args.checkpoint_freq,
+        hyperparams=args.hyperparams,
+        hp=args.hp,
+        params=args.param,
+        verbose=not args.quiet,
+        norm_reward=args.norm_reward,
     )
     return 0 if all(r["status"] == "finished" for r in summary["runs"]) else 1
 
@@ -765,26 +847,43 @@ def _main(argv: Sequence[str] | None) -> int:
 def _main_study(args: argparse.Namespace) -> int:
     from .study import Study
 
-    conflicting = [flag for flag, value in (
-        ("REWARD", args.rewards), ("--timesteps", args.timesteps), ("--seed-list", args.seed_list),
-        ("--eval-freq", args.eval_freq != 500), ("--eval-episodes", args.eval_episodes != 10),
-        ("--hyperparams", args.hyperparams), ("--hp", args.hp), ("--param", args.param),
-        ("--norm-reward", args.norm_reward), ("--checkpoint-freq", args.checkpoint_freq),
-    ) if value]
+    conflicting = [
+        flag
+        for flag, value in (
+            ("REWARD", args.rewards),
+            ("--timesteps", args.timesteps),
+            ("--seed-list", args.seed_list),
+            ("--eval-freq", args.eval_freq != 500),
+            ("--eval-episodes", args.eval_episodes != 10),
+            ("--hyperparams", args.hyperparams),
+            ("--hp", args.hp),
+            ("--param", args.param),
+            ("--norm-reward", args.norm_reward),
+            ("--checkpoint-freq", args.checkpoint_freq),
+        )
+        if value
+    ]
     if conflicting:
-        print(f"error: {', '.join(conflicting)} cannot be combined with --study: the study file says it "
-              "(edit the file, or start another study)", file=sys.stderr)
+        print(
+            f"error: {', '.join(conflicting)} cannot be combined with --study: the study file says it "
+            "(edit the file, or start another study)",
+            file=sys.stderr,
+        )
         return 2
     study = Study.load(args.study)
     kwargs = study_arguments(study, args.out)
     if study.norm_reward:
-        print("warning: this study normalizes the training reward, which rescales the reward being studied",
-              file=sys.stderr)
+        print(
+            "warning: this study normalizes the training reward, which rescales the reward being studied",
+            file=sys.stderr,
+        )
     estimate = study.estimate_seconds()
     if estimate is not None and not args.quiet:
-        print(f"study {study.name}: {len(study.rewards)} rewards x {len(study.seeds)} seeds x "
-              f"{study.timesteps} steps; budgeted at {estimate / 60:.0f} min "
-              f"({study.budget.steps_per_second:g} steps/s per run, {study.budget.jobs} at a time)")
+        print(
+            f"study {study.name}: {len(study.rewards)} rewards x {len(study.seeds)} seeds x "
+            f"{study.timesteps} steps; budgeted at {estimate / 60:.0f} min "
+            f"({study.budget.steps_per_second:g} steps/s per run, {study.budget.jobs} at a time)"
+        )
     if args.dry_run:
         kwargs.pop("study")
         specs = plan(**kwargs, study=study)
