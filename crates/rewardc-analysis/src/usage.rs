@@ -93,28 +93,13 @@ impl Usage {
 
 /// Every name `e` mentions (`success` included).
 fn names_in(e: &Expr, out: &mut BTreeSet<String>) {
-    match &e.kind {
-        ExprKind::Number { .. } | ExprKind::Bool(_) => {}
+    e.walk(&mut |e| match &e.kind {
         ExprKind::Name(id) => {
             out.insert(id.name.clone());
         }
         ExprKind::Success => {
             out.insert(SUCCESS.to_string());
         }
-        ExprKind::Unary { arg, .. } | ExprKind::Component { arg, .. } => names_in(arg, out),
-        ExprKind::Binary { lhs, rhs, .. } => {
-            names_in(lhs, out);
-            names_in(rhs, out);
-        }
-        ExprKind::If {
-            cond,
-            then,
-            otherwise,
-        } => {
-            names_in(cond, out);
-            names_in(then, out);
-            names_in(otherwise, out);
-        }
-        ExprKind::Call { args, .. } => args.iter().for_each(|a| names_in(a, out)),
-    }
+        _ => {}
+    });
 }

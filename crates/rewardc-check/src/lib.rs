@@ -44,11 +44,10 @@ pub fn check(file: &ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagn
     let (program, source_map) = compact::compact(program, source_map);
     let program = rewardc_ir::validate(program).map_err(|e| {
         // The checker only builds well-formed IR; anything else is a compiler bug.
-        vec![Diagnostic::new(
-            rewardc_diagnostics::Code::InvalidIr,
-            format!("internal error: lowering produced invalid IR: {e}"),
-        )
-        .primary(file.name.span, "while compiling this reward")]
+        vec![lower::internal_error(
+            file.name.span,
+            &format!("lowering produced invalid IR: {e}"),
+        )]
     })?;
     Ok(Checked {
         program,

@@ -1,56 +1,92 @@
 //! One pass over the AST that resolves names, checks types and the rules
 //! of the language, and emits IR nodes. Errors are collected, not thrown:
-//! an ill-typed expression becomes "poison" (`None`) that suppresses
-//! follow-on errors, so each mistake is reported once.
+//! an ill-typed expression becomes poison, `Err(ErrorGuaranteed)`, that
+//! suppresses follow-on errors, so each mistake is reported once. Only the
+//! [`Sink`] makes an [`ErrorGuaranteed`], so no value can go missing without
+//! an error saying why; [`unlowered`] checks the converse at the end: every
+//! declaration that lowered without error reached the IR.
 
 use crate::builtins::{self, Builtin, Shape};
 use crate::{sources, SourceMap};
-use rewardc_diagnostics::{suggest, Code, Diagnostic, Span};
+use rewardc_diagnostics::{suggest, Code, Diagnostic, ErrorGuaranteed, Sink, Span};
 use rewardc_ir::{self as ir, BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value};
 use rewardc_syntax::{ast, KEYWORDS};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    Input,
+/// A lowered expression, or the proof that its error was reported.
+type Lowered = Result<Typed, ErrorGuaranteed>;
+
+#[derive(Debug, Clone, Copy)]
+enum Kind<'f> {
+    Input {
+        index: usize,
+    },
     Param,
-    Let,
-    Term,
+    /// A let or plain term, with its defining expression: re-lowered over
+    /// the previous state when a `shaping` potential reads it.
+    Let {
+        expr: &'f ast::Expr,
+    },
+    Term {
+        expr: &'f ast::Expr,
+    },
+    /// A `shaping` term: its value reads two states, so it has no
+    /// expression over one.
+    Shaping,
 }
 
-impl Kind {
+impl Kind<'_> {
     fn word(self) -> &'static str {
         match self {
-            Kind::Input => "input",
+            Kind::Input { .. } => "input",
             Kind::Param => "param",
-            Kind::Let => "let",
-            Kind::Term => "term",
+            Kind::Let { .. } => "let",
+            Kind::Term { .. } => "term",
+            Kind::Shaping => "shaping term",
         }
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 struct Binding<'f> {
-    kind: Kind,
+    kind: Kind<'f>,
     span: Span,
-    /// `None` when the declaration itself had an error.
-    value: Option<Typed>,
-    /// The defining expression of a let or term, re-lowered over the
-    /// previous state when a `shaping` potential uses it.
-    expr: Option<&'f ast::Expr>,
-    /// For an input, its index.
-    input: Option<usize>,
+    /// `Err` when the declaration itself had an error.
+    value: Lowered,
+    /// The declaration's position in the file.
+    order: usize,
+}
+
+/// A let, term or `success` a potential reads, directly or not: lowered
+/// over the previous state, in declaration order, before the potential.
+struct Dependency<'f> {
+    order: usize,
+    key: String,
+    expr: &'f ast::Expr,
+}
+
+/// What an expression reads.
+enum Read<'e> {
+    Name(&'e ast::Ident),
+    Success(Span),
+}
+
+/// The names and `success`s `e` reads, in source order.
+fn reads<'e>(e: &'e ast::Expr, out: &mut Vec<Read<'e>>) {
+    e.walk(&mut |e| match &e.kind {
+        ast::ExprKind::Name(name) => out.push(Read::Name(name)),
+        ast::ExprKind::Success => out.push(Read::Success(e.span)),
+        _ => {}
+    });
 }
 
 /// While lowering a `shaping` potential: which state it is evaluated in.
 #[derive(Debug, Clone, Default)]
 struct Potential {
-    /// The shaping term's name, for messages.
-    term: String,
     /// Lowering `PHI(prev)`: inputs read their previous-state copies.
     prev: bool,
     /// Lets, terms and success already lowered over the previous state.
-    memo: HashMap<String, Option<Typed>>,
+    memo: HashMap<String, Lowered>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,8 +115,11 @@ struct Lowerer<'f> {
     success_expr: Option<&'f ast::Expr>,
     /// Every declared name and its span, for "declared later" hints.
     all_names: HashMap<&'f str, Span>,
-    success: Option<(Span, Option<Typed>)>,
-    diags: Vec<Diagnostic>,
+    /// The `success` declaration's keyword, value and position.
+    success: Option<(Span, Lowered, usize)>,
+    /// The position of the declaration being lowered.
+    order: usize,
+    sink: Sink,
     program: Program,
     map: SourceMap,
     /// Range bound nodes per input, evaluated once params are known.
@@ -108,7 +147,8 @@ pub fn lower<'f>(
         success_expr: None,
         all_names,
         success: None,
-        diags: Vec::new(),
+        order: 0,
+        sink: Sink::new(),
         program: Program {
             version: ir::IR_VERSION,
             name: file.name.name.clone(),
@@ -126,8 +166,10 @@ pub fn lower<'f>(
         ranges: Vec::new(),
         line_of,
     };
-    for decl in &file.decls {
-        l.decl(decl);
+    let mut results = Vec::with_capacity(file.decls.len());
+    for (order, decl) in file.decls.iter().enumerate() {
+        l.order = order;
+        results.push(l.decl(decl));
     }
     if file.decls.iter().all(|d| {
         !matches!(
@@ -135,7 +177,7 @@ pub fn lower<'f>(
             ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. }
         )
     }) {
-        l.diags.push(
+        l.error(
             Diagnostic::new(
                 Code::MissingTerm,
                 format!("reward `{}` declares no term", file.name.name),
@@ -144,15 +186,71 @@ pub fn lower<'f>(
             .help("add a term, e.g. `term sparse = if success then 0 else -1`"),
         );
     }
-    if !l.diags.is_empty() {
-        return Err(l.diags);
+    for d in unlowered(file, &l.program, &results) {
+        l.error(d);
     }
+    l.sink.finish()?;
     let ranges = std::mem::take(&mut l.ranges);
     let mut program = l.program;
     program.nodes = l.nodes;
     l.map.nodes = l.node_spans;
     evaluate_ranges(&mut program, &ranges)?;
     Ok((program, l.map))
+}
+
+/// An internal compiler error: the checker broke one of its own rules.
+pub fn internal_error(span: Span, what: &str) -> Diagnostic {
+    Diagnostic::new(
+        Code::InternalError,
+        format!("internal compiler error: {what}"),
+    )
+    .primary(span, "while compiling this")
+    .note("this is a bug in rewardc, not in the reward")
+    .help("report it with this file; until it is fixed, try writing the declaration another way")
+}
+
+/// The invariant lowering ends with: a declaration that lowered without an
+/// error is in the IR. One that is not is an internal error, reported
+/// rather than dropped (a lost term would silently change the reward).
+pub fn unlowered(
+    file: &ast::File,
+    program: &Program,
+    results: &[Result<(), ErrorGuaranteed>],
+) -> Vec<Diagnostic> {
+    let inputs: HashSet<&str> = program.inputs.iter().map(|i| i.name.as_str()).collect();
+    let params: HashSet<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
+    let lets: HashSet<&str> = program.lets.iter().map(|l| l.name.as_str()).collect();
+    let terms: HashSet<&str> = program.terms.iter().map(|t| t.name.as_str()).collect();
+    let mut out = Vec::new();
+    for (decl, result) in file.decls.iter().zip(results) {
+        if result.is_err() {
+            continue;
+        }
+        let name = decl.kind.name().map_or("", |n| n.name.as_str());
+        let reached = match &decl.kind {
+            ast::DeclKind::Input { .. } => inputs.contains(name),
+            ast::DeclKind::Param { .. } => params.contains(name),
+            ast::DeclKind::Let { .. } => lets.contains(name),
+            ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. } => terms.contains(name),
+            ast::DeclKind::Success { .. } => program.success.is_some(),
+        };
+        if !reached {
+            let (what, span) = match decl.kind.name() {
+                Some(name) => (
+                    format!("{} `{}`", decl.kind.keyword(), name.name),
+                    name.span,
+                ),
+                None => ("`success`".to_string(), decl.keyword_span),
+            };
+            out.push(internal_error(
+                span,
+                &format!(
+                    "{what} was checked without error but is missing from the compiled reward"
+                ),
+            ));
+        }
+    }
+    out
 }
 
 fn reserved(name: &ast::Ident) -> Diagnostic {
@@ -173,17 +271,19 @@ fn evaluate_ranges(
         return Ok(());
     }
     let valid = rewardc_ir::validate(program.clone()).map_err(|e| {
-        vec![Diagnostic::new(
-            Code::InvalidIr,
-            format!("internal error: lowering produced invalid IR: {e}"),
+        vec![internal_error(
+            ranges[0].3,
+            &format!("lowering produced invalid IR: {e}"),
         )]
     })?;
     let (params, _) = rewardc_interp::resolve_params(&valid, &[]);
-    let mut diags = Vec::new();
+    let mut sink = Sink::new();
     for &(index, lo, hi, span) in ranges {
         let lo = rewardc_interp::eval_constant(&valid.program().nodes, &params, lo.node);
         let hi = rewardc_interp::eval_constant(&valid.program().nodes, &params, hi.node);
         let (Some(lo), Some(hi)) = (lo, hi) else {
+            // The checker let only constant bounds through.
+            sink.emit_error(internal_error(span, "a range bound is not constant"));
             continue;
         };
         let lanes = lo.lanes().into_iter().zip(hi.lanes());
@@ -192,7 +292,7 @@ fn evaluate_ranges(
         let mut ok = true;
         for (k, (a, b)) in lanes.enumerate() {
             if a.is_nan() || b.is_nan() {
-                diags.push(
+                sink.emit_error(
                     Diagnostic::new(
                         Code::InvalidRange,
                         format!("the range of input `{name}` has a NaN bound"),
@@ -209,7 +309,7 @@ fn evaluate_ranges(
                 } else {
                     String::new()
                 };
-                diags.push(
+                sink.emit_error(
                     Diagnostic::new(
                         Code::InvalidRange,
                         format!("the range of input `{name}` is empty{which}: {a} > {b}"),
@@ -225,11 +325,7 @@ fn evaluate_ranges(
             program.inputs[index].range = Some(ir::Range { lo, hi });
         }
     }
-    if diags.is_empty() {
-        Ok(())
-    } else {
-        Err(diags)
-    }
+    sink.finish()
 }
 
 impl<'f> Lowerer<'f> {
@@ -242,27 +338,19 @@ impl<'f> Lowerer<'f> {
         }
     }
 
-    fn error(&mut self, d: Diagnostic) {
-        self.diags.push(d);
+    fn error(&mut self, d: Diagnostic) -> ErrorGuaranteed {
+        self.sink.emit_error(d)
     }
 
-    /// Declares `name`, reporting keywords and redefinitions. Returns false
-    /// when the name cannot be bound.
-    fn declare(&mut self, name: &ast::Ident, kind: Kind, value: Option<Typed>) -> bool {
-        self.declare_with(name, kind, value, None, None)
-    }
-
-    fn declare_with(
+    /// Declares `name`, reporting keywords and redefinitions.
+    fn declare(
         &mut self,
         name: &ast::Ident,
-        kind: Kind,
-        value: Option<Typed>,
-        expr: Option<&'f ast::Expr>,
-        input: Option<usize>,
-    ) -> bool {
+        kind: Kind<'f>,
+        value: Lowered,
+    ) -> Result<(), ErrorGuaranteed> {
         if KEYWORDS.contains(&name.name.as_str()) {
-            self.error(reserved(name));
-            return false;
+            return Err(self.error(reserved(name)));
         }
         if let Some(prev) = self.scope.get(&name.name) {
             let d = Diagnostic::new(
@@ -279,8 +367,7 @@ impl<'f> Lowerer<'f> {
                 ),
             )
             .help("rename one of them");
-            self.error(d);
-            return false;
+            return Err(self.error(d));
         }
         self.scope.insert(
             name.name.clone(),
@@ -288,14 +375,14 @@ impl<'f> Lowerer<'f> {
                 kind,
                 span: name.span,
                 value,
-                expr,
-                input,
+                order: self.order,
             },
         );
-        true
+        Ok(())
     }
 
-    fn decl(&mut self, decl: &'f ast::Decl) {
+    /// Lowers one declaration; `Ok` means it reached the IR.
+    fn decl(&mut self, decl: &'f ast::Decl) -> Result<(), ErrorGuaranteed> {
         match &decl.kind {
             ast::DeclKind::Input {
                 name,
@@ -318,14 +405,14 @@ impl<'f> Lowerer<'f> {
                     self.map.params.push(name.span);
                     self.emit(v.ty, Op::Param { index }, name.span)
                 });
-                self.declare(name, Kind::Param, typed);
-                if typed.is_some() {
-                    self.finish_param();
-                }
+                let declared = self.declare(name, Kind::Param, typed);
+                typed?;
+                self.finish_param(name.span)?;
+                declared
             }
             ast::DeclKind::Let { name, value } => {
                 let v = self.expr(value, Context::Transition);
-                if let Some(v) = v {
+                if let Ok(v) = v {
                     self.program.lets.push(ir::Let {
                         name: name.name.clone(),
                         ty: v.ty,
@@ -333,13 +420,15 @@ impl<'f> Lowerer<'f> {
                     });
                     self.map.lets.push(name.span);
                 }
-                self.declare_with(name, Kind::Let, v, Some(value), None);
+                let declared = self.declare(name, Kind::Let { expr: value }, v);
+                v?;
+                declared
             }
             ast::DeclKind::Term { name, value } => {
                 let v = self.expr(value, Context::Transition);
                 let v = v.and_then(|v| {
                     if v.ty == Type::Scalar {
-                        return Some(v);
+                        return Ok(v);
                     }
                     let help = match v.ty {
                         Type::Vec3 => {
@@ -347,7 +436,7 @@ impl<'f> Lowerer<'f> {
                         }
                         _ => "turn it into a number, e.g. `if COND then 1 else 0`",
                     };
-                    self.error(
+                    Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
                             format!(
@@ -357,21 +446,24 @@ impl<'f> Lowerer<'f> {
                         )
                         .primary(value.span, format!("this is {}", v.ty))
                         .help(help),
-                    );
-                    None
+                    ))
                 });
-                if let Some(v) = v {
+                if let Ok(v) = v {
                     self.push_term(name, v, None);
                 }
-                self.declare_with(name, Kind::Term, v, Some(value), None);
+                let declared = self.declare(name, Kind::Term { expr: value }, v);
+                v?;
+                declared
             }
             ast::DeclKind::Shaping { name, value } => {
                 let v = self.shaping(name, value);
-                self.declare_with(name, Kind::Term, v, None, None);
+                let declared = self.declare(name, Kind::Shaping, v);
+                v?;
+                declared
             }
             ast::DeclKind::Success { value } => {
-                if let Some((first, _)) = self.success {
-                    self.error(
+                if let Some((first, ..)) = self.success {
+                    return Err(self.error(
                         Diagnostic::new(
                             Code::DuplicateSuccess,
                             "`success` is declared more than once",
@@ -381,41 +473,45 @@ impl<'f> Lowerer<'f> {
                         .help(
                             "combine the conditions with `and` / `or` in one `success` declaration",
                         ),
-                    );
-                    return;
+                    ));
                 }
                 let v = self.expr(value, Context::Transition);
                 let v = v.and_then(|v| {
                     if v.ty == Type::Bool {
-                        return Some(v);
+                        return Ok(v);
                     }
-                    self.error(
+                    Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
                             format!("`success` must be bool, but its value is {}", v.ty),
                         )
                         .primary(value.span, format!("this is {}", v.ty))
                         .help("compare it, e.g. `success d < threshold`"),
-                    );
-                    None
+                    ))
                 });
-                if let Some(v) = v {
+                if let Ok(v) = v {
                     self.program.success = Some(v.node);
                     self.map.success = Some(value.span);
                 }
-                self.success = Some((decl.keyword_span, v));
+                self.success = Some((decl.keyword_span, v, self.order));
                 self.success_expr = Some(value);
+                v.map(|_| ())
             }
         }
     }
 
     /// Computes the default of the param just pushed from the params before it.
-    fn finish_param(&mut self) {
+    fn finish_param(&mut self, span: Span) -> Result<(), ErrorGuaranteed> {
         let i = self.program.params.len() - 1;
         let value = self.program.params[i].value;
         let defaults: Vec<Value> = self.program.params[..i].iter().map(|p| p.default).collect();
-        if let Some(v) = rewardc_interp::eval_constant(&self.nodes, &defaults, value) {
-            self.program.params[i].default = v;
+        match rewardc_interp::eval_constant(&self.nodes, &defaults, value) {
+            Some(v) => {
+                self.program.params[i].default = v;
+                Ok(())
+            }
+            // The checker let only constant values through.
+            None => Err(self.error(internal_error(span, "a param's value is not constant"))),
         }
     }
 
@@ -425,11 +521,13 @@ impl<'f> Lowerer<'f> {
         ty: &ast::Ident,
         range: Option<&(ast::Expr, ast::Expr)>,
         source: Option<&ast::SourceRef>,
-    ) {
+    ) -> Result<(), ErrorGuaranteed> {
+        // Errors that leave the input usable (a bad source or range).
+        let mut status = Ok(());
         let t = match ty.name.as_str() {
-            "scalar" => Some(Type::Scalar),
-            "bool" => Some(Type::Bool),
-            "vec3" => Some(Type::Vec3),
+            "scalar" => Ok(Type::Scalar),
+            "bool" => Ok(Type::Bool),
+            "vec3" => Ok(Type::Vec3),
             other => {
                 let mut d = Diagnostic::new(Code::TypeMismatch, format!("unknown type `{other}`"))
                     .primary(ty.span, "not a type")
@@ -437,15 +535,14 @@ impl<'f> Lowerer<'f> {
                 if let Some(s) = suggest(other, ["scalar", "bool", "vec3"]) {
                     d = d.help(format!("did you mean `{s}`?"));
                 }
-                self.error(d);
-                None
+                Err(self.error(d))
             }
         };
         let source = match (source, t) {
-            (Some(src), Some(t)) => match sources::resolve(src, t, &name.name) {
+            (Some(src), Ok(t)) => match sources::resolve(src, t, &name.name) {
                 Ok(s) => Some(s),
                 Err(d) => {
-                    self.error(d);
+                    status = Err(self.error(d));
                     None
                 }
             },
@@ -457,34 +554,37 @@ impl<'f> Lowerer<'f> {
             let what = format!("the range of input `{}`", name.name);
             let a = self.expr(lo, Context::Constant { what: &what });
             let b = self.expr(hi, Context::Constant { what: &what });
-            if let (Some(t), Some(a), Some(b)) = (t, a, b) {
-                let span = lo.span.to(hi.span);
-                if t == Type::Bool {
-                    self.error(
-                        Diagnostic::new(
-                            Code::InvalidRange,
-                            format!("bool input `{}` cannot have a range", name.name),
-                        )
-                        .primary(span, "range of a bool")
-                        .help("remove the `in LO .. HI` clause"),
-                    );
-                } else if a.ty != t || b.ty != t {
-                    let (bad, bad_span) = if a.ty != t {
-                        (a.ty, lo.span)
+            match (t, a, b) {
+                (Ok(t), Ok(a), Ok(b)) => {
+                    let span = lo.span.to(hi.span);
+                    if t == Type::Bool {
+                        status = Err(self.error(
+                            Diagnostic::new(
+                                Code::InvalidRange,
+                                format!("bool input `{}` cannot have a range", name.name),
+                            )
+                            .primary(span, "range of a bool")
+                            .help("remove the `in LO .. HI` clause"),
+                        ));
+                    } else if a.ty != t || b.ty != t {
+                        let (bad, bad_span) = if a.ty != t {
+                            (a.ty, lo.span)
+                        } else {
+                            (b.ty, hi.span)
+                        };
+                        status = Err(self.error(
+                            Diagnostic::new(
+                                Code::InvalidRange,
+                                format!("the range of {t} input `{}` must have {t} bounds, but one is {bad}", name.name),
+                            )
+                            .primary(bad_span, format!("this is {bad}"))
+                            .help(if t == Type::Vec3 { "write `vec3(x0, y0, z0) .. vec3(x1, y1, z1)`" } else { "write `LO .. HI` with numbers" }),
+                        ));
                     } else {
-                        (b.ty, hi.span)
-                    };
-                    self.error(
-                        Diagnostic::new(
-                            Code::InvalidRange,
-                            format!("the range of {t} input `{}` must have {t} bounds, but one is {bad}", name.name),
-                        )
-                        .primary(bad_span, format!("this is {bad}"))
-                        .help(if t == Type::Vec3 { "write `vec3(x0, y0, z0) .. vec3(x1, y1, z1)`" } else { "write `LO .. HI` with numbers" }),
-                    );
-                } else {
-                    bounds = Some((a, b, span));
+                        bounds = Some((a, b, span));
+                    }
                 }
+                (Err(e), ..) | (_, Err(e), _) | (.., Err(e)) => status = Err(e),
             }
         }
         let value = t.map(|t| {
@@ -507,10 +607,13 @@ impl<'f> Lowerer<'f> {
                 name.span,
             )
         });
-        self.declare_with(name, Kind::Input, value, None, Some(index));
+        let declared = self.declare(name, Kind::Input { index }, value);
+        value?;
+        declared?;
+        status
     }
 
-    fn unknown_name(&mut self, name: &ast::Ident) {
+    fn unknown_name(&mut self, name: &ast::Ident) -> ErrorGuaranteed {
         let mut d = Diagnostic::new(Code::UnknownName, format!("unknown name `{}`", name.name))
             .primary(name.span, "not declared before this use");
         if let Some(later) = self.all_names.get(name.name.as_str()) {
@@ -522,15 +625,14 @@ impl<'f> Lowerer<'f> {
                         "move the declaration of `{}` (line {line}) above this use",
                         name.name
                     ));
-                self.error(d);
-                return;
+                return self.error(d);
             }
         }
         let candidates: Vec<&str> = self.scope.keys().map(String::as_str).collect();
         if let Some(s) = suggest(&name.name, candidates.iter().copied()) {
             d = d.help(format!("did you mean `{s}`?"));
         }
-        self.error(d);
+        self.error(d)
     }
 
     fn push_term(&mut self, name: &ast::Ident, v: Typed, potential: Option<NodeId>) {
@@ -547,26 +649,26 @@ impl<'f> Lowerer<'f> {
     /// `shaping NAME = PHI` lowers to `gamma * PHI(next) - PHI(prev)`, which is
     /// potential-based by construction (Ng, Harada & Russell 1999) as long as
     /// PHI reads only the state: goals, observations, inputs a host supplies.
-    fn shaping(&mut self, name: &ast::Ident, value: &'f ast::Expr) -> Option<Typed> {
-        let gamma = match self.scope.get("gamma") {
+    fn shaping(&mut self, name: &ast::Ident, value: &'f ast::Expr) -> Lowered {
+        let gamma = match self.scope.get("gamma").copied() {
             Some(Binding {
                 kind: Kind::Param,
-                value: Some(g),
+                value: Ok(g),
                 ..
-            }) if g.ty == Type::Scalar => Some(*g),
+            }) if g.ty == Type::Scalar => Ok(g),
             Some(Binding {
                 kind: Kind::Param,
-                value: None,
+                value: Err(e),
                 ..
-            }) => return None,
+            }) => return Err(e),
             Some(Binding {
                 kind: Kind::Param,
-                value: Some(g),
+                value: Ok(g),
                 span,
                 ..
             }) => {
-                let (ty, span) = (g.ty, *span);
-                self.error(
+                let ty = g.ty;
+                return Err(self.error(
                     Diagnostic::new(
                         Code::ShapingWithoutDiscount,
                         format!(
@@ -577,29 +679,23 @@ impl<'f> Lowerer<'f> {
                     .primary(name.span, "shaping needs a scalar discount")
                     .secondary(span, format!("`gamma` is declared {ty} here"))
                     .help("declare the discount as a number, e.g. `param gamma = 0.95`"),
-                );
-                return None;
+                ));
             }
-            _ => {
-                self.error(
-                    Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`", name.name))
-                        .primary(name.span, "shaping needs the discount `gamma`")
-                        .note("a shaping term contributes `gamma * PHI(next) - PHI(prev)`; it keeps the optimal policy only when `gamma` is the discount the agent is trained with")
-                        .help("declare it before this term, e.g. `param gamma = 0.95`"),
-                );
-                None
-            }
+            _ => Err(self.error(
+                Diagnostic::new(Code::ShapingWithoutDiscount, format!("shaping term `{}` needs a scalar param `gamma`", name.name))
+                    .primary(name.span, "shaping needs the discount `gamma`")
+                    .note("a shaping term contributes `gamma * PHI(next) - PHI(prev)`; it keeps the optimal policy only when `gamma` is the discount the agent is trained with")
+                    .help("declare it before this term, e.g. `param gamma = 0.95`"),
+            )),
         };
-        self.potential = Some(Potential {
-            term: name.name.clone(),
-            ..Potential::default()
-        });
+        let dependencies = self.potential_reads(name, value);
+        self.potential = Some(Potential::default());
         let next = self.expr(value, Context::Transition);
         let next = next.and_then(|v| {
             if v.ty == Type::Scalar {
-                return Some(v);
+                return Ok(v);
             }
-            self.error(
+            Err(self.error(
                 Diagnostic::new(
                     Code::TypeMismatch,
                     format!(
@@ -609,77 +705,177 @@ impl<'f> Lowerer<'f> {
                 )
                 .primary(value.span, format!("this is {}", v.ty))
                 .help("reduce it to a scalar, e.g. `-sum(w * abs(achieved - goal))`"),
-            );
-            None
+            ))
         });
-        let result = match (gamma, next) {
-            (Some(gamma), Some(next)) => {
-                self.potential.as_mut().unwrap().prev = true;
-                let prev = self.expr(value, Context::Transition);
-                prev.map(|prev| {
-                    let scaled = self.emit(
-                        Type::Scalar,
-                        Op::Binary {
-                            op: BinaryOp::Mul,
-                            lhs: gamma.node,
-                            rhs: next.node,
-                        },
-                        value.span,
-                    );
-                    let v = self.emit(
-                        Type::Scalar,
-                        Op::Binary {
-                            op: BinaryOp::Sub,
-                            lhs: scaled.node,
-                            rhs: prev.node,
-                        },
-                        value.span,
-                    );
-                    self.push_term(name, v, Some(next.node));
-                    v
-                })
+        let result = match (gamma, next, dependencies) {
+            (Ok(gamma), Ok(next), Ok(dependencies)) => {
+                self.shaping_value(name, value, gamma, next, dependencies)
             }
-            _ => None,
+            (Err(e), ..) | (_, Err(e), _) | (.., Err(e)) => Err(e),
         };
         self.potential = None;
         result
     }
 
-    /// A name inside a potential: inputs must be state, and over the previous
-    /// state every input (but the goal, which is the same for both states)
-    /// reads its previous-state copy, and lets and terms are re-lowered.
-    fn potential_name(
+    /// `gamma * next - PHI(prev)`, once `PHI(next)` has lowered.
+    fn shaping_value(
         &mut self,
         name: &ast::Ident,
-        b: &Binding<'f>,
-        ctx: Context<'_>,
-    ) -> Option<Typed> {
+        value: &'f ast::Expr,
+        gamma: Typed,
+        next: Typed,
+        mut dependencies: Vec<Dependency<'f>>,
+    ) -> Lowered {
+        self.potential.as_mut().expect("inside a potential").prev = true;
+        // In declaration order, each one's own reads are already lowered, so
+        // a long chain of lets costs no recursion.
+        dependencies.sort_by_key(|d| d.order);
+        for d in dependencies {
+            let v = self.expr(d.expr, Context::Transition);
+            self.potential
+                .as_mut()
+                .expect("inside a potential")
+                .memo
+                .insert(d.key, v);
+        }
+        let prev = self.expr(value, Context::Transition)?;
+        let scaled = self.emit(
+            Type::Scalar,
+            Op::Binary {
+                op: BinaryOp::Mul,
+                lhs: gamma.node,
+                rhs: next.node,
+            },
+            value.span,
+        );
+        let v = self.emit(
+            Type::Scalar,
+            Op::Binary {
+                op: BinaryOp::Sub,
+                lhs: scaled.node,
+                rhs: prev.node,
+            },
+            value.span,
+        );
+        self.push_term(name, v, Some(next.node));
+        Ok(v)
+    }
+
+    /// Reports every read of the potential of shaping term `shaping` that is
+    /// not a function of the state: an input from an action or step info, or
+    /// another shaping term, read directly or through lets, terms and
+    /// `success`. Returns the lets, terms and `success` it reads, for
+    /// lowering over the previous state.
+    fn potential_reads(
+        &mut self,
+        shaping: &ast::Ident,
+        value: &'f ast::Expr,
+    ) -> Result<Vec<Dependency<'f>>, ErrorGuaranteed> {
+        let mut status = Ok(());
+        let mut seen = HashSet::new();
+        let mut dependencies = Vec::new();
+        // Each expression with the name the potential reads it through.
+        let mut stack: Vec<(&'f ast::Expr, Option<(&'f str, Span)>)> = vec![(value, None)];
+        let mut found = Vec::new();
+        while let Some((expr, via)) = stack.pop() {
+            found.clear();
+            reads(expr, &mut found);
+            for read in &found {
+                let (key, span) = match read {
+                    Read::Name(id) => (id.name.as_str(), id.span),
+                    Read::Success(span) => ("success", *span),
+                };
+                let (kind, declared) = match read {
+                    Read::Name(id) => match self.scope.get(&id.name) {
+                        // Poisoned or unknown: lowering reports it.
+                        Some(b) if b.value.is_ok() => (b.kind, b.span),
+                        _ => continue,
+                    },
+                    Read::Success(_) => match (self.success, self.success_expr) {
+                        (Some((keyword, Ok(_), _)), Some(expr)) => (Kind::Term { expr }, keyword),
+                        _ => continue,
+                    },
+                };
+                let (code, message, label, note, help) = match kind {
+                    Kind::Param => continue,
+                    Kind::Let { expr } | Kind::Term { expr } => {
+                        if seen.insert(key) {
+                            let order = match read {
+                                Read::Success(_) => self.success.map_or(0, |s| s.2),
+                                Read::Name(_) => self.scope[key].order,
+                            };
+                            dependencies.push(Dependency {
+                                order,
+                                key: key.to_string(),
+                                expr,
+                            });
+                            stack.push((expr, via.or(Some((key, span)))));
+                        }
+                        continue;
+                    }
+                    Kind::Input { index } => {
+                        let Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) =
+                            &self.program.inputs[index].source
+                        else {
+                            continue;
+                        };
+                        (
+                            Code::PotentialNotState,
+                            format!("reads `{key}`, which is not part of the state"),
+                            format!("`{key}` comes from `{src}`"),
+                            "a potential is a function of the state; one that reads actions or step info is not potential-based".to_string(),
+                            "use a plain `term` for it, or a potential over observations and goals".to_string(),
+                        )
+                    }
+                    Kind::Shaping => (
+                        Code::PotentialReadsShaping,
+                        format!("reads shaping term `{key}`, which is not a function of the state"),
+                        format!("`{key}` reads both the next and the previous state"),
+                        "a shaping term's value is `gamma * PHI(next) - PHI(prev)`: it depends on two states, so a potential, evaluated on one state, cannot read it".to_string(),
+                        format!("name the potential of `{key}` with `let` and read that name instead: `let phi = ...`, then `shaping {key} = phi` and `phi` here"),
+                    ),
+                };
+                let mut d = Diagnostic::new(
+                    code,
+                    format!("the potential of shaping term `{}` {message}", shaping.name),
+                )
+                .primary(span, label)
+                .secondary(declared, "declared here");
+                if let Some((name, at)) = via {
+                    d = d.secondary(
+                        at,
+                        format!("the potential reads `{key}` through `{name}` here"),
+                    );
+                }
+                status = Err(self.error(d.note(note).help(help)));
+            }
+        }
+        status.map(|()| dependencies)
+    }
+
+    /// A name inside a potential. Over the previous state every input (but
+    /// the goal, which is the same for both states) reads its previous-state
+    /// copy, and lets and terms are re-lowered. [`Self::potential_reads`]
+    /// has already reported every read that is not state.
+    fn potential_name(&mut self, name: &ast::Ident, b: &Binding<'f>, ctx: Context<'_>) -> Lowered {
         let p = self.potential.as_ref().expect("inside a potential");
         let prev = p.prev;
         match b.kind {
             Kind::Param => b.value,
-            Kind::Input => {
-                let index = b.input?;
+            Kind::Input { index } => {
                 let value = b.value?;
                 let source = self.program.inputs[index].source.clone();
-                if let Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) = &source {
-                    if !prev {
-                        let term = p.term.clone();
-                        self.error(
-                            Diagnostic::new(Code::PotentialNotState, format!("the potential of shaping term `{term}` reads `{}`, which is not part of the state", name.name))
-                                .primary(name.span, format!("`{}` comes from `{src}`", name.name))
-                                .secondary(b.span, "declared here")
-                                .note("a potential is a function of the state; one that reads actions or step info is not potential-based")
-                                .help("use a plain `term` for it, or a potential over observations and goals"),
-                        );
-                    }
-                    return None;
-                }
                 if !prev || source == Some(ir::Source::DesiredGoal) {
-                    return Some(value);
+                    return Ok(value);
+                }
+                if let Some(ir::Source::Action { .. } | ir::Source::Info { .. }) = &source {
+                    return Err(self.error(internal_error(
+                        name.span,
+                        "a potential's previous state reads an input that is not state",
+                    )));
                 }
                 if let Some(t) = self.prev_inputs.get(&index) {
-                    return Some(*t);
+                    return Ok(*t);
                 }
                 let input = self.program.inputs[index].clone();
                 let new_index = self.program.inputs.len();
@@ -700,25 +896,23 @@ impl<'f> Lowerer<'f> {
                     name.span,
                 );
                 self.prev_inputs.insert(index, t);
-                Some(t)
+                Ok(t)
             }
-            Kind::Let | Kind::Term if !prev => b.value,
-            Kind::Let | Kind::Term => self.prev_of_expr(&name.name, b.expr, ctx),
+            Kind::Let { .. } | Kind::Term { .. } | Kind::Shaping if !prev => b.value,
+            Kind::Let { expr } | Kind::Term { expr } => self.prev_of_expr(&name.name, expr, ctx),
+            Kind::Shaping => Err(self.error(internal_error(
+                name.span,
+                "a potential's previous state reads a shaping term",
+            ))),
         }
     }
 
     /// Lowers a let, term or success over the previous state (memoized).
-    fn prev_of_expr(
-        &mut self,
-        key: &str,
-        expr: Option<&'f ast::Expr>,
-        ctx: Context<'_>,
-    ) -> Option<Typed> {
+    fn prev_of_expr(&mut self, key: &str, expr: &'f ast::Expr, ctx: Context<'_>) -> Lowered {
         if let Some(v) = self.potential.as_ref().and_then(|p| p.memo.get(key)) {
             return *v;
         }
-        // A shaping term referenced from another potential has no plain expression.
-        let v = self.expr(expr?, ctx);
+        let v = self.expr(expr, ctx);
         self.potential
             .as_mut()
             .expect("inside a potential")
@@ -727,22 +921,21 @@ impl<'f> Lowerer<'f> {
         v
     }
 
-    fn expr(&mut self, e: &ast::Expr, ctx: Context<'_>) -> Option<Typed> {
+    fn expr(&mut self, e: &ast::Expr, ctx: Context<'_>) -> Lowered {
         use ast::ExprKind as K;
         match &e.kind {
             K::Number { value, text } => {
                 if !value.is_finite() {
-                    self.error(
+                    return Err(self.error(
                         Diagnostic::new(
                             Code::InvalidNumber,
                             format!("number `{text}` does not fit in an f64"),
                         )
                         .primary(e.span, "too large")
                         .help("the largest finite value is about 1.8e308"),
-                    );
-                    return None;
+                    ));
                 }
-                Some(self.emit(
+                Ok(self.emit(
                     Type::Scalar,
                     Op::Const {
                         value: Value::Scalar(*value),
@@ -750,7 +943,7 @@ impl<'f> Lowerer<'f> {
                     e.span,
                 ))
             }
-            K::Bool(b) => Some(self.emit(
+            K::Bool(b) => Ok(self.emit(
                 Type::Bool,
                 Op::Const {
                     value: Value::Bool(*b),
@@ -758,56 +951,58 @@ impl<'f> Lowerer<'f> {
                 e.span,
             )),
             K::Name(name) => {
-                let Some(b) = self.scope.get(&name.name).cloned() else {
-                    self.unknown_name(name);
-                    return None;
+                let Some(b) = self.scope.get(&name.name).copied() else {
+                    return Err(self.unknown_name(name));
                 };
                 if self.potential.is_some() {
                     return self.potential_name(name, &b, ctx);
                 }
                 if let Context::Constant { what } = ctx {
-                    if b.kind != Kind::Param {
-                        self.error(
+                    if !matches!(b.kind, Kind::Param) {
+                        return Err(self.error(
                             Diagnostic::new(Code::NonConstantParam, format!("{what} must be constant, but it uses {} `{}`", b.kind.word(), name.name))
                                 .primary(name.span, format!("{} `{}` is not a constant", b.kind.word(), name.name))
                                 .secondary(b.span, format!("`{}` declared here", name.name))
                                 .help("params and ranges may use only literals and earlier params; compute values from inputs with `let`"),
-                        );
-                        return None;
+                        ));
                     }
                 }
                 b.value
             }
             K::Success => {
                 if let Context::Constant { what } = ctx {
-                    self.error(
+                    return Err(self.error(
                         Diagnostic::new(
                             Code::NonConstantParam,
                             format!("{what} must be constant, but it uses `success`"),
                         )
                         .primary(e.span, "`success` is not a constant")
                         .help("params and ranges may use only literals and earlier params"),
-                    );
-                    return None;
+                    ));
                 }
                 if self.potential.as_ref().is_some_and(|p| p.prev) {
-                    return self.prev_of_expr("success", self.success_expr, ctx);
+                    return match self.success_expr {
+                        Some(expr) => self.prev_of_expr("success", expr, ctx),
+                        None => Err(self.error(internal_error(
+                            e.span,
+                            "a potential's previous state reads an undeclared `success`",
+                        ))),
+                    };
                 }
                 match self.success {
-                    Some((_, v)) => v,
+                    Some((_, v, _)) => v,
                     None => {
-                        let mut d = Diagnostic::new(Code::UnknownName, "unknown name `success`")
-                            .primary(e.span, "`success` is not declared before this use");
-                        d = d.help("declare the success predicate first, e.g. `success dist(achieved, goal) < 0.05`");
-                        self.error(d);
-                        None
+                        let d = Diagnostic::new(Code::UnknownName, "unknown name `success`")
+                            .primary(e.span, "`success` is not declared before this use")
+                            .help("declare the success predicate first, e.g. `success dist(achieved, goal) < 0.05`");
+                        Err(self.error(d))
                     }
                 }
             }
             K::Unary { op, arg } => {
                 let a = self.expr(arg, ctx)?;
                 match (op, a.ty) {
-                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec3) => Some(self.emit(
+                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec3) => Ok(self.emit(
                         a.ty,
                         Op::Unary {
                             op: UnaryOp::Neg,
@@ -815,7 +1010,7 @@ impl<'f> Lowerer<'f> {
                         },
                         e.span,
                     )),
-                    (ast::UnaryOp::Not, Type::Bool) => Some(self.emit(
+                    (ast::UnaryOp::Not, Type::Bool) => Ok(self.emit(
                         Type::Bool,
                         Op::Unary {
                             op: UnaryOp::Not,
@@ -823,28 +1018,22 @@ impl<'f> Lowerer<'f> {
                         },
                         e.span,
                     )),
-                    (ast::UnaryOp::Neg, t) => {
-                        self.error(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                format!("unary `-` takes a scalar or vec3, but its operand is {t}"),
-                            )
-                            .primary(arg.span, format!("this is {t}"))
-                            .help("use `not` to negate a bool"),
-                        );
-                        None
-                    }
-                    (ast::UnaryOp::Not, t) => {
-                        self.error(
-                            Diagnostic::new(
-                                Code::TypeMismatch,
-                                format!("`not` takes a bool, but its operand is {t}"),
-                            )
-                            .primary(arg.span, format!("this is {t}"))
-                            .help("compare it first, e.g. `not (x > 0)`"),
-                        );
-                        None
-                    }
+                    (ast::UnaryOp::Neg, t) => Err(self.error(
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("unary `-` takes a scalar or vec3, but its operand is {t}"),
+                        )
+                        .primary(arg.span, format!("this is {t}"))
+                        .help("use `not` to negate a bool"),
+                    )),
+                    (ast::UnaryOp::Not, t) => Err(self.error(
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("`not` takes a bool, but its operand is {t}"),
+                        )
+                        .primary(arg.span, format!("this is {t}"))
+                        .help("compare it first, e.g. `not (x > 0)`"),
+                    )),
                 }
             }
             K::Binary {
@@ -868,21 +1057,20 @@ impl<'f> Lowerer<'f> {
                 let o = self.expr(otherwise, ctx);
                 let c = c.and_then(|c| {
                     if c.ty == Type::Bool {
-                        return Some(c);
+                        return Ok(c);
                     }
-                    self.error(
+                    Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
                             format!("the condition of `if` must be bool, but it is {}", c.ty),
                         )
                         .primary(cond.span, format!("this is {}", c.ty))
                         .help("compare it, e.g. `if x > 0 then ...`"),
-                    );
-                    None
+                    ))
                 });
                 let (c, t, o) = (c?, t?, o?);
                 if t.ty != o.ty {
-                    self.error(
+                    return Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
                             format!(
@@ -893,10 +1081,9 @@ impl<'f> Lowerer<'f> {
                         .primary(otherwise.span, format!("this is {}", o.ty))
                         .secondary(then.span, format!("this is {}", t.ty))
                         .help("both arms must have the same type"),
-                    );
-                    return None;
+                    ));
                 }
-                Some(self.emit(
+                Ok(self.emit(
                     t.ty,
                     Op::Select {
                         cond: c.node,
@@ -914,17 +1101,16 @@ impl<'f> Lowerer<'f> {
                 let a = self.expr(arg, ctx)?;
                 if a.ty != Type::Vec3 {
                     let c = ["x", "y", "z"][*axis as usize];
-                    self.error(
+                    return Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
                             format!("`.{c}` takes a vec3, but its operand is {}", a.ty),
                         )
                         .primary(arg.span, format!("this is {}", a.ty))
                         .secondary(*axis_span, "component access"),
-                    );
-                    return None;
+                    ));
                 }
-                Some(self.emit(
+                Ok(self.emit(
                     Type::Scalar,
                     Op::Component {
                         arg: a.node,
@@ -944,7 +1130,7 @@ impl<'f> Lowerer<'f> {
         span: Span,
         a: (Typed, Span),
         b: (Typed, Span),
-    ) -> Option<Typed> {
+    ) -> Lowered {
         use ast::BinaryOp as A;
         let ((a, a_span), (b, b_span)) = (a, b);
         let sym = op.symbol();
@@ -990,8 +1176,7 @@ impl<'f> Lowerer<'f> {
                     | (Type::Scalar, Type::Vec3) => Type::Vec3,
                     _ => {
                         let d = mismatch("scalar or vec3", "arithmetic takes numbers; turn a bool into one with `if COND then 1 else 0`");
-                        self.error(d);
-                        return None;
+                        return Err(self.error(d));
                     }
                 };
                 let o = match op {
@@ -1005,8 +1190,7 @@ impl<'f> Lowerer<'f> {
             A::Pow => {
                 if (a.ty, b.ty) != (Type::Scalar, Type::Scalar) {
                     let d = mismatch("scalar", "`^` is scalar power; for a vec3 raise each component, e.g. `v.x ^ 2`, or use `dot(v, v)`");
-                    self.error(d);
-                    return None;
+                    return Err(self.error(d));
                 }
                 (BinaryOp::Pow, Type::Scalar)
             }
@@ -1016,8 +1200,7 @@ impl<'f> Lowerer<'f> {
                         "scalar",
                         "compare scalars, e.g. `norm(v) < 0.05` or `v.x > 0`",
                     );
-                    self.error(d);
-                    return None;
+                    return Err(self.error(d));
                 }
                 let o = match op {
                     A::Lt => BinaryOp::Lt,
@@ -1032,8 +1215,7 @@ impl<'f> Lowerer<'f> {
             A::And | A::Or => {
                 if (a.ty, b.ty) != (Type::Bool, Type::Bool) {
                     let d = mismatch("bool", "combine conditions, e.g. `x > 0 and y > 0`");
-                    self.error(d);
-                    return None;
+                    return Err(self.error(d));
                 }
                 (
                     if op == A::And {
@@ -1045,7 +1227,7 @@ impl<'f> Lowerer<'f> {
                 )
             }
         };
-        Some(self.emit(
+        Ok(self.emit(
             ty,
             Op::Binary {
                 op: ir_op,
@@ -1062,7 +1244,7 @@ impl<'f> Lowerer<'f> {
         func: &ast::Ident,
         args: &[ast::Expr],
         ctx: Context<'_>,
-    ) -> Option<Typed> {
+    ) -> Lowered {
         let Some((builtin, arity, shape)) = builtins::lookup(&func.name) else {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,
@@ -1077,16 +1259,17 @@ impl<'f> Lowerer<'f> {
             } else {
                 d = d.note("the built-in functions are abs, sqrt, exp, log, tanh, step, min, max, clamp, norm, norm1, dist, dist1, dot, sum and vec3");
             }
-            self.error(d);
+            let reported = self.error(d);
             for a in args {
-                self.expr(a, ctx);
+                // Their own errors are worth reporting too; their values are not needed.
+                let _ = self.expr(a, ctx);
             }
-            return None;
+            return Err(reported);
         };
-        let values: Vec<Option<Typed>> = args.iter().map(|a| self.expr(a, ctx)).collect();
+        let values: Vec<Lowered> = args.iter().map(|a| self.expr(a, ctx)).collect();
         if args.len() != arity {
             let s = if arity == 1 { "" } else { "s" };
-            self.error(
+            return Err(self.error(
                 Diagnostic::new(
                     Code::ArgumentCount,
                     format!(
@@ -1105,10 +1288,9 @@ impl<'f> Lowerer<'f> {
                     ),
                 )
                 .help(format!("call it as `{}`", builtins::signature(builtin))),
-            );
-            return None;
+            ));
         }
-        let values: Vec<Typed> = values.into_iter().collect::<Option<_>>()?;
+        let values: Vec<Typed> = values.into_iter().collect::<Result<_, _>>()?;
         let bad = |me: &mut Self, i: usize, want: &str| {
             me.error(
                 Diagnostic::new(
@@ -1122,25 +1304,22 @@ impl<'f> Lowerer<'f> {
                 )
                 .primary(args[i].span, format!("this is {}", values[i].ty))
                 .help(format!("call it as `{}`", builtins::signature(builtin))),
-            );
+            )
         };
         match shape {
             Shape::Componentwise => {
                 if let Some(i) = values.iter().position(|v| v.ty == Type::Bool) {
-                    bad(self, i, "scalar or vec3 arguments");
-                    return None;
+                    return Err(bad(self, i, "scalar or vec3 arguments"));
                 }
             }
             Shape::Reduce => {
                 if let Some(i) = values.iter().position(|v| v.ty != Type::Vec3) {
-                    bad(self, i, "vec3 arguments");
-                    return None;
+                    return Err(bad(self, i, "vec3 arguments"));
                 }
             }
             Shape::Construct => {
                 if let Some(i) = values.iter().position(|v| v.ty != Type::Scalar) {
-                    bad(self, i, "scalar arguments");
-                    return None;
+                    return Err(bad(self, i, "scalar arguments"));
                 }
             }
         }
@@ -1157,7 +1336,7 @@ impl<'f> Lowerer<'f> {
         let bin = |me: &mut Self, op: BinaryOp, ty: Type, lhs: NodeId, rhs: NodeId| {
             me.emit(ty, Op::Binary { op, lhs, rhs }, span)
         };
-        Some(match builtin {
+        Ok(match builtin {
             Builtin::Abs => unary(self, UnaryOp::Abs, wide, v(0)),
             Builtin::Sqrt => unary(self, UnaryOp::Sqrt, wide, v(0)),
             Builtin::Exp => unary(self, UnaryOp::Exp, wide, v(0)),
@@ -1211,5 +1390,47 @@ fn zero(t: Type) -> Value {
         Type::Scalar => Value::Scalar(0.0),
         Type::Bool => Value::Bool(false),
         Type::Vec3 => Value::Vec3([0.0; 3]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rewardc_diagnostics::SourceFile;
+
+    /// The end-of-lowering invariant turns a declaration that lowered
+    /// without error but is missing from the IR into an internal error.
+    #[test]
+    fn a_lost_declaration_is_an_internal_error() {
+        let text = "reward r\ninput x: scalar\nlet l = x\nsuccess x > 0\nterm a = x\nterm b = l";
+        let file = rewardc_syntax::parse(text).unwrap();
+        let source = SourceFile::new("r.reward", text);
+        let line_of = |span: Span| source.line_col(span.start).line;
+        let (mut program, _) = lower(&file, &line_of).unwrap();
+        let ok = vec![Ok(()); file.decls.len()];
+        assert!(unlowered(&file, &program, &ok).is_empty());
+        program.terms.retain(|t| t.name != "b");
+        program.lets.clear();
+        program.success = None;
+        let lost = unlowered(&file, &program, &ok);
+        let messages: Vec<&str> = lost.iter().map(|d| d.message.as_str()).collect();
+        assert_eq!(
+            messages,
+            [
+                "internal compiler error: let `l` was checked without error but is missing from the compiled reward",
+                "internal compiler error: `success` was checked without error but is missing from the compiled reward",
+                "internal compiler error: term `b` was checked without error but is missing from the compiled reward",
+            ]
+        );
+        assert!(lost
+            .iter()
+            .all(|d| d.code == Code::InternalError && d.is_error()));
+        // A declaration whose error was reported may be missing.
+        let mut sink = Sink::new();
+        let reported = sink.emit_error(Diagnostic::new(Code::UnknownName, "x"));
+        let results: Vec<_> = (0..file.decls.len())
+            .map(|i| if i == 0 { Ok(()) } else { Err(reported) })
+            .collect();
+        assert!(unlowered(&file, &program, &results).is_empty());
     }
 }

@@ -68,6 +68,8 @@ registry! {
     ShapingWithoutDiscount = "E0019", "shaping-without-discount", Error, "a `shaping` term is declared without a scalar param `gamma`";
     PotentialNotState = "E0020", "potential-not-state", Error, "a `shaping` potential reads an action or step info";
     JitFailed = "E0021", "jit-failed", Error, "the JIT backend could not compile a valid program";
+    PotentialReadsShaping = "E0022", "potential-reads-shaping", Error, "a `shaping` potential reads a shaping term";
+    InternalError = "E0023", "internal-compiler-error", Error, "the compiler broke one of its own invariants";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";

@@ -7,10 +7,12 @@
 
 mod codes;
 mod render;
+mod sink;
 mod source;
 
 pub use codes::{lookup, Code, CodeInfo, CODES};
 pub use render::{render_human, render_plain, to_json, JsonDiagnostic};
+pub use sink::{ErrorGuaranteed, Sink};
 pub use source::{LineCol, SourceFile};
 
 use serde::{Deserialize, Serialize};

@@ -178,3 +178,31 @@ pub enum ExprKind {
         axis_span: Span,
     },
 }
+
+impl Expr {
+    /// Calls `f` on this expression and every expression inside it, parents
+    /// before children, in source order. The recursion is as deep as the
+    /// expression, which the parser bounds ([`crate::MAX_NESTING`]).
+    pub fn walk<'e>(&'e self, f: &mut impl FnMut(&'e Expr)) {
+        f(self);
+        match &self.kind {
+            ExprKind::Number { .. } | ExprKind::Bool(_) | ExprKind::Name(_) | ExprKind::Success => {
+            }
+            ExprKind::Unary { arg, .. } | ExprKind::Component { arg, .. } => arg.walk(f),
+            ExprKind::Binary { lhs, rhs, .. } => {
+                lhs.walk(f);
+                rhs.walk(f);
+            }
+            ExprKind::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                cond.walk(f);
+                then.walk(f);
+                otherwise.walk(f);
+            }
+            ExprKind::Call { args, .. } => args.iter().for_each(|a| a.walk(f)),
+        }
+    }
+}

@@ -996,6 +996,48 @@ term effort = -0.01 * norm(push)
 )
 
 
+def _shaping_reads(r):
+    a, pa, g, h, ph = r["achieved"], r["prev.achieved"], r["goal"], r["height"], r["prev.height"]
+    gamma = 0.9
+    # Every declaration the potential reads is recomputed on the previous state.
+    def phi(ach, height):
+        d = dist(ach, g)
+        near = neg(d)
+        succ = lt(d, 0.05)
+        return add(add(mul(2.0, near), height), select(succ, 1.0, 0.0))
+    d = dist(a, g)
+    return ([
+        ("near", neg(d)),
+        ("progress", sub(mul(gamma, phi(a, h)), phi(pa, ph))),
+    ], lt(d, 0.05))
+
+
+case(
+    "shaping_reads_declarations",
+    """\
+# A potential may read lets, plain terms and `success` that are functions of
+# the state: each is recomputed on the previous state, through any chain.
+reward shaping_reads_declarations
+input achieved: vec3 from achieved_goal
+input goal: vec3 from desired_goal
+input height: scalar from observation[0:1]
+
+param gamma = 0.9
+
+let d = dist(achieved, goal)
+success d < 0.05
+term near = -d
+shaping progress = 2 * near + height + (if success then 1 else 0)
+""",
+    {"achieved": [(1.0, 1.0, 1.0), (1.3, 0.7, 0.42), (0.0, 0.0, 0.0)],
+     "goal": [(1.2, 1.0, 1.0), (1.3, 0.7, 0.44), (1.0, 0.0, 0.0)],
+     "height": [0.5, 0.25, -1.0],
+     "prev.achieved": [(1.5, 1.0, 1.0), (1.3, 0.7, 0.30), (-1.0, 0.0, 0.0)],
+     "prev.height": [0.5, 0.75, 2.0]},
+    _shaping_reads,
+)
+
+
 # ---------------------------------------------------------------- paper rewards, many rows
 
 def _rows(n, seed):
