@@ -8,8 +8,8 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import PAPER, REPO
 
+from conftest import PAPER, REPO
 from rewardc import sweep as sw
 from rewardc.study import Study, StudyError
 from rewardc.train import _git_state, train
@@ -19,8 +19,18 @@ TINY = {"learning_starts": 100, "buffer_size": 1000}
 
 
 def _tiny_run(out, **kwargs):
-    return train(VANILLA, out=out, timesteps=200, seed=0, eval_freq=0, eval_episodes=1, checkpoint_freq=0,
-                 overrides=TINY, progress_bar=False, **kwargs)
+    return train(
+        VANILLA,
+        out=out,
+        timesteps=200,
+        seed=0,
+        eval_freq=0,
+        eval_episodes=1,
+        checkpoint_freq=0,
+        overrides=TINY,
+        progress_bar=False,
+        **kwargs,
+    )
 
 
 def test_default_training_reward_is_not_normalized(tmp_path):
@@ -86,7 +96,9 @@ def test_a_dirty_tree_is_recorded_as_dirty(tmp_path):
     (repo / "code.py").write_text("x = 2\n")
     dirty = _git_state(repo)
     assert dirty["dirty"] is True and dirty["changed"] == ["code.py"] and dirty["commit"] == clean["commit"]
-    assert _git_state(tmp_path / "elsewhere" if (tmp_path / "elsewhere").mkdir() is None else tmp_path)["commit"] is None
+    assert (
+        _git_state(tmp_path / "elsewhere" if (tmp_path / "elsewhere").mkdir() is None else tmp_path)["commit"] is None
+    )
 
 
 STUDY = """
@@ -122,7 +134,12 @@ def test_study_file_becomes_the_sweep(tmp_path):
     kwargs = sw.study_arguments(study)
     kwargs.pop("study")
     specs = sw.plan(**kwargs, study=study)
-    assert [(s.reward, s.seed) for s in specs] == [("vanilla", 0), ("vanilla", 1), ("axes_priority", 0), ("axes_priority", 1)]
+    assert [(s.reward, s.seed) for s in specs] == [
+        ("vanilla", 0),
+        ("vanilla", 1),
+        ("axes_priority", 0),
+        ("axes_priority", 1),
+    ]
     cmd = specs[0].command(resume=False)
     assert cmd[cmd.index("--algo") + 1] == "ddpg" and "--norm-reward" not in cmd
     assert cmd[cmd.index("--eval-freq") + 1] == "150" and cmd[cmd.index("--eval-episodes") + 1] == "2"
@@ -152,8 +169,14 @@ def test_ddpg_replaces_a_share_of_its_actions_by_random_ones():
     from rewardc.algos import EpsilonRandomDDPG
 
     def actions(eps):
-        model = EpsilonRandomDDPG("MultiInputPolicy", gym.make("FetchReach-v4"), random_eps=eps, learning_starts=0,
-                                  seed=3, policy_kwargs={"net_arch": [8]})
+        model = EpsilonRandomDDPG(
+            "MultiInputPolicy",
+            gym.make("FetchReach-v4"),
+            random_eps=eps,
+            learning_starts=0,
+            seed=3,
+            policy_kwargs={"net_arch": [8]},
+        )
         model._last_obs = model.env.reset()
         model.num_timesteps = 1
         return np.array([model._sample_action(0)[0][0] for _ in range(400)])
@@ -166,3 +189,18 @@ def test_ddpg_replaces_a_share_of_its_actions_by_random_ones():
     assert np.all(np.abs(mixed) <= 1.0)
     with pytest.raises(ValueError, match="random_eps"):
         EpsilonRandomDDPG("MultiInputPolicy", gym.make("FetchReach-v4"), random_eps=1.5)
+
+
+def test_committed_study_files_and_cluster_configs_are_valid():
+    for name in ("fetchreach-v4-ddpg", "fetchreach-v4-sac", "fetchpickandplace-v4-paper"):
+        study = Study.load(REPO / "studies" / name / "study.toml")
+        assert len(study.seeds) >= 5 and study.evaluation.episodes >= 50 and not study.norm_reward, name
+        assert study.estimate_seconds() is not None, name
+    ray = pytest.importorskip("ray")
+    import yaml
+    from ray.autoscaler._private.util import prepare_config, validate_config
+
+    assert ray
+    for config in ("ray-aws.yaml", "ray-onprem.yaml"):
+        data = yaml.safe_load((REPO / "studies" / "fetchpickandplace-v4-paper" / config).read_text())
+        validate_config(prepare_config(data))
