@@ -7,6 +7,7 @@ Two rewards x two seeds of a few hundred steps: a couple of minutes on 2 cores, 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -19,7 +20,9 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt")
+pytest.importorskip(
+    "ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt"
+)
 
 REPO = Path(__file__).resolve().parents[2]
 PYTHON_DIR = REPO / "python"
@@ -65,10 +68,8 @@ def _kill_all(texts: list[str]) -> None:
         if not pids:
             return
         for pid in pids:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
         time.sleep(1)
 
 
@@ -82,10 +83,22 @@ def test_study_on_a_local_ray_instance_survives_a_killed_driver():
     study_dir.mkdir()
     (study_dir / "study.toml").write_text(STUDY.format(paper=REPO / "rewards" / "paper"))
     env = dict(os.environ, RAY_TMPDIR=str(ray_tmp), PYTHONPATH=str(PYTHON_DIR), RAY_USAGE_STATS_ENABLED="0")
-    cmd = [sys.executable, "-m", "rewardc.sweep", "--study", str(study_dir / "study.toml"), "--backend", "ray", "--jobs", "1"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rewardc.sweep",
+        "--study",
+        str(study_dir / "study.toml"),
+        "--backend",
+        "ray",
+        "--jobs",
+        "1",
+    ]
     runs = study_dir / "runs"
     try:
-        driver = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+        driver = subprocess.Popen(
+            cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+        )
         deadline = time.monotonic() + 300
         while not list(runs.glob("*/seed_*/DONE")):
             assert driver.poll() is None, driver.stdout.read().decode() if driver.stdout else ""
@@ -112,9 +125,21 @@ def test_study_on_a_local_ray_instance_survives_a_killed_driver():
         assert meta["study"]["name"] == "ray-e2e" and meta["seeds"] == [0, 1]
 
         report = subprocess.run(
-            [sys.executable, "-m", "rewardc.report", str(study_dir), "--no-trajectories", "--resamples", "500", "-q",
-             "--allow-mixed"],  # the working tree may be between commits while the test runs
-            env=env, capture_output=True, text=True, timeout=600,
+            [
+                sys.executable,
+                "-m",
+                "rewardc.report",
+                str(study_dir),
+                "--no-trajectories",
+                "--resamples",
+                "500",
+                "-q",
+                "--allow-mixed",
+            ],  # the working tree may be between commits while the test runs
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
         )
         assert report.returncode == 0, report.stderr
         text = (study_dir / "report" / "report.md").read_text()
