@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates grammar -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard docs/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python lint lint-rust bench fmt-check clean
+.PHONY: all build venv demo test test-rust test-python lint lint-rust lint-python bench fmt-check clean
 
 all: build
 
@@ -56,10 +56,14 @@ test-python: venv
 	$(PY) -m pytest python/tests -q
 
 # The gates CI holds every change to (before the tests: they fail fastest).
-lint: lint-rust
+lint: lint-rust lint-python
 
 lint-rust: fmt-check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+lint-python: $(VENV)/.installed
+	$(VENV)/bin/ruff check
+	$(VENV)/bin/ruff format --check
 
 test: lint test-rust test-python
 

@@ -10,6 +10,7 @@ evaluation success rates are printed against timesteps.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import os
 import subprocess
@@ -33,16 +34,34 @@ def main() -> int:
     Path(args.out).mkdir(parents=True, exist_ok=True)
     start = time.time()
     procs = []
-    for reward, (name, out) in zip(REWARDS, runs.items()):
-        cmd = [str(rewardc), "train", reward, "--env", "FetchReach-v4", "--algo", "sac",
-               "--timesteps", str(args.timesteps), "--seed", str(args.seed),
-               "--eval-freq", str(args.eval_freq), "--out", str(out)]
-        if (out / "evaluations.csv").exists():
-            cmd.append("--resume")
-        print("$", " ".join(cmd), flush=True)
-        log = open(Path(args.out) / f"{name}.log", "w")
-        procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "TQDM_DISABLE": "1"}))
-    failed = [p.wait() for p in procs]
+    # Each log stays open while its run writes it.
+    with contextlib.ExitStack() as logs:
+        for reward, (name, out) in zip(REWARDS, runs.items(), strict=True):
+            cmd = [
+                str(rewardc),
+                "train",
+                reward,
+                "--env",
+                "FetchReach-v4",
+                "--algo",
+                "sac",
+                "--timesteps",
+                str(args.timesteps),
+                "--seed",
+                str(args.seed),
+                "--eval-freq",
+                str(args.eval_freq),
+                "--out",
+                str(out),
+            ]
+            if (out / "evaluations.csv").exists():
+                cmd.append("--resume")
+            print("$", " ".join(cmd), flush=True)
+            log = logs.enter_context(open(Path(args.out) / f"{name}.log", "w"))
+            procs.append(
+                subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "TQDM_DISABLE": "1"})
+            )
+        failed = [p.wait() for p in procs]
     if any(failed):
         print(f"a training run failed; see the logs in {args.out}/", file=sys.stderr)
         return 1

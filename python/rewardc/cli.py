@@ -31,7 +31,11 @@ def lazy(module: str, function: str = "main") -> Subcommand:
 
 
 #: Subcommands implemented in Python, by name; everything else goes to the Rust command line.
-SUBCOMMANDS: dict[str, Subcommand] = {"train": lazy("rewardc.train"), "sweep": lazy("rewardc.sweep"), "report": lazy("rewardc.report")}
+SUBCOMMANDS: dict[str, Subcommand] = {
+    "train": lazy("rewardc.train"),
+    "sweep": lazy("rewardc.sweep"),
+    "report": lazy("rewardc.report"),
+}
 
 
 def run(argv: Sequence[str] | None = None) -> int:

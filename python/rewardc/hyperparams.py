@@ -154,7 +154,9 @@ def _zoo_literal(value: Any) -> Any:
     if not (isinstance(value, str) and _DICT_CALL.match(value)):
         return value
     node = ast.parse(value.strip(), mode="eval").body
-    if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args):
+    if not (
+        isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args
+    ):
         raise ValueError(f"cannot read {value!r}: write a mapping")
     return {kw.arg: ast.literal_eval(kw.value) for kw in node.keywords}
 

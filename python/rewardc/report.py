@@ -118,7 +118,9 @@ def _study(sweep_dir: Path) -> Any:
     return Study.load(path) if path.exists() else None
 
 
-def load_runs(sweep_dir: str | os.PathLike[str], *, unfinished: bool = False, baseline: str = "vanilla") -> tuple[list[str], list[Run]]:
+def load_runs(
+    sweep_dir: str | os.PathLike[str], *, unfinished: bool = False, baseline: str = "vanilla"
+) -> tuple[list[str], list[Run]]:
     """The rewards (in sweep order, the baseline first if there is one) and every run with evaluations.
 
     Runs whose `run.json` says they are not finished (still running, interrupted, failed) are
@@ -167,8 +169,10 @@ def check_consistency(runs: Sequence[Run]) -> list[str]:
 
     def differing(label: str, groups: Mapping[Any, list[Run]]) -> None:
         if len(groups) > 1:
-            parts = [f"{key} ({', '.join(f'{r.reward}/{r.seed}' for r in rs[:6])}{', ...' if len(rs) > 6 else ''})"
-                     for key, rs in groups.items()]
+            parts = [
+                f"{key} ({', '.join(f'{r.reward}/{r.seed}' for r in rs[:6])}{', ...' if len(rs) > 6 else ''})"
+                for key, rs in groups.items()
+            ]
             problems.append(f"{label} differ: " + "; ".join(parts))
 
     commits: dict[Any, list[Run]] = {}
@@ -183,8 +187,10 @@ def check_consistency(runs: Sequence[Run]) -> list[str]:
                 key = repr((r.record.reward.ir, sorted(r.record.reward.params.items())))
                 irs.setdefault(key, []).append(r)
         if len(irs) > 1:
-            problems.append(f"reward `{name}`: the IR or params differ between seeds "
-                            + ", ".join("[" + " ".join(str(r.seed) for r in rs) + "]" for rs in irs.values()))
+            problems.append(
+                f"reward `{name}`: the IR or params differ between seeds "
+                + ", ".join("[" + " ".join(str(r.seed) for r in rs) + "]" for rs in irs.values())
+            )
     norm: dict[Any, list[Run]] = {}
     for r in runs:
         if r.record.reward_normalized is not None:
@@ -196,7 +202,9 @@ def check_consistency(runs: Sequence[Run]) -> list[str]:
 # -- metrics ---------------------------------------------------------------------------------------
 
 
-def steps_to_converge(timesteps: Sequence[float], success: Sequence[float], threshold: float, hold: int = HOLD) -> float:
+def steps_to_converge(
+    timesteps: Sequence[float], success: Sequence[float], threshold: float, hold: int = HOLD
+) -> float:
     """The first evaluation timestep from which success stays >= `threshold` for `hold` consecutive evaluations; inf if none."""
     t = np.asarray(timesteps, dtype=np.float64)
     ok = np.asarray(success, dtype=np.float64) >= threshold
@@ -242,7 +250,9 @@ def _rliable() -> tuple[Any, Any, Any]:
     return library, metrics, plot_utils
 
 
-def _interval(scores: Mapping[str, Any], func: Callable[..., np.ndarray], resamples: int, seed: int = 0) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+def _interval(
+    scores: Mapping[str, Any], func: Callable[..., np.ndarray], resamples: int, seed: int = 0
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     import warnings
 
     library, _, _ = _rliable()
@@ -380,7 +390,7 @@ def _paired(row: RewardStats, base: RewardStats, resamples: int) -> None:
     row.paired_wins = (int((d_auc > 1e-12).sum()), int((np.abs(d_auc) <= 1e-12).sum()), int((d_auc < -1e-12).sum()))
     row.paired_diff_auc = float(d_auc.mean())
     row.ci_paired_diff_auc = _ci_mean(d_auc, resamples)
-    row.paired_censored = sum(1 for a, b in zip(i, j) if row.censored[a] or base.censored[b])
+    row.paired_censored = sum(1 for a, b in zip(i, j, strict=True) if row.censored[a] or base.censored[b])
     if row.paired_censored == 0:
         d_steps = np.asarray(row.steps)[i] - np.asarray(base.steps)[j]
         row.paired_diff_steps = float(d_steps.mean())
@@ -478,7 +488,9 @@ def plot_learning_curves(
             if epochs <= xmax and name in colors:
                 axes[1].axvline(epochs, color=colors[name], lw=1, ls=":")
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), frameon=False, bbox_to_anchor=(0.5, -0.01))
+    fig.legend(
+        handles, labels, loc="lower center", ncol=min(5, len(labels)), frameon=False, bbox_to_anchor=(0.5, -0.01)
+    )
     fig.suptitle(f"{env}: evaluation success (deterministic policy), mean and {band_label}")
     fig.tight_layout(rect=(0, 0.08 + 0.04 * (len(labels) > 5), 1, 0.95))
     fig.savefig(path, dpi=110)
@@ -519,7 +531,7 @@ def plot_trajectories_3d(
         ax.set_zlabel("z [m]", labelpad=2)
         ax.tick_params(labelsize=7, pad=0)
         ax.set_title(name)
-    handles, labels = fig.axes[0].get_legend_handles_labels()
+    handles, _labels = fig.axes[0].get_legend_handles_labels()
     from matplotlib.lines import Line2D
 
     handles += [
@@ -568,14 +580,27 @@ def plot_axis_frames(
             errs.append([m[a] - ci[a][0], ci[a][1] - m[a]] if not math.isnan(m[a]) else [0, 0])
             fracs.append(reached[a])
         means_arr = np.nan_to_num(np.array(means), nan=0.0)
-        bars = ax.bar(x + (a - 1) * width, means_arr, width, yerr=np.array(errs).T, capsize=3,
-                      color=axis_colors[a], label=f"{label} coordinate")
+        bars = ax.bar(
+            x + (a - 1) * width,
+            means_arr,
+            width,
+            yerr=np.array(errs).T,
+            capsize=3,
+            color=axis_colors[a],
+            label=f"{label} coordinate",
+        )
         err_top = np.array(errs)[:, 1]
-        for bar, frac, m, up in zip(bars, fracs, means, err_top):
+        for bar, frac, m, up in zip(bars, fracs, means, err_top, strict=True):
             text = "never" if math.isnan(m) else (f"{frac:.0%}" if frac < 1 else "")
             if text:
-                ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + up + 0.3, text, ha="center",
-                        va="bottom", fontsize=8)
+                ax.text(
+                    bar.get_x() + bar.get_width() / 2,
+                    bar.get_height() + up + 0.3,
+                    text,
+                    ha="center",
+                    va="bottom",
+                    fontsize=8,
+                )
         top = max(top, float(np.nanmax(np.array(means_arr) + err_top)))
     ax.set_xticks(x, names, rotation=20, ha="right")
     ax.set_xlabel("reward")
@@ -594,8 +619,6 @@ def plot_axis_frames(
     plt.close(fig)
 
 
-
-
 def plot_aggregates(rows: Sequence[RewardStats], path: Path, *, title: str) -> None:
     """rliable's interval-estimate plot: IQM and mean success AUC, IQM convergence score."""
     plt = _plt()
@@ -604,13 +627,23 @@ def plot_aggregates(rows: Sequence[RewardStats], path: Path, *, title: str) -> N
     colors = _colors(names)
     point = {r.reward: np.array([r.iqm_auc, r.mean_auc, r.iqm_score]) for r in rows}
     interval = {
-        r.reward: np.array([[r.ci_iqm_auc[0], r.ci_mean_auc[0], r.ci_iqm_score[0]],
-                            [r.ci_iqm_auc[1], r.ci_mean_auc[1], r.ci_iqm_score[1]]])
+        r.reward: np.array(
+            [
+                [r.ci_iqm_auc[0], r.ci_mean_auc[0], r.ci_iqm_score[0]],
+                [r.ci_iqm_auc[1], r.ci_mean_auc[1], r.ci_iqm_score[1]],
+            ]
+        )
         for r in rows
     }
     fig, _ = plot_utils.plot_interval_estimates(
-        point, interval, metric_names=["IQM success AUC", "mean success AUC", "IQM convergence score"],
-        algorithms=names, colors=colors, xlabel="", subfigure_width=3.6, row_height=max(0.5, 3.2 / len(names)),
+        point,
+        interval,
+        metric_names=["IQM success AUC", "mean success AUC", "IQM convergence score"],
+        algorithms=names,
+        colors=colors,
+        xlabel="",
+        subfigure_width=3.6,
+        row_height=max(0.5, 3.2 / len(names)),
     )
     fig.suptitle(title, y=1.04, fontsize=10)
     fig.savefig(path, dpi=110, bbox_inches="tight")
@@ -626,15 +659,23 @@ def plot_performance_profile(rows: Sequence[RewardStats], path: Path, *, title: 
     profiles, cis = library.create_performance_profile(scores, taus, reps=min(resamples, 2000))
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plot_utils.plot_performance_profiles(
-        profiles, taus, performance_profile_cis=cis, colors=_colors(names), ax=ax,
-        xlabel=r"success AUC ($\tau$)", ylabel=r"fraction of runs with success AUC $> \tau$",
+        profiles,
+        taus,
+        performance_profile_cis=cis,
+        colors=_colors(names),
+        ax=ax,
+        xlabel=r"success AUC ($\tau$)",
+        ylabel=r"fraction of runs with success AUC $> \tau$",
         linestyles={n: _style(n) for n in names},
     )
     from matplotlib.lines import Line2D
 
     colors = _colors(names)
-    ax.legend(handles=[Line2D([], [], color=colors[n], ls=_style(n), lw=2, label=n) for n in names],
-              loc="upper right", fontsize=8)
+    ax.legend(
+        handles=[Line2D([], [], color=colors[n], ls=_style(n), lw=2, label=n) for n in names],
+        loc="upper right",
+        fontsize=8,
+    )
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -673,7 +714,7 @@ def _ci(ci: tuple[float, float] | None, digits: int) -> str:
 
 
 def _steps_cell(r: RewardStats) -> str:
-    per_seed = " ".join(("≥" if c else "") + f"{s:,.0f}" for s, c in zip(r.steps, r.censored))
+    per_seed = " ".join(("≥" if c else "") + f"{s:,.0f}" for s, c in zip(r.steps, r.censored, strict=True))
     return per_seed
 
 
@@ -688,10 +729,18 @@ def tables(rows: Sequence[RewardStats], *, baseline: str) -> tuple[Any, Any]:
                 "runs": len(r.seeds),
                 "converged": r.converged,
                 "median_steps": r.median_steps,
-                "steps_per_seed": " ".join(f"{s:g}{'+' if c else ''}" for s, c in zip(r.steps, r.censored)),
-                "iqm_auc": r.iqm_auc, "iqm_auc_low": r.ci_iqm_auc[0], "iqm_auc_high": r.ci_iqm_auc[1],
-                "mean_auc": r.mean_auc, "mean_auc_low": r.ci_mean_auc[0], "mean_auc_high": r.ci_mean_auc[1],
-                "iqm_score": r.iqm_score, "iqm_score_low": r.ci_iqm_score[0], "iqm_score_high": r.ci_iqm_score[1],
+                "steps_per_seed": " ".join(
+                    f"{s:g}{'+' if c else ''}" for s, c in zip(r.steps, r.censored, strict=True)
+                ),
+                "iqm_auc": r.iqm_auc,
+                "iqm_auc_low": r.ci_iqm_auc[0],
+                "iqm_auc_high": r.ci_iqm_auc[1],
+                "mean_auc": r.mean_auc,
+                "mean_auc_low": r.ci_mean_auc[0],
+                "mean_auc_high": r.ci_mean_auc[1],
+                "iqm_score": r.iqm_score,
+                "iqm_score_low": r.ci_iqm_score[0],
+                "iqm_score_high": r.ci_iqm_score[1],
                 "baseline": baseline,
                 "poi_auc": r.poi_auc,
                 "poi_auc_low": None if r.ci_poi_auc is None else r.ci_poi_auc[0],
@@ -714,10 +763,20 @@ def tables(rows: Sequence[RewardStats], *, baseline: str) -> tuple[Any, Any]:
     )
     per_run = pd.DataFrame(
         [
-            {"reward": r.reward, "seed": s, "steps_to_converge": st, "censored": c, "success_auc": a,
-             "convergence_score": sc, "final_success": f, "wall_time": w}
+            {
+                "reward": r.reward,
+                "seed": s,
+                "steps_to_converge": st,
+                "censored": c,
+                "success_auc": a,
+                "convergence_score": sc,
+                "final_success": f,
+                "wall_time": w,
+            }
             for r in rows
-            for s, st, c, a, sc, f, w in zip(r.seeds, r.steps, r.censored, r.auc, r.score, r.final_success, r.wall_total)
+            for s, st, c, a, sc, f, w in zip(
+                r.seeds, r.steps, r.censored, r.auc, r.score, r.final_success, r.wall_total, strict=True
+            )
         ]
     )
     return per_reward, per_run
@@ -737,8 +796,11 @@ def _table_md(rows: Sequence[RewardStats], *, threshold: float, hold: int, basel
         else:
             w, t, lo = r.paired_wins
             paired = f"{w}/{t}/{lo}, {r.paired_diff_auc:+.3f} ({_ci(r.ci_paired_diff_auc, 3)})"
-            dsteps = (f"{r.paired_diff_steps:+,.0f} ({_ci(r.ci_paired_diff_steps, 0)})" if r.paired_diff_steps is not None
-                      else f"n/a ({r.paired_censored} pair(s) censored)")
+            dsteps = (
+                f"{r.paired_diff_steps:+,.0f} ({_ci(r.ci_paired_diff_steps, 0)})"
+                if r.paired_diff_steps is not None
+                else f"n/a ({r.paired_censored} pair(s) censored)"
+            )
         out.append(
             f"| {r.reward} | {r.converged}/{len(r.seeds)} | {_steps_cell(r)} | {r.iqm_auc:.3f} ({_ci(r.ci_iqm_auc, 3)}) | "
             f"{r.iqm_score:.3f} ({_ci(r.ci_iqm_score, 3)}) | {poi} | {paired} | {dsteps} | "
@@ -757,11 +819,15 @@ def _paired_power(seeds: int) -> str:
     """What `seeds` paired seeds can show at best: the smallest two-sided sign-test p-value (all seeds agree)."""
     p_min = 2 * 0.5**seeds if seeds else 1.0
     if p_min >= 0.05:
-        return (f"With {seeds} paired seeds no two-sided paired test can reach p < 0.05 (a sign test gives at best "
-                f"p = {p_min:.4g}, when every seed agrees), so an interval that excludes 0 is the strongest evidence "
-                "these data can give, and one that includes 0 means the difference is not detectable with this setup.")
-    return (f"With {seeds} paired seeds a sign test reaches at best p = {p_min:.4g} (every seed agrees); an interval "
-            "that includes 0 means the difference is not detectable with this setup.")
+        return (
+            f"With {seeds} paired seeds no two-sided paired test can reach p < 0.05 (a sign test gives at best "
+            f"p = {p_min:.4g}, when every seed agrees), so an interval that excludes 0 is the strongest evidence "
+            "these data can give, and one that includes 0 means the difference is not detectable with this setup."
+        )
+    return (
+        f"With {seeds} paired seeds a sign test reaches at best p = {p_min:.4g} (every seed agrees); an interval "
+        "that includes 0 means the difference is not detectable with this setup."
+    )
 
 
 def _provenance_md(runs: Sequence[Run]) -> list[str]:
@@ -770,8 +836,11 @@ def _provenance_md(runs: Sequence[Run]) -> list[str]:
     unknown = [f"{r.reward}/{r.seed}" for r in runs if r.record.commit is None]
     lines = []
     if commits:
-        lines.append(f"Code: git commit {', '.join(f'`{c}`' for c in commits)}"
-                     + (f"; **from a dirty tree**: {', '.join(dirty)}" if dirty else "; clean tree (every run)") + ".")
+        lines.append(
+            f"Code: git commit {', '.join(f'`{c}`' for c in commits)}"
+            + (f"; **from a dirty tree**: {', '.join(dirty)}" if dirty else "; clean tree (every run)")
+            + "."
+        )
     if unknown:
         lines.append(f"No commit recorded for {len(unknown)} run(s) (written before provenance was recorded).")
     versions = next((r.record.provenance.versions for r in runs if r.record.provenance), None)
@@ -825,7 +894,8 @@ def report(
     problems = check_consistency(runs)
     if problems and not allow_mixed:
         raise MixedRunsError(
-            "the runs are not one experiment: " + " | ".join(problems)
+            "the runs are not one experiment: "
+            + " | ".join(problems)
             + " (rerun them with one commit and reward, or pass --allow-mixed to aggregate anyway)"
         )
     out = sweep_dir / "report"
@@ -839,13 +909,24 @@ def report(
     per_reward.to_csv(out / "convergence.csv", index=False)
     per_run.to_csv(out / "runs.csv", index=False)
     label = f"{env}, {algo.upper()}: {len(runs)} runs"
-    plot_learning_curves(names, runs, out / "learning_curves.png", env=env, threshold=threshold, band=band,
-                         resamples=resamples, epoch_steps=epoch_steps, paper_epochs=paper_epochs)
+    plot_learning_curves(
+        names,
+        runs,
+        out / "learning_curves.png",
+        env=env,
+        threshold=threshold,
+        band=band,
+        resamples=resamples,
+        epoch_steps=epoch_steps,
+        paper_epochs=paper_epochs,
+    )
     plot_aggregates(rows, out / "aggregates.png", title=f"{label}; 95% stratified-bootstrap CIs (rliable)")
-    plot_performance_profile(rows, out / "performance_profile.png", title=f"{label}: performance profile",
-                             resamples=resamples)
-    plot_probability_of_improvement(rows, out / "probability_of_improvement.png", baseline=baseline,
-                                    title=f"{label}: probability of improvement")
+    plot_performance_profile(
+        rows, out / "performance_profile.png", title=f"{label}: performance profile", resamples=resamples
+    )
+    plot_probability_of_improvement(
+        rows, out / "probability_of_improvement.png", baseline=baseline, title=f"{label}: probability of improvement"
+    )
 
     recorded: dict[str, list[Any]] = {}
     skipped: list[str] = []
@@ -867,9 +948,13 @@ def report(
             plot_axis_frames(names, recorded, out / "axis_reach_frames.png", env=env, tolerance=tolerance)
             pd.DataFrame(
                 [
-                    {"reward": name, "seed_index": i, "episode": e,
-                     **{f"frame_{a}": (None if math.isnan(v) else int(v)) for a, v in zip("xyz", fr)},
-                     "success": int(t.success[e])}
+                    {
+                        "reward": name,
+                        "seed_index": i,
+                        "episode": e,
+                        **{f"frame_{a}": (None if math.isnan(v) else int(v)) for a, v in zip("xyz", fr, strict=True)},
+                        "success": int(t.success[e]),
+                    }
                     for name, ts in recorded.items()
                     for i, t in enumerate(ts)
                     for e, fr in enumerate(t.reach_frames(tolerance))
@@ -878,8 +963,11 @@ def report(
                 out / "axis_reach_frames.csv", index=False
             )
 
-    title = (study.title if study and study.title else f"{env}: reward study ({algo.upper()}"
-             f"{'+HER' if runs[0].record.her in (True, None) else ''})")
+    title = (
+        study.title
+        if study and study.title
+        else f"{env}: reward study ({algo.upper()}{'+HER' if runs[0].record.her in (True, None) else ''})"
+    )
     seeds = sorted({r.seed for r in runs})
     budget = max(r.budget for r in runs)
     freq = meta.eval_freq or runs[0].record.evaluation.get("freq")
@@ -940,7 +1028,10 @@ def report(
             m, _, reached = _frames_stats(recorded[name], tolerance)
             succ = np.concatenate([t.success for t in recorded[name]])
             md.append(
-                f"| {name} | " + " | ".join(f"{_fmt(v, 1)}" + ("" if f == 1 else f" ({f:.0%} reach)") for v, f in zip(m, reached))
+                f"| {name} | "
+                + " | ".join(
+                    f"{_fmt(v, 1)}" + ("" if f == 1 else f" ({f:.0%} reach)") for v, f in zip(m, reached, strict=True)
+                )
                 + f" | {_axis_order(m)} | {succ.mean():.0%} |"
             )
         md.append("")
@@ -956,7 +1047,9 @@ def report(
 
 
 def build_parser(prog: str = "rewardc report") -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description="Learning curves, convergence, rliable aggregates and trajectory plots of a sweep.")
+    p = argparse.ArgumentParser(
+        prog=prog, description="Learning curves, convergence, rliable aggregates and trajectory plots of a sweep."
+    )
     p.add_argument("dir", help="the sweep directory (`rewardc sweep --out DIR`, or a study's directory)")
     p.add_argument("--threshold", type=float, help="success rate to reach and hold (default: the study's, else 0.9)")
     p.add_argument("--hold", type=int, help=f"consecutive evaluations to hold it (default: the study's, else {HOLD})")
@@ -964,13 +1057,22 @@ def build_parser(prog: str = "rewardc report") -> argparse.ArgumentParser:
     p.add_argument("--no-trajectories", dest="trajectories", action="store_false", help="skip the trajectory figures")
     p.add_argument("--episodes", type=int, default=10, help="far-goal episodes per policy (default: %(default)s)")
     p.add_argument("--margin", type=float, default=0.05, help="min |goal - grip| per axis, m (default: %(default)s)")
-    p.add_argument("--tolerance", type=float, default=0.02, help="a coordinate is reached within this, m (default: %(default)s)")
+    p.add_argument(
+        "--tolerance", type=float, default=0.02, help="a coordinate is reached within this, m (default: %(default)s)"
+    )
     p.add_argument("--vanilla", help="the baseline reward (default: the study's, else `vanilla`)")
     p.add_argument("--resamples", type=int, default=RESAMPLES, help="bootstrap resamples (default: %(default)s)")
-    p.add_argument("--include-unfinished", dest="unfinished", action="store_true",
-                   help="also show runs that have not finished (their curves stop early)")
-    p.add_argument("--allow-mixed", action="store_true",
-                   help="aggregate runs of different commits, reward IRs or reward normalization (listed in the report)")
+    p.add_argument(
+        "--include-unfinished",
+        dest="unfinished",
+        action="store_true",
+        help="also show runs that have not finished (their curves stop early)",
+    )
+    p.add_argument(
+        "--allow-mixed",
+        action="store_true",
+        help="aggregate runs of different commits, reward IRs or reward normalization (listed in the report)",
+    )
     p.add_argument("-q", "--quiet", action="store_true")
     return p
 
@@ -982,9 +1084,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         report(
-            args.dir, threshold=args.threshold, hold=args.hold, band=args.band, trajectories=args.trajectories,
-            episodes=args.episodes, margin=args.margin, tolerance=args.tolerance, vanilla=args.vanilla,
-            resamples=args.resamples, unfinished=args.unfinished, allow_mixed=args.allow_mixed,
+            args.dir,
+            threshold=args.threshold,
+            hold=args.hold,
+            band=args.band,
+            trajectories=args.trajectories,
+            episodes=args.episodes,
+            margin=args.margin,
+            tolerance=args.tolerance,
+            vanilla=args.vanilla,
+            resamples=args.resamples,
+            unfinished=args.unfinished,
+            allow_mixed=args.allow_mixed,
             verbose=not args.quiet,
         )
     except MixedRunsError as e:

@@ -19,12 +19,11 @@ Errors:
 from __future__ import annotations
 
 import json
-
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeAlias, Union
+from typing import Any, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -35,7 +34,7 @@ from rewardc._native import CompileError
 __all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
 
 #: A param value: a number (scalar), a bool, or three numbers (vec3).
-ParamValue: TypeAlias = Union[float, bool, tuple[float, float, float]]
+ParamValue: TypeAlias = float | bool | tuple[float, float, float]
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,7 +110,7 @@ class _Spec:
         declared = list(native.inputs)
         inputs = tuple(
             Input(name, ty, rng, None if src is None else Source(**src), None if p is None else declared[p][0])
-            for (name, ty, rng, src), p in zip(declared, prev_of)
+            for (name, ty, rng, src), p in zip(declared, prev_of, strict=True)
         )
         return _Spec(
             name=native.name,
@@ -301,7 +300,7 @@ class Reward:
         block, success = self._native.evaluate(columns, n)
         return Evaluation(
             total=block[0],
-            terms=dict(zip(spec.term_names, block[1:])),
+            terms=dict(zip(spec.term_names, block[1:], strict=True)),
             success=None if success is None else success.view(np.bool_),
         )
 

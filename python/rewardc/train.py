@@ -54,18 +54,18 @@ normalization when the run used one:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import functools
 import json
 import os
 import platform
-import shutil
 import sys
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, ParamSpec, TypeVar
 
@@ -174,7 +174,10 @@ def _csv_output_format() -> type[Any]:
                 rows = self.path.read_text().splitlines()[1:]
                 self.keys.extend(extra)
                 pad = self.separator * len(extra)
-                _io.write_text(self.path, "".join(f"{line}\n" for line in [self.separator.join(self.keys)] + [r + pad for r in rows]))
+                _io.write_text(
+                    self.path,
+                    "".join(f"{line}\n" for line in [self.separator.join(self.keys)] + [r + pad for r in rows]),
+                )
                 self.file.close()
                 self.file = self.path.open("a+")
             super().write(key_values, key_excluded, step)  # no new keys left: SB3 appends the row
@@ -399,7 +402,9 @@ def _schedule(value: Any) -> Any:
     return value
 
 
-def _model_kwargs(hp: Mapping[str, Any], algo: str, action_dim: int, her: bool, buffer_cap: int) -> tuple[str, dict[str, Any]]:
+def _model_kwargs(
+    hp: Mapping[str, Any], algo: str, action_dim: int, her: bool, buffer_cap: int
+) -> tuple[str, dict[str, Any]]:
     """The algorithm's constructor arguments from the hyperparameters (minus the keys `train` reads itself)."""
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
@@ -488,11 +493,18 @@ def _versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {"python": platform.python_version()}
-    for dist in ("rewardc", "numpy", "torch", "gymnasium", "gymnasium-robotics", "mujoco", "stable-baselines3", "sb3-contrib"):
-        try:
+    for dist in (
+        "rewardc",
+        "numpy",
+        "torch",
+        "gymnasium",
+        "gymnasium-robotics",
+        "mujoco",
+        "stable-baselines3",
+        "sb3-contrib",
+    ):
+        with contextlib.suppress(metadata.PackageNotFoundError):
             out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            pass
     try:
         import rewardc
 
@@ -631,7 +643,9 @@ def train(
     run = _Run(out, keep_checkpoints)
     latest = run.latest() if resume else None
     if not resume and (out / "run.json").exists():
-        raise FileExistsError(f"{out} already holds a run; pass resume=True (--resume) to continue it, or pick another directory")
+        raise FileExistsError(
+            f"{out} already holds a run; pass resume=True (--resume) to continue it, or pick another directory"
+        )
 
     # Hyperparameters: zoo defaults, then the file, then the explicit overrides.
     file_overrides: dict[str, Any] = {}
@@ -676,9 +690,9 @@ def train(
         _check_same_run(previous, record)
         record["started"] = previous.get("started")
         record["model_kwargs"] = previous.get("model_kwargs")
-        record["resumed"] = previous.get("resumed", []) + [datetime.now(timezone.utc).isoformat()]
+        record["resumed"] = [*previous.get("resumed", []), datetime.now(UTC).isoformat()]
     else:
-        record["started"] = datetime.now(timezone.utc).isoformat()
+        record["started"] = datetime.now(UTC).isoformat()
     record["status"] = "running"
     # run.json is written once the model is built or loaded: a resume from a damaged checkpoint leaves it as it was.
 
@@ -697,13 +711,14 @@ def train(
             # Every file is verified and loaded before anything in the run directory changes.
             model, venv = _ckpt.load(latest, _algo_class(algo), venv, device=device, normalize=bool(normalize))
             run.elapsed_before = latest.wall_time
-            record["resumed_from"] = list(previous.get("resumed_from", [])) + [
+            record["resumed_from"] = [
+                *list(previous.get("resumed_from", [])),
                 {
                     "checkpoint": latest.dir.name,
                     "timesteps": latest.timesteps,
                     "replay_buffer": _ckpt.replay_buffer_size(model),
                     "at": record["resumed"][-1],
-                }
+                },
             ]
         # Rows logged after the checkpoint (all rows, when there is none) belong to a timeline that is gone.
         if resume:
@@ -720,7 +735,12 @@ def train(
             _write_json(out / "run.json", record)
             model = _algo_class(algo)(policy, venv, seed=seed, device=device, verbose=verbose, **kwargs)
         if normalize:
-            eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **{k: v for k, v in norm_kwargs.items() if k != "norm_reward"})
+            eval_venv = VecNormalize(
+                eval_venv,
+                training=False,
+                norm_reward=False,
+                **{k: v for k, v in norm_kwargs.items() if k != "norm_reward"},
+            )
         eval_venv.seed(seed + 10_000)
         record["wrappers"] = {"train": _wrapper_chain(model.get_env()), "eval": _wrapper_chain(eval_venv)}
         record["normalization"] = _normalization_record(model.get_vec_normalize_env())
@@ -764,7 +784,9 @@ def train(
         venv.close()
         eval_venv.close()
         latest_saved = run.latest()
-        raise _ckpt.TrainingInterrupted(signum, int(model.num_timesteps), latest_saved.dir if latest_saved else None) from None
+        raise _ckpt.TrainingInterrupted(
+            signum, int(model.num_timesteps), latest_saved.dir if latest_saved else None
+        ) from None
     except BaseException as e:
         record["status"] = "interrupted" if isinstance(e, KeyboardInterrupt) else "failed"
         record["wall_time"] = run.wall_time()
@@ -782,7 +804,7 @@ def train(
     )
     record.update(
         status="finished",
-        finished=datetime.now(timezone.utc).isoformat(),
+        finished=datetime.now(UTC).isoformat(),
         timesteps_done=result.timesteps,
         wall_time=result.wall_time,
         final_evaluation=result.evaluations[-1] if result.evaluations else None,
@@ -914,25 +936,49 @@ def build_parser(prog: str = "rewardc train") -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="the run directory")
     p.add_argument("--hyperparams", metavar="FILE.yaml", help="overrides of the zoo defaults")
-    p.add_argument("--hp", metavar="KEY=VALUE", action="append", type=_key_value, default=[],
-                   help="one more hyperparameter override (YAML value; `a.b=v` sets key b of mapping a); repeatable")
-    p.add_argument("--param", metavar="NAME=VALUE", action="append", type=_param_value, default=[],
-                   help="override a reward param (number, true/false, or x,y,z); repeatable")
+    p.add_argument(
+        "--hp",
+        metavar="KEY=VALUE",
+        action="append",
+        type=_key_value,
+        default=[],
+        help="one more hyperparameter override (YAML value; `a.b=v` sets key b of mapping a); repeatable",
+    )
+    p.add_argument(
+        "--param",
+        metavar="NAME=VALUE",
+        action="append",
+        type=_param_value,
+        default=[],
+        help="override a reward param (number, true/false, or x,y,z); repeatable",
+    )
     her = p.add_mutually_exclusive_group()
     her.add_argument("--her", dest="her", action="store_true", default=None, help="use HER (default on goal envs)")
     her.add_argument("--no-her", dest="her", action="store_false", help="train without HER")
     p.add_argument("--eval-freq", type=int, default=500, help="evaluate every N timesteps (default: %(default)s)")
     p.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default: %(default)s)")
-    p.add_argument("--checkpoint-freq", type=int, default=5000, help="checkpoint every N timesteps (default: %(default)s)")
+    p.add_argument(
+        "--checkpoint-freq", type=int, default=5000, help="checkpoint every N timesteps (default: %(default)s)"
+    )
     p.add_argument("--keep-checkpoints", type=int, default=2, help="checkpoints to keep (default: %(default)s)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     bar = p.add_mutually_exclusive_group()
-    bar.add_argument("--progress-bar", dest="progress_bar", action="store_true", default=None,
-                     help="show a progress bar (default: when stdout is a terminal)")
+    bar.add_argument(
+        "--progress-bar",
+        dest="progress_bar",
+        action="store_true",
+        default=None,
+        help="show a progress bar (default: when stdout is a terminal)",
+    )
     bar.add_argument("--no-progress-bar", dest="progress_bar", action="store_false")
-    p.add_argument("--norm-reward", action="store_true",
-                   help="normalize the training reward (VecNormalize norm_reward); off by default: it rescales the reward being studied")
-    p.add_argument("--torch-threads", type=int, default=1, help="torch threads (default: %(default)s; 0 = torch's choice)")
+    p.add_argument(
+        "--norm-reward",
+        action="store_true",
+        help="normalize the training reward (VecNormalize norm_reward); off by default: it rescales the reward being studied",
+    )
+    p.add_argument(
+        "--torch-threads", type=int, default=1, help="torch threads (default: %(default)s; 0 = torch's choice)"
+    )
     p.add_argument("--device", default="cpu", help="torch device (default: %(default)s)")
     p.add_argument("-v", "--verbose", action="count", default=0, help="print SB3's log table")
     return p
@@ -941,7 +987,9 @@ def build_parser(prog: str = "rewardc train") -> argparse.ArgumentParser:
 def _print_summary(result: TrainResult) -> None:
     print(f"{'timesteps':>10}  {'success':>7}  {'reward':>9}  {'wall s':>7}")
     for row in result.evaluations:
-        print(f"{int(row['timesteps']):>10}  {row['success_rate']:>7.2f}  {row['mean_reward']:>9.2f}  {row['wall_time']:>7.1f}")
+        print(
+            f"{int(row['timesteps']):>10}  {row['success_rate']:>7.2f}  {row['mean_reward']:>9.2f}  {row['wall_time']:>7.1f}"
+        )
     print(f"model: {result.model_path}  ({result.timesteps} timesteps, {result.wall_time:.1f} s)")
 
 
@@ -982,7 +1030,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("  help: continue it with the same command and `--resume`", file=sys.stderr)
         return 128 + e.signum
     except KeyboardInterrupt:
-        print("error: interrupted; the latest complete checkpoint (if any) is intact: continue with `--resume`", file=sys.stderr)
+        print(
+            "error: interrupted; the latest complete checkpoint (if any) is intact: continue with `--resume`",
+            file=sys.stderr,
+        )
         return 130
     _print_summary(result)
     return 0

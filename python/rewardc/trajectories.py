@@ -84,16 +84,24 @@ class Trajectories:
 
     def save(self, path: str | os.PathLike[str], **meta: Any) -> None:
         np.savez_compressed(
-            path, grip=self.grip, achieved=self.achieved, goal=self.goal, success=self.success,
-            track=np.array(self.track), meta=np.array(json.dumps(meta, sort_keys=True)),
+            path,
+            grip=self.grip,
+            achieved=self.achieved,
+            goal=self.goal,
+            success=self.success,
+            track=np.array(self.track),
+            meta=np.array(json.dumps(meta, sort_keys=True)),
         )
 
     @staticmethod
     def load(path: str | os.PathLike[str]) -> tuple[Trajectories, dict[str, Any]]:
         with np.load(path) as data:
             t = Trajectories(
-                grip=data["grip"], achieved=data["achieved"], goal=data["goal"],
-                success=data["success"], track=str(data["track"]),
+                grip=data["grip"],
+                achieved=data["achieved"],
+                goal=data["goal"],
+                success=data["success"],
+                track=str(data["track"]),
             )
             return t, json.loads(str(data["meta"]))
 
@@ -133,7 +141,9 @@ def far_goal_reset(
     while not np.all(np.abs(goal - grip) > need):
         tries += 1
         if tries > max_tries:
-            raise RuntimeError(f"no goal farther than {need.tolist()} m from the gripper on every axis in {max_tries} draws")
+            raise RuntimeError(
+                f"no goal farther than {need.tolist()} m from the gripper on every axis in {max_tries} draws"
+            )
         goal = np.asarray(base._sample_goal(), dtype=np.float64).copy()
     base.goal = goal.copy()
     obs = base._get_obs()
@@ -248,6 +258,8 @@ def record_run(
         env_id = str(record["env"])
         normalize = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), DummyVecEnv([lambda: _make_env(env_id)]))
         normalize.training = False
-    traj = record_episodes(model, str(record["env"]), episodes=episodes, margin=margin, normalize=normalize, track=track)
+    traj = record_episodes(
+        model, str(record["env"]), episodes=episodes, margin=margin, normalize=normalize, track=track
+    )
     traj.save(cache, **meta, model_mtime=mtime)
     return traj

@@ -46,8 +46,21 @@ def describe_obs(obs: dict) -> str:
 def main() -> int:
     section("versions")
     for pkg in [
-        "numpy", "gymnasium", "gymnasium-robotics", "mujoco", "stable-baselines3", "sb3-contrib",
-        "torch", "tensorboard", "pandas", "matplotlib", "pyyaml", "tqdm", "rich", "pytest", "maturin",
+        "numpy",
+        "gymnasium",
+        "gymnasium-robotics",
+        "mujoco",
+        "stable-baselines3",
+        "sb3-contrib",
+        "torch",
+        "tensorboard",
+        "pandas",
+        "matplotlib",
+        "pyyaml",
+        "tqdm",
+        "rich",
+        "pytest",
+        "maturin",
     ]:
         print(f"{pkg}=={version(pkg)}")
     print("python", sys.version.split()[0])
@@ -60,8 +73,14 @@ def main() -> int:
     import os
 
     torch.set_num_threads(int(os.environ.get("PROBE_TORCH_THREADS", "1")))
-    print("torch.cuda.is_available():", torch.cuda.is_available(), " torch default threads:", default_threads,
-          " using:", torch.get_num_threads())
+    print(
+        "torch.cuda.is_available():",
+        torch.cuda.is_available(),
+        " torch default threads:",
+        default_threads,
+        " using:",
+        torch.get_num_threads(),
+    )
 
     import gymnasium as gym
     import gymnasium_robotics
@@ -92,13 +111,21 @@ def main() -> int:
         print("robot0:grip site xpos:", grip, " == observation[0:3]:", np.allclose(grip, obs2["observation"][0:3]))
         if u.has_object:
             objp = u._utils.get_site_xpos(u.model, u.data, "object0")
-            print("object0 xpos:", objp, " == achieved_goal:", np.allclose(objp, obs2["achieved_goal"]),
-                  " == observation[3:6]:", np.allclose(objp, obs2["observation"][3:6]))
+            print(
+                "object0 xpos:",
+                objp,
+                " == achieved_goal:",
+                np.allclose(objp, obs2["achieved_goal"]),
+                " == observation[3:6]:",
+                np.allclose(objp, obs2["observation"][3:6]),
+            )
 
         # compute_reward: single and batched
         r1 = u.compute_reward(obs2["achieved_goal"], obs2["desired_goal"], info)
-        print(f"compute_reward single (3,): value={r1!r} type={type(r1).__name__} dtype={np.asarray(r1).dtype} "
-              f"shape={np.shape(r1)}")
+        print(
+            f"compute_reward single (3,): value={r1!r} type={type(r1).__name__} dtype={np.asarray(r1).dtype} "
+            f"shape={np.shape(r1)}"
+        )
         n = 5
         rng = np.random.default_rng(0)
         ag = obs2["achieved_goal"][None] + rng.normal(0, 0.05, size=(n, 3))
@@ -141,12 +168,26 @@ def main() -> int:
         # NOTE: skip_render_check=True is REQUIRED headless: the render check re-makes the env via
         # env.spec.make(render_mode=m) for every m in metadata["render_modes"], incl. "human", and GLFW
         # then aborts the whole process (glfwGetVideoMode: Assertion `monitor != NULL' failed).
-        ("gymnasium.utils.env_checker.check_env(env.unwrapped, skip_render_check=True)",
-         lambda e: gym_check_env(e, skip_render_check=True), lambda: gym.make("FetchReach-v4").unwrapped),
-        ("gymnasium.utils.env_checker.check_env(gym.make(...), skip_render_check=True)",
-         lambda e: gym_check_env(e, skip_render_check=True), lambda: gym.make("FetchReach-v4")),
-        ("stable_baselines3.common.env_checker.check_env(gym.make(...))  [skip_render_check=True is its default]", sb3_check_env, lambda: gym.make("FetchReach-v4")),
-        ("stable_baselines3.common.env_checker.check_env(env.unwrapped)", sb3_check_env, lambda: gym.make("FetchReach-v4").unwrapped),
+        (
+            "gymnasium.utils.env_checker.check_env(env.unwrapped, skip_render_check=True)",
+            lambda e: gym_check_env(e, skip_render_check=True),
+            lambda: gym.make("FetchReach-v4").unwrapped,
+        ),
+        (
+            "gymnasium.utils.env_checker.check_env(gym.make(...), skip_render_check=True)",
+            lambda e: gym_check_env(e, skip_render_check=True),
+            lambda: gym.make("FetchReach-v4"),
+        ),
+        (
+            "stable_baselines3.common.env_checker.check_env(gym.make(...))  [skip_render_check=True is its default]",
+            sb3_check_env,
+            lambda: gym.make("FetchReach-v4"),
+        ),
+        (
+            "stable_baselines3.common.env_checker.check_env(env.unwrapped)",
+            sb3_check_env,
+            lambda: gym.make("FetchReach-v4").unwrapped,
+        ),
     ]:
         env = make()
         with warnings.catch_warnings(record=True) as caught:
@@ -154,7 +195,7 @@ def main() -> int:
             try:
                 fn(env)
                 status = "OK"
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 status = f"RAISED {type(e).__name__}: {e}"
         print(f"{name}: {status}; {len(caught)} warning(s)")
         for w in caught:
@@ -191,52 +232,98 @@ def main() -> int:
             a = getattr(rb, attr)
             print(f"   {attr}: {a.shape} {a.dtype}")
         batch = rb.sample(256)
-        print("sample(256): rewards", tuple(batch.rewards.shape), batch.rewards.dtype,
-              " obs['desired_goal']", tuple(batch.observations["desired_goal"].shape),
-              " dones", tuple(batch.dones.shape))
-        print("   real part mean reward:", float(batch.rewards[: 256 - int(rb.her_ratio * 256)].mean()),
-              " virtual part mean reward:", float(batch.rewards[256 - int(rb.her_ratio * 256):].mean()))
+        print(
+            "sample(256): rewards",
+            tuple(batch.rewards.shape),
+            batch.rewards.dtype,
+            " obs['desired_goal']",
+            tuple(batch.observations["desired_goal"].shape),
+            " dones",
+            tuple(batch.dones.shape),
+        )
+        print(
+            "   real part mean reward:",
+            float(batch.rewards[: 256 - int(rb.her_ratio * 256)].mean()),
+            " virtual part mean reward:",
+            float(batch.rewards[256 - int(rb.her_ratio * 256) :].mean()),
+        )
 
         # Save/load round-trip of a HerReplayBuffer subclass with an extra array.
         section("HerReplayBuffer subclass with extra array: save_replay_buffer/load_replay_buffer")
 
         TaggedHer = make_tagged_her()
-        m2 = SAC("MultiInputPolicy", env, replay_buffer_class=TaggedHer,
-                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-                 learning_starts=200, seed=0)
+        m2 = SAC(
+            "MultiInputPolicy",
+            env,
+            replay_buffer_class=TaggedHer,
+            replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+            learning_starts=200,
+            seed=0,
+        )
         m2.learn(total_timesteps=120)  # mid-episode stop (pos 120, episode 3 unfinished)
         path = f"{tmp}/rb.pkl"
         m2.save_replay_buffer(path)
         import os
 
-        print(f"save_replay_buffer pickle size (buffer_size={m2.replay_buffer.buffer_size}, 120 transitions stored):",
-              f"{os.path.getsize(path) / 1e6:.1f} MB")
-        m3 = SAC("MultiInputPolicy", env, replay_buffer_class=TaggedHer,
-                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-                 learning_starts=200, seed=0)
+        print(
+            f"save_replay_buffer pickle size (buffer_size={m2.replay_buffer.buffer_size}, 120 transitions stored):",
+            f"{os.path.getsize(path) / 1e6:.1f} MB",
+        )
+        m3 = SAC(
+            "MultiInputPolicy",
+            env,
+            replay_buffer_class=TaggedHer,
+            replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+            learning_starts=200,
+            seed=0,
+        )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             m3.load_replay_buffer(path)
         rb3 = m3.replay_buffer
-        print("loaded type:", type(rb3).__name__, " extra survived:", np.array_equal(rb3.extra, m2.replay_buffer.extra),
-              " extra nonzero rows:", int((rb3.extra != 0).any(axis=(1, 2)).sum()), " env set:", rb3.env is not None)
+        print(
+            "loaded type:",
+            type(rb3).__name__,
+            " extra survived:",
+            np.array_equal(rb3.extra, m2.replay_buffer.extra),
+            " extra nonzero rows:",
+            int((rb3.extra != 0).any(axis=(1, 2)).sum()),
+            " env set:",
+            rb3.env is not None,
+        )
         print("load warnings:", [str(w.message).splitlines()[0] for w in caught])
-        print("after truncate_last_trajectory: dones[119]", rb3.dones[119, 0], " timeouts[119]", rb3.timeouts[119, 0],
-              " ep_length[100]", rb3.ep_length[100, 0])
+        print(
+            "after truncate_last_trajectory: dones[119]",
+            rb3.dones[119, 0],
+            " timeouts[119]",
+            rb3.timeouts[119, 0],
+            " ep_length[100]",
+            rb3.ep_length[100, 0],
+        )
 
         # model.save() excludes the replay buffer
         buf = io.BytesIO()
         m2.save(buf)
-        print("model.save zip size:", len(buf.getvalue()), "bytes (replay_buffer is in _excluded_save_params:",
-              "replay_buffer" in m2._excluded_save_params(), ")")
+        print(
+            "model.save zip size:",
+            len(buf.getvalue()),
+            "bytes (replay_buffer is in _excluded_save_params:",
+            "replay_buffer" in m2._excluded_save_params(),
+            ")",
+        )
 
     section("sb3_contrib TQC + HER smoke (300 steps)")
     from sb3_contrib import TQC
 
     t0 = time.perf_counter()
-    tqc = TQC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
-              replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-              learning_starts=200, seed=0)
+    tqc = TQC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=HerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+        learning_starts=200,
+        seed=0,
+    )
     tqc.learn(total_timesteps=300)
     print(f"TQC learn(300) OK in {time.perf_counter() - t0:.1f}s")
     env.close()

@@ -7,9 +7,9 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import PAPER_REWARDS, REFERENCE
 
 import rewardc
+from conftest import PAPER_REWARDS, REFERENCE
 from rewardc.wrappers import INPUTS_INFO_KEY, RelabelError, RewardWrapper, SourceError
 
 ENVS = ("FetchReach-v4", "FetchPickAndPlace-v4")
@@ -51,7 +51,7 @@ def test_step_reward_matches_numpy_and_compute_reward(paper, env_id, name):
 
     # compute_reward with the step infos gives back exactly the step reward, one by one and batched.
     infos = [t[2] for t in transitions]
-    for (obs, reward, info) in transitions[:10]:
+    for obs, reward, info in transitions[:10]:
         assert env.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == reward
     batched = env.compute_reward(achieved, goal, infos)
     assert batched.shape == (len(transitions),) and batched.dtype == np.float64
@@ -70,19 +70,24 @@ def test_success_and_vanilla_agree_with_fetch(paper):
     """vanilla.reward is Gymnasium-Robotics' sparse reward: same rewards, same is_success."""
     env = rewardc.wrap(gym.make("FetchPickAndPlace-v4"), paper["vanilla"])
     transitions = rollout(env, 150, seed=3)
-    for obs, reward, info in transitions:
+    for _obs, reward, info in transitions:
         assert reward == info["env_reward"]
     fetch = env.unwrapped
     rng = np.random.default_rng(0)
     lo, hi = np.array([1.0, 0.3, 0.35]), np.array([1.6, 1.2, 0.9])
     achieved = rng.uniform(lo, hi, size=(2000, 3))
     # Half the goals within a few cm of the achieved goal, so both outcomes occur often.
-    goal = np.where(rng.random((2000, 1)) < 0.5, achieved + rng.normal(0, 0.03, (2000, 3)), rng.uniform(lo, hi, (2000, 3)))
+    goal = np.where(
+        rng.random((2000, 1)) < 0.5, achieved + rng.normal(0, 0.03, (2000, 3)), rng.uniform(lo, hi, (2000, 3))
+    )
     ours = env.compute_reward(achieved, goal, None)
     theirs = fetch.compute_reward(achieved, goal, None)
     np.testing.assert_array_equal(ours, theirs)
     assert 200 < np.count_nonzero(ours == 0) < 1800
-    np.testing.assert_array_equal(fetch._is_success(achieved, goal), np.asarray(paper["vanilla"].evaluate(achieved=achieved, goal=goal).success, dtype=np.float32))
+    np.testing.assert_array_equal(
+        fetch._is_success(achieved, goal),
+        np.asarray(paper["vanilla"].evaluate(achieved=achieved, goal=goal).success, dtype=np.float32),
+    )
 
 
 def test_compute_reward_shapes(paper):
@@ -90,7 +95,9 @@ def test_compute_reward_shapes(paper):
     obs, _ = env.reset(seed=0)
     single = env.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
     assert isinstance(single, float)
-    batch = env.compute_reward(obs["achieved_goal"][None].repeat(4, 0), obs["desired_goal"][None].repeat(4, 0), [{}] * 4)
+    batch = env.compute_reward(
+        obs["achieved_goal"][None].repeat(4, 0), obs["desired_goal"][None].repeat(4, 0), [{}] * 4
+    )
     assert batch.shape == (4,)
     assert env.compute_reward(np.zeros((0, 3)), np.zeros((0, 3)), []).shape == (0,)
     with pytest.raises(ValueError, match="shape"):
@@ -99,19 +106,19 @@ def test_compute_reward_shapes(paper):
 
 def test_info_records_non_goal_inputs(paper):
     env = rewardc.wrap(gym.make("FetchReach-v4"), paper["axes_priority"])
-    (obs, _, info), = rollout(env, 1)
+    ((obs, _, info),) = rollout(env, 1)
     assert set(info[INPUTS_INFO_KEY]) == {"grip"}
     np.testing.assert_array_equal(info[INPUTS_INFO_KEY]["grip"], obs["observation"][0:3])
     assert "is_success" in info and "env_reward" in info
     vanilla = rewardc.wrap(gym.make("FetchReach-v4"), paper["vanilla"])
-    (_, _, info), = rollout(vanilla, 1)
+    ((_, _, info),) = rollout(vanilla, 1)
     assert INPUTS_INFO_KEY not in info
 
 
 def test_compute_reward_without_inputs_raises(paper):
     """SB3's HerReplayBuffer passes empty infos: a reward reading the gripper must refuse, not guess."""
     env = rewardc.wrap(gym.make("FetchReach-v4"), paper["axes_priority"])
-    (obs, _, _), = rollout(env, 1)
+    ((obs, _, _),) = rollout(env, 1)
     for info in ([{}], [{"is_success": 0.0}], None):
         with pytest.raises(RelabelError, match=r"`grip`.*observation\[0:3\].*RewardHerReplayBuffer"):
             env.compute_reward(obs["achieved_goal"][None], obs["desired_goal"][None], info)
@@ -146,19 +153,19 @@ term effort = -sum(act * act)
 def test_wrap_time_errors():
     env = gym.make("FetchReach-v4")
     no_source = rewardc.loads("reward r\ninput goal: vec3\nterm t = -norm(goal)\n")
-    with pytest.raises(SourceError, match="`goal`.*no `from` clause"):
+    with pytest.raises(SourceError, match=r"`goal`.*no `from` clause"):
         rewardc.wrap(env, no_source)
     too_far = rewardc.loads("reward r\ninput p: vec3 from observation[8:11]\nterm t = -norm(p)\n")
     with pytest.raises(SourceError, match=r"observation\[8:11\].*only 10 values"):
         rewardc.wrap(env, too_far)
     with_info = rewardc.loads("reward r\ninput f: scalar from info.contact_force\nterm t = -f\n")
     wrapped = rewardc.wrap(env, with_info)  # fine without HER ...
-    with pytest.raises(RelabelError, match="info.contact_force"):
+    with pytest.raises(RelabelError, match=r"info\.contact_force"):
         rewardc.wrap(env, with_info, her=True)  # ... not with it
     wrapped.reset(seed=0)
-    with pytest.raises(SourceError, match="info.contact_force"):
+    with pytest.raises(SourceError, match=r"info\.contact_force"):
         wrapped.step(wrapped.action_space.sample())  # Fetch's info has no such key
-    with pytest.raises(RelabelError, match="info.contact_force"):
+    with pytest.raises(RelabelError, match=r"info\.contact_force"):
         wrapped.compute_reward(np.zeros(3), np.zeros(3), {"contact_force": 1.0})
     flat = gym.make("Pendulum-v1")
     goal_reward = rewardc.loads("reward r\ninput g: vec3 from desired_goal\nterm t = -norm(g)\n")

@@ -18,12 +18,12 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import REFERENCE
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.her import HerReplayBuffer
 
 import rewardc
+from conftest import REFERENCE
 from rewardc.her import RewardHerReplayBuffer
 from rewardc.wrappers import RelabelError
 
@@ -31,7 +31,9 @@ STEPS = 600  # 12 episodes of 50 steps per env
 BATCH = 1024
 
 
-def collect(reward, *, env_id="FetchPickAndPlace-v4", n_envs=1, buffer_class=RewardHerReplayBuffer, steps=STEPS, **buffer_kwargs):
+def collect(
+    reward, *, env_id="FetchPickAndPlace-v4", n_envs=1, buffer_class=RewardHerReplayBuffer, steps=STEPS, **buffer_kwargs
+):
     """An SB3 model whose replay buffer holds `steps` random-action transitions per env."""
     venv = DummyVecEnv([lambda: rewardc.wrap(gym.make(env_id), reward)] * n_envs)
     model = SAC(
@@ -56,7 +58,7 @@ def as_numpy(samples):
 
 def check_batch(buffer, name, batch=BATCH):
     """Samples `batch` transitions and checks each reward against numpy; returns (obs, next_obs, rewards)."""
-    np.random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 (SB3's HER sampling draws from numpy's global generator)
     obs, next_obs, rewards = as_numpy(buffer.sample(batch))
     goal = obs["desired_goal"]
     np.testing.assert_array_equal(goal, next_obs["desired_goal"])
@@ -82,7 +84,7 @@ def test_every_sampled_reward_is_the_reward_of_the_sample(paper, name):
     model = collect(paper[name])
     buffer = model.replay_buffer
     assert isinstance(buffer, RewardHerReplayBuffer)
-    obs, next_obs, rewards, success = check_batch(buffer, name)
+    obs, _next_obs, _rewards, success = check_batch(buffer, name)
 
     # The batch really mixes both kinds: real rows keep the episode's goal, relabeled rows get an
     # achieved goal of the same episode as their goal (so some of them succeed).
@@ -95,7 +97,7 @@ def test_every_sampled_reward_is_the_reward_of_the_sample(paper, name):
 
 def test_vanilla_matches_fetch_compute_reward(paper):
     model = collect(paper["vanilla"])
-    np.random.seed(2)
+    np.random.seed(2)  # noqa: NPY002 (SB3's HER sampling draws from numpy's global generator)
     obs, next_obs, rewards = as_numpy(model.replay_buffer.sample(BATCH))
     fetch = model.env.envs[0].unwrapped
     theirs = fetch.compute_reward(next_obs["achieved_goal"], obs["desired_goal"], None)
@@ -171,14 +173,14 @@ term touch = -force
     env = gym.make("FetchReach-v4")
     with pytest.raises(RelabelError, match=r"`force` \(from info.contact_force\)"):
         RewardHerReplayBuffer(100, env.observation_space, env.action_space, reward=reward)
-    with pytest.raises(RelabelError, match="info.contact_force"):
+    with pytest.raises(RelabelError, match=r"info\.contact_force"):
         rewardc.wrap(env, reward, her=True)
 
 
 def test_reward_is_required():
     env = gym.make("FetchReach-v4")
     venv = DummyVecEnv([lambda: gym.make("FetchReach-v4")])
-    with pytest.raises(RelabelError, match="rewardc.wrap"):
+    with pytest.raises(RelabelError, match=r"rewardc\.wrap"):
         RewardHerReplayBuffer(100, env.observation_space, env.action_space, env=venv)
 
 
@@ -190,8 +192,10 @@ def test_wrapper_between_changes_observation_is_caught(paper):
             return {**obs, "observation": obs["observation"] + 1.0}
 
     venv = DummyVecEnv([lambda: Shift(rewardc.wrap(gym.make("FetchReach-v4"), paper["axes_priority"]))])
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=RewardHerReplayBuffer, learning_starts=10**9, buffer_size=500)
-    with pytest.raises(RelabelError, match="apply rewardc.wrap last"):
+    model = SAC(
+        "MultiInputPolicy", venv, replay_buffer_class=RewardHerReplayBuffer, learning_starts=10**9, buffer_size=500
+    )
+    with pytest.raises(RelabelError, match=r"apply rewardc\.wrap last"):
         model.learn(10)
 
 
@@ -259,10 +263,13 @@ def test_params_follow_the_reward(paper):
     """A reward with overridden params recomputes with those params, also after pickling."""
     heavy = paper["axes_priority"].with_params(weights=(1.0, 1.0, 10.0))
     model = collect(heavy, steps=150)
-    np.random.seed(3)
+    np.random.seed(3)  # noqa: NPY002 (SB3's HER sampling draws from numpy's global generator)
     obs, next_obs, rewards = as_numpy(model.replay_buffer.sample(256))
     np.testing.assert_array_equal(
-        rewards, REFERENCE["z_priority"](next_obs["observation"][:, 0:3], next_obs["achieved_goal"], obs["desired_goal"])[0].astype(np.float32)
+        rewards,
+        REFERENCE["z_priority"](next_obs["observation"][:, 0:3], next_obs["achieved_goal"], obs["desired_goal"])[
+            0
+        ].astype(np.float32),
     )
     again = pickle.loads(pickle.dumps(model.replay_buffer))
     assert again.reward.params["weights"] == (1.0, 1.0, 10.0)
@@ -274,7 +281,7 @@ def test_sampling_is_fast(paper):
 
     model = collect(paper["axes_priority"], steps=300)
     buffer = model.replay_buffer
-    idx = np.random.randint(0, buffer.pos, 256)
+    idx = np.random.default_rng(0).integers(0, buffer.pos, 256)
     goals = buffer.next_observations["achieved_goal"][idx, 0]
     start = time.perf_counter()
     for _ in range(200):
@@ -320,10 +327,15 @@ def test_shaping_reads_the_previous_state():
     assert {i.name for i in reward.inputs} >= {"prev.grip", "prev.achieved"}
     env = rewardc.wrap(gym.make("FetchPickAndPlace-v4"), reward)
     prev, _ = env.reset(seed=0)
+
+    def dist(a, b):
+        return float(np.linalg.norm(a - b))
+
+    def phi(o):
+        return -dist(o["observation"][0:3], o["desired_goal"]) - dist(o["achieved_goal"], o["desired_goal"])
+
     for _ in range(60):
-        obs, r, terminated, truncated, info = env.step(env.action_space.sample())
-        dist = lambda a, b: float(np.linalg.norm(a - b))  # noqa: E731
-        phi = lambda o: -dist(o["observation"][0:3], o["desired_goal"]) - dist(o["achieved_goal"], o["desired_goal"])  # noqa: E731
+        obs, _r, _terminated, truncated, info = env.step(env.action_space.sample())
         assert info["reward_terms"]["closer"] == pytest.approx(0.95 * phi(obs) - phi(prev), abs=1e-12)
         prev = obs
         if truncated:

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from conftest import PAPER
 from rewardc import _io
 from rewardc import checkpoint as ckpt

@@ -38,7 +38,9 @@ EXPECTED = {
     "vanilla": lambda a, g: _sparse(a, g),
     "z_priority": lambda a, g: _sparse(a, g) - _weighted((0.1, 0.1, 1.0), np.abs(a - g) / SCALE),
     "axes_priority": lambda a, g: _sparse(a, g) - _weighted((1.0, 0.5, 0.1), np.abs(a - g) / SCALE),
-    "manhattan": lambda a, g: _sparse(a, g) - _weighted((1.0, 1.1, 1.2), (np.abs(a - g) / SCALE - 0.005 > 0).astype(float)),
+    "manhattan": lambda a, g: (
+        _sparse(a, g) - _weighted((1.0, 1.1, 1.2), (np.abs(a - g) / SCALE - 0.005 > 0).astype(float))
+    ),
 }
 
 

@@ -13,7 +13,9 @@ from pathlib import Path
 
 import pytest
 
-ray = pytest.importorskip("ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt")
+ray = pytest.importorskip(
+    "ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt"
+)
 
 from rewardc import sweep as sw  # noqa: E402
 
@@ -22,8 +24,17 @@ REPO = Path(__file__).resolve().parents[2]
 
 def test_ray_backend_runs_the_sweep_on_a_local_ray_instance(tmp_path):
     out = tmp_path / "sweep"
-    kwargs = dict(out=out, env="FetchReach-v4", seeds=1, timesteps=300, eval_freq=150, eval_episodes=2,
-                  checkpoint_freq=300, hp=["learning_starts=100", "buffer_size=1000"], verbose=False)
+    kwargs = dict(
+        out=out,
+        env="FetchReach-v4",
+        seeds=1,
+        timesteps=300,
+        eval_freq=150,
+        eval_episodes=2,
+        checkpoint_freq=300,
+        hp=["learning_starts=100", "buffer_size=1000"],
+        verbose=False,
+    )
     summary = sw.sweep([REPO / "rewards" / "paper" / "axes_priority.reward"], backend="ray", jobs=1, **kwargs)
     assert not ray.is_initialized(), "the sweep shuts down the Ray instance it started"
     (row,) = summary["runs"]

@@ -54,10 +54,14 @@ def make_sweep(root: Path) -> Path:
             with (d / "evaluations.csv").open("w", newline="") as f:
                 w = csv.writer(f)
                 w.writerow(["timesteps", "success_rate", "mean_reward", "std_reward", "mean_ep_length", "wall_time"])
-                for t, s in zip(STEPS, success):
+                for t, s in zip(STEPS, success, strict=True):
                     w.writerow([t, s, -50 * (1 - s), 0.0, 50, wall(t)])
-            (d / "run.json").write_text(json.dumps({"timesteps": 3000, "wall_time": wall(3000), "env": "FetchReach-v4", "algo": "sac"}))
-    (root / "sweep.json").write_text(json.dumps({"env": "FetchReach-v4", "algo": "sac", "order": ["fast", "vanilla", "two", "never"]}))
+            (d / "run.json").write_text(
+                json.dumps({"timesteps": 3000, "wall_time": wall(3000), "env": "FetchReach-v4", "algo": "sac"})
+            )
+    (root / "sweep.json").write_text(
+        json.dumps({"env": "FetchReach-v4", "algo": "sac", "order": ["fast", "vanilla", "two", "never"]})
+    )
     return root
 
 
@@ -71,8 +75,8 @@ HOLD3 = {
 
 
 @pytest.mark.parametrize(
-    "success, expected",
-    [(s, t) for name, seeds in CURVES.items() for (s, _), t in zip(seeds, HOLD3[name])],
+    ("success", "expected"),
+    [(s, t) for name, seeds in CURVES.items() for (s, _), t in zip(seeds, HOLD3[name], strict=True)],
 )
 def test_steps_to_converge_holds_for_three_evaluations(success, expected):
     assert rep.steps_to_converge(STEPS, success, 0.9) == expected
@@ -122,9 +126,15 @@ def test_aggregate_matches_hand_computation(tmp_path):
 
 
 def _run_json(d: Path, reward: str, commit: str | None = "a" * 40, ir: str = "same", dirty: bool = False) -> None:
-    record = {"timesteps": 3000, "wall_time": wall(3000), "env": "FetchReach-v4", "algo": "sac", "status": "finished",
-              "reward": {"name": reward, "ir": {"program": ir}, "params": {}},
-              "normalization": {"observations": True, "reward": False}}
+    record = {
+        "timesteps": 3000,
+        "wall_time": wall(3000),
+        "env": "FetchReach-v4",
+        "algo": "sac",
+        "status": "finished",
+        "reward": {"name": reward, "ir": {"program": ir}, "params": {}},
+        "normalization": {"observations": True, "reward": False},
+    }
     if commit is not None:
         record["provenance"] = {"git": {"commit": commit, "dirty": dirty}}
     (d / "run.json").write_text(json.dumps(record))
@@ -135,7 +145,7 @@ def test_report_refuses_runs_of_different_commits_unless_allowed(tmp_path, capsy
     for d in sorted((sweep / "runs").glob("*/seed_*")):
         _run_json(d, d.parent.name)
     _run_json(sweep / "runs" / "fast" / "seed_1", "fast", commit="b" * 40)
-    with pytest.raises(rep.MixedRunsError, match="git commits differ: aaaaaaaaaaaa .*bbbbbbbbbbbb \\(fast/1\\)"):
+    with pytest.raises(rep.MixedRunsError, match=r"git commits differ: aaaaaaaaaaaa .*bbbbbbbbbbbb \(fast/1\)"):
         rep.report(sweep, trajectories=False, resamples=200, verbose=False)
     assert not (sweep / "report" / "report.md").exists()
     assert rep.main([str(sweep), "--no-trajectories", "--resamples", "200", "-q"]) == 2
@@ -149,7 +159,9 @@ def test_report_refuses_a_reward_whose_ir_differs_between_seeds(tmp_path):
     for d in sorted((sweep / "runs").glob("*/seed_*")):
         _run_json(d, d.parent.name)
     _run_json(sweep / "runs" / "vanilla" / "seed_2", "vanilla", ir="edited")
-    with pytest.raises(rep.MixedRunsError, match="reward `vanilla`: the IR or params differ between seeds \\[0 1\\], \\[2\\]"):
+    with pytest.raises(
+        rep.MixedRunsError, match="reward `vanilla`: the IR or params differ between seeds \\[0 1\\], \\[2\\]"
+    ):
         rep.report(sweep, trajectories=False, resamples=200, verbose=False)
 
 
@@ -276,8 +288,14 @@ def test_report_draws_trajectories_from_recorded_episodes_without_models(tmp_pat
             start = goal + 0.105
             path = start[:, None, :] + (goal - start)[:, None, :] * np.linspace(0, 1, 51)[None, :, None]
             t = tr.Trajectories(grip=path, achieved=path, goal=goal, success=np.ones(10, bool))
-            t.save(sweep / "runs" / reward / f"seed_{seed}" / tr.CACHE, episodes=10, margin=[0.05] * 3,
-                   track="grip", episode_seed=tr.EPISODE_SEED, model_mtime=123.0)
+            t.save(
+                sweep / "runs" / reward / f"seed_{seed}" / tr.CACHE,
+                episodes=10,
+                margin=[0.05] * 3,
+                track="grip",
+                episode_seed=tr.EPISODE_SEED,
+                model_mtime=123.0,
+            )
     rep.report(sweep, resamples=500, verbose=False)
     out = sweep / "report"
     _nontrivial_png(out / "trajectories_3d.png")

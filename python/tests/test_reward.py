@@ -181,8 +181,10 @@ def test_dtypes_layouts_and_single_rows(axes: rewardc.Reward) -> None:
     raw = np.zeros(64 * 3 * 8 + 1, dtype=np.uint8)
     odd = np.frombuffer(raw.data, dtype=np.float64, count=64 * 3, offset=1).reshape(64, 3)
     assert not odd.flags.aligned
-    odd_b = {k: odd for k in b}
-    np.testing.assert_array_equal(axes.evaluate(**odd_b).total, axes.evaluate(**{k: np.zeros((64, 3)) for k in b}).total)
+    odd_b = dict.fromkeys(b, odd)
+    np.testing.assert_array_equal(
+        axes.evaluate(**odd_b).total, axes.evaluate(**{k: np.zeros((64, 3)) for k in b}).total
+    )
     # int inputs
     ints = {k: np.full((5, 3), 1, dtype=np.int64) for k in b}
     np.testing.assert_array_equal(axes.evaluate(**ints).terms["axes"], np.zeros(5))
@@ -260,7 +262,7 @@ def test_with_params_paper(axes: rewardc.Reward) -> None:
     b = batch(500)
     loose = axes.with_params(threshold=0.2, weights=(1, 1, 1))
     ev = loose.evaluate(**b)
-    sparse, success = np_sparse(b["achieved"], b["goal"], 0.2)
+    _sparse, success = np_sparse(b["achieved"], b["goal"], 0.2)
     np.testing.assert_array_equal(ev.success, success)
     np.testing.assert_allclose(ev.terms["axes"], np_weighted(b["grip"], b["goal"], (1, 1, 1)), rtol=1e-12)
     assert axes.params["threshold"] == 0.05
@@ -269,7 +271,7 @@ def test_with_params_paper(axes: rewardc.Reward) -> None:
 
 
 @pytest.mark.parametrize(
-    "overrides, match",
+    ("overrides", "match"),
     [
         ({"treshold": 0.1}, "unknown param `treshold`"),
         ({"threshold": (1, 2, 3)}, "param `threshold` is scalar"),
@@ -322,12 +324,15 @@ def test_load_errors(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "change, match",
+    ("change", "match"),
     [
         (lambda b: b.pop("goal"), "missing input `goal`"),
         (lambda b: b.update(goals=b.pop("goal")), "unknown input `goals`.*did you mean `goal`"),
         (lambda b: b.update(speed=b["goal"]), "unknown input `speed`.*its inputs are `grip`, `achieved`, `goal`"),
-        (lambda b: b.update(goal=b["goal"][:, :2]), r"input `goal` is vec3: expected shape \(N, 3\) or \(3,\), got \(10, 2\)"),
+        (
+            lambda b: b.update(goal=b["goal"][:, :2]),
+            r"input `goal` is vec3: expected shape \(N, 3\) or \(3,\), got \(10, 2\)",
+        ),
         (lambda b: b.update(goal=b["goal"][:, :, None]), "input `goal` is vec3: expected shape"),
         (lambda b: b.update(goal=1.0), "input `goal` is vec3: expected shape"),
         (lambda b: b.update(goal=b["goal"][:9]), "input `goal` has 9 rows but input `grip` has 10"),
@@ -372,11 +377,11 @@ def test_native_layer_rejects_what_python_would_not_send(axes: rewardc.Reward) -
     for columns, n, match in [
         (good[:2], 4, "has 3 inputs, got 2 columns"),
         (good, 5, r"must have shape \[5, 3\]"),
-        ([np.zeros((4, 3), dtype=np.float32)] + good[1:], 4, "float64 numpy array"),
-        ([np.asfortranarray(np.zeros((4, 3)))] + good[1:], 4, "C-contiguous"),
-        ([np.zeros((8, 3))[::2]] + good[1:], 4, "C-contiguous"),
+        ([np.zeros((4, 3), dtype=np.float32), *good[1:]], 4, "float64 numpy array"),
+        ([np.asfortranarray(np.zeros((4, 3))), *good[1:]], 4, "C-contiguous"),
+        ([np.zeros((8, 3))[::2], *good[1:]], 4, "C-contiguous"),
         ([[0.0, 0.0, 0.0]] * 3, 1, "float64 numpy array"),
-        ([np.zeros(12)] + good[1:], 4, "must have shape"),
+        ([np.zeros(12), *good[1:]], 4, "must have shape"),
     ]:
         with pytest.raises(ValueError, match=match):
             native.evaluate(columns, n)
@@ -392,7 +397,7 @@ def test_native_layer_rejects_what_python_would_not_send(axes: rewardc.Reward) -
 # Pickling, threads.
 
 
-@pytest.mark.parametrize("dumps, loads", [(pickle.dumps, pickle.loads), (None, None)])
+@pytest.mark.parametrize(("dumps", "loads"), [(pickle.dumps, pickle.loads), (None, None)])
 def test_pickle_round_trip(axes: rewardc.Reward, dumps, loads) -> None:
     if dumps is None:
         cloudpickle = pytest.importorskip("cloudpickle")
@@ -439,7 +444,7 @@ def test_threads_share_one_reward(axes: rewardc.Reward) -> None:
     for t in threads:
         t.join()
     assert not errors
-    for got, want in zip(results, serial):
+    for got, want in zip(results, serial, strict=True):
         assert got is not None
         np.testing.assert_array_equal(got.total, want.total)
         np.testing.assert_array_equal(got.terms["axes"], want.terms["axes"])
@@ -468,7 +473,7 @@ def test_evaluate_releases_the_gil(axes: rewardc.Reward) -> None:
 # The command line.
 
 
-@pytest.fixture()
+@pytest.fixture
 def broken(tmp_path: Path) -> Path:
     p = tmp_path / "broken.reward"
     p.write_text("reward broken\ninput goal: vec3\nterm t = -norm(gaol)\n")

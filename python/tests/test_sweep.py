@@ -19,13 +19,41 @@ REPO = Path(__file__).resolve().parents[2]
 VANILLA = REPO / "rewards" / "paper" / "vanilla.reward"
 AXES_CODE = REPO / "rewards" / "paper-code" / "axes_priority.reward"
 # A budget that trains (learning starts after 2 episodes) but takes seconds: 4 evaluations, 2 checkpoints.
-TINY = ["--timesteps", "400", "--eval-freq", "100", "--eval-episodes", "2", "--checkpoint-freq", "200",
-        "--hp", "learning_starts=100", "--hp", "buffer_size=1000"]
+TINY = [
+    "--timesteps",
+    "400",
+    "--eval-freq",
+    "100",
+    "--eval-episodes",
+    "2",
+    "--checkpoint-freq",
+    "200",
+    "--hp",
+    "learning_starts=100",
+    "--hp",
+    "buffer_size=1000",
+]
 
 
 def _sweep_cmd(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "rewardc", "sweep", str(VANILLA), str(AXES_CODE), "--env", "FetchReach-v4",
-            "--seeds", "1", "--jobs", "2", "--out", str(out), *TINY, *extra]
+    return [
+        sys.executable,
+        "-m",
+        "rewardc",
+        "sweep",
+        str(VANILLA),
+        str(AXES_CODE),
+        "--env",
+        "FetchReach-v4",
+        "--seeds",
+        "1",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        *TINY,
+        *extra,
+    ]
 
 
 def _env() -> dict[str, str]:
@@ -42,11 +70,15 @@ def _timesteps(run: Path) -> list[int]:
 
 def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
     out = tmp_path / "sweep"
-    runs = {"vanilla": out / "runs" / "vanilla" / "seed_0", "axes_priority_code": out / "runs" / "axes_priority_code" / "seed_0"}
+    runs = {
+        "vanilla": out / "runs" / "vanilla" / "seed_0",
+        "axes_priority_code": out / "runs" / "axes_priority_code" / "seed_0",
+    }
 
     # 1. Start the sweep and kill it (the sweep and its training processes) once a run has checkpointed.
-    proc = subprocess.Popen(_sweep_cmd(out), env=_env(), start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        _sweep_cmd(out), env=_env(), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     try:
         deadline = time.monotonic() + 240
         while not any((r / "checkpoints" / "latest.json").exists() for r in runs.values()):
@@ -64,9 +96,19 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
     assert {r["status"] for r in summary["runs"] if r["reward"] in resumable} == {"interrupted"}
 
     # 2. Rerun: every run finishes; the killed ones continue from their checkpoint.
-    summary = sw.sweep([VANILLA, AXES_CODE], out=out, env="FetchReach-v4", seeds=1, jobs=2, timesteps=400,
-                       eval_freq=100, eval_episodes=2, checkpoint_freq=200,
-                       hp=["learning_starts=100", "buffer_size=1000"], verbose=False)
+    summary = sw.sweep(
+        [VANILLA, AXES_CODE],
+        out=out,
+        env="FetchReach-v4",
+        seeds=1,
+        jobs=2,
+        timesteps=400,
+        eval_freq=100,
+        eval_episodes=2,
+        checkpoint_freq=200,
+        hp=["learning_starts=100", "buffer_size=1000"],
+        verbose=False,
+    )
     assert [r["status"] for r in summary["runs"]] == ["finished", "finished"]
     for name in resumable:
         record = json.loads((runs[name] / "run.json").read_text())
@@ -80,9 +122,18 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
     # 3. Rerun again: nothing trains.
     marks = {n: (r / sw.DONE).stat().st_mtime for n, r in runs.items()}
     t0 = time.monotonic()
-    again = sw.sweep([VANILLA, AXES_CODE], out=out, env="FetchReach-v4", seeds=1, timesteps=400,
-                     eval_freq=100, eval_episodes=2, checkpoint_freq=200,
-                     hp=["learning_starts=100", "buffer_size=1000"], verbose=False)
+    again = sw.sweep(
+        [VANILLA, AXES_CODE],
+        out=out,
+        env="FetchReach-v4",
+        seeds=1,
+        timesteps=400,
+        eval_freq=100,
+        eval_episodes=2,
+        checkpoint_freq=200,
+        hp=["learning_starts=100", "buffer_size=1000"],
+        verbose=False,
+    )
     assert time.monotonic() - t0 < 30
     assert all(r["status"] == "finished" for r in again["runs"])
     assert marks == {n: (r / sw.DONE).stat().st_mtime for n, r in runs.items()}
@@ -95,7 +146,9 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
     with (out / "summary.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [(r["reward"], r["seed"], r["status"]) for r in rows] == [
-        ("vanilla", "0", "finished"), ("axes_priority_code", "0", "finished")]
+        ("vanilla", "0", "finished"),
+        ("axes_priority_code", "0", "finished"),
+    ]
 
 
 def _fake_run(run: Path, *, checkpoint: bool, done: int | None = None) -> None:
@@ -123,7 +176,11 @@ def test_run_state(tmp_path):
 def test_plan_layout_and_guards(tmp_path):
     specs = sw.plan([VANILLA, AXES_CODE], out=tmp_path, env="FetchReach-v4", seeds=2, timesteps=1000, eval_freq=100)
     assert [(s.reward, s.seed) for s in specs] == [
-        ("vanilla", 0), ("vanilla", 1), ("axes_priority_code", 0), ("axes_priority_code", 1)]
+        ("vanilla", 0),
+        ("vanilla", 1),
+        ("axes_priority_code", 0),
+        ("axes_priority_code", 1),
+    ]
     assert specs[0].out == str(tmp_path.resolve() / "runs" / "vanilla" / "seed_0")
     assert (tmp_path / "rewards" / "vanilla.reward").read_text() == VANILLA.read_text()
     cmd = specs[1].command(resume=True)
@@ -147,9 +204,24 @@ def test_cli_dry_run_lists_runs(tmp_path):
     import rewardc.cli
 
     out = subprocess.run(
-        [sys.executable, "-m", "rewardc", "sweep", str(VANILLA), "--seeds", "2", "--timesteps", "1000",
-         "--out", str(tmp_path), "--dry-run"],
-        env=_env(), capture_output=True, text=True, check=True,
+        [
+            sys.executable,
+            "-m",
+            "rewardc",
+            "sweep",
+            str(VANILLA),
+            "--seeds",
+            "2",
+            "--timesteps",
+            "1000",
+            "--out",
+            str(tmp_path),
+            "--dry-run",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        check=True,
     ).stdout.splitlines()
     assert len(out) == 2 and all(line.split()[0] == "fresh" for line in out)
     assert "sweep" in rewardc.cli.SUBCOMMANDS and "report" in rewardc.cli.SUBCOMMANDS
@@ -157,8 +229,9 @@ def test_cli_dry_run_lists_runs(tmp_path):
 
 def test_reward_params_go_only_to_rewards_that_declare_them(tmp_path):
     shaped = REPO / "rewards" / "paper" / "axes_priority_shaped.reward"
-    specs = sw.plan([VANILLA, shaped], out=tmp_path, env="FetchReach-v4", seeds=1, timesteps=1000,
-                    params=["gamma=0.98"])
+    specs = sw.plan(
+        [VANILLA, shaped], out=tmp_path, env="FetchReach-v4", seeds=1, timesteps=1000, params=["gamma=0.98"]
+    )
     assert [s.params for s in specs] == [(), ("gamma=0.98",)]
     assert specs[1].command(resume=False)[-2:] == ["--param", "gamma=0.98"]
     with pytest.raises(ValueError, match="ran with params"):

@@ -6,8 +6,8 @@ import csv
 import json
 
 import pytest
-from conftest import PAPER
 
+from conftest import PAPER
 from rewardc import hyperparams
 from rewardc.train import EVALUATION_COLUMNS, main, train
 
@@ -41,7 +41,14 @@ def run(tmp_path_factory):
 def test_run_writes_its_files(run):
     out, result = run
     assert result.timesteps == 2000 and result.model_path == out / "model.zip"
-    for name in ("run.json", "evaluations.csv", "progress.csv", "model.zip", "vecnormalize.pkl", "checkpoints/latest.json"):
+    for name in (
+        "run.json",
+        "evaluations.csv",
+        "progress.csv",
+        "model.zip",
+        "vecnormalize.pkl",
+        "checkpoints/latest.json",
+    ):
         assert (out / name).is_file(), name
     assert any((out / "tb").glob("events.out.tfevents.*"))
 
@@ -55,7 +62,13 @@ def test_run_writes_its_files(run):
     progress = read_csv(out / "progress.csv")
     assert len(progress) >= 5
     columns = set(progress[0])
-    assert {"eval/success_rate", "eval/mean_reward", "rewardc/term/sparse", "rewardc/term/axes", "rollout/success_rate"} <= columns
+    assert {
+        "eval/success_rate",
+        "eval/mean_reward",
+        "rewardc/term/sparse",
+        "rewardc/term/axes",
+        "rollout/success_rate",
+    } <= columns
     assert {"train/actor_loss", "eval/term/axes"} <= columns
     terms = [float(r["rewardc/term/axes"]) for r in progress if r["rewardc/term/axes"]]
     assert terms and all(t <= 0 for t in terms)
@@ -63,7 +76,11 @@ def test_run_writes_its_files(run):
     record = json.loads((out / "run.json").read_text())
     assert record["status"] == "finished" and record["timesteps_done"] == 2000
     assert record["reward"]["name"] == "axes_priority" and record["reward"]["path"] == str(AXES.resolve())
-    assert record["reward"]["ir"]["name"] == "axes_priority" and record["reward"]["params"]["weights"] == [10.0, 5.0, 1.0]
+    assert record["reward"]["ir"]["name"] == "axes_priority" and record["reward"]["params"]["weights"] == [
+        10.0,
+        5.0,
+        1.0,
+    ]
     assert (record["env"], record["algo"], record["seed"], record["her"]) == ("FetchReach-v4", "sac", 0, True)
     assert record["hyperparams"]["gamma"] == 0.95 and "sac.yml FetchReach-v1" in record["hyperparam_sources"]["gamma"]
     assert record["model_kwargs"]["buffer_size"] == 2000  # the zoo's 1e6, capped at the run
@@ -75,7 +92,17 @@ def test_run_writes_its_files(run):
 def test_resume_continues_the_timestep_count(run):
     out, _ = run
     before = read_csv(out / "evaluations.csv")
-    result = train(AXES, out=out, timesteps=2500, seed=0, eval_freq=500, eval_episodes=5, checkpoint_freq=1000, resume=True, progress_bar=False)
+    result = train(
+        AXES,
+        out=out,
+        timesteps=2500,
+        seed=0,
+        eval_freq=500,
+        eval_episodes=5,
+        checkpoint_freq=1000,
+        resume=True,
+        progress_bar=False,
+    )
     assert result.timesteps == 2500
     after = read_csv(out / "evaluations.csv")
     assert after[: len(before)] == before and [int(r["timesteps"]) for r in after[len(before) :]] == [2500]
@@ -96,7 +123,17 @@ def test_resume_after_a_crash_drops_what_came_after_the_checkpoint(run):
     assert ckpts == ["step_2000", "step_2500"]  # keep_checkpoints=2
     latest = json.loads((out / "checkpoints/latest.json").read_text())
     (out / "checkpoints/latest.json").write_text(json.dumps({**latest, "timesteps": 2000, "dir": "step_2000"}))
-    result = train(AXES, out=out, timesteps=2500, seed=0, eval_freq=500, eval_episodes=5, checkpoint_freq=1000, resume=True, progress_bar=False)
+    result = train(
+        AXES,
+        out=out,
+        timesteps=2500,
+        seed=0,
+        eval_freq=500,
+        eval_episodes=5,
+        checkpoint_freq=1000,
+        resume=True,
+        progress_bar=False,
+    )
     assert result.timesteps == 2500
     steps = [int(r["timesteps"]) for r in read_csv(out / "evaluations.csv")]
     assert steps == [0, 500, 1000, 1500, 2000, 2500]
@@ -112,15 +149,28 @@ def test_refuses_to_overwrite_or_mix_runs(run, paper):
         train(AXES, out=out, algo="td3", timesteps=2500, resume=True)
     with pytest.raises(ValueError, match="reward"):
         train(PAPER / "vanilla.reward", out=out, timesteps=2500, resume=True)
-    with pytest.raises(ValueError, match="hyperparameters differ.*batch_size"):
+    with pytest.raises(ValueError, match=r"hyperparameters differ.*batch_size"):
         train(AXES, out=out, timesteps=2500, resume=True, overrides={"batch_size": 64})
 
 
 def test_cli_short_run(tmp_path, capsys):
     out = tmp_path / "cli"
     code = main(
-        [str(PAPER / "vanilla.reward"), "--timesteps", "300", "--eval-freq", "0", "--eval-episodes", "2",
-         "--hp", "learning_starts=100", "--hp", "replay_buffer_kwargs.n_sampled_goal=2", "--out", str(out)]
+        [
+            str(PAPER / "vanilla.reward"),
+            "--timesteps",
+            "300",
+            "--eval-freq",
+            "0",
+            "--eval-episodes",
+            "2",
+            "--hp",
+            "learning_starts=100",
+            "--hp",
+            "replay_buffer_kwargs.n_sampled_goal=2",
+            "--out",
+            str(out),
+        ]
     )
     assert code == 0
     printed = capsys.readouterr().out
@@ -167,14 +217,16 @@ def test_hyperparameter_defaults_and_sources():
 
 def test_hyperparameter_files(tmp_path):
     flat = tmp_path / "flat.yaml"
-    flat.write_text("batch_size: 512\npolicy_kwargs:\n  net_arch: [256, 256, 256]\nreplay_buffer_kwargs:\n  n_sampled_goal: 8\n")
+    flat.write_text(
+        "batch_size: 512\npolicy_kwargs:\n  net_arch: [256, 256, 256]\nreplay_buffer_kwargs:\n  n_sampled_goal: 8\n"
+    )
     hp = hyperparams.resolve("FetchReach-v4", "sac", hyperparams.load_file(flat, "FetchReach-v4"), source=str(flat))
     assert hp["batch_size"] == 512 and hp.sources["batch_size"] == str(flat)
     assert hp["policy_kwargs"] == {"net_arch": [256, 256, 256]}
     assert hp["replay_buffer_kwargs"] == {"goal_selection_strategy": "future", "n_sampled_goal": 8}
     zoo = tmp_path / "zoo.yml"
     zoo.write_text(
-        "FetchReach-v1:\n  gamma: 0.98\n  policy_kwargs: \"dict(net_arch=[128, 128], n_critics=1)\"\n"
+        'FetchReach-v1:\n  gamma: 0.98\n  policy_kwargs: "dict(net_arch=[128, 128], n_critics=1)"\n'
         "FetchPush-v1:\n  gamma: 0.5\n"
     )
     hp = hyperparams.resolve("FetchReach-v4", "tqc", hyperparams.load_file(zoo, "FetchReach-v4"))

@@ -2,6 +2,7 @@
 
 The parser accepts at most 256 levels of nesting (rewardc_syntax::MAX_NESTING).
 """
+
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent.parent / "invalid"
@@ -11,8 +12,7 @@ cases = {
     # 300 nested parentheses.
     "too_deep": "reward too_deep\nterm t = " + "(" * N + "1" + ")" * N + "\n",
     # 300 nested `if`s in the else arm.
-    "too_deep_if": "reward too_deep_if\ninput c: bool\nterm t = "
-    + "if c then 0 else " * N + "1\n",
+    "too_deep_if": "reward too_deep_if\ninput c: bool\nterm t = " + "if c then 0 else " * N + "1\n",
     # A left-associative chain of 300 additions: the tree is 300 deep.
     "too_deep_chain": "reward too_deep_chain\ninput x: scalar\nterm t = x" + " + x" * N + "\n",
     # 300 unary minus signs.

@@ -6,6 +6,7 @@ floats and bools are Python bools. Every operation is total: none raises
 where IEEE 754 arithmetic (with no traps) gives inf or NaN, which is why
 Python's `/`, `math.sqrt`, `math.log`, `math.exp` and `**` are wrapped.
 """
+
 import math
 
 NAN = float("nan")
@@ -22,6 +23,7 @@ def neg_zero(x):
 
 # ---- broadcasting -------------------------------------------------------
 
+
 def is_vec(v):
     return isinstance(v, tuple)
 
@@ -33,7 +35,7 @@ def lift1(f, a):
 def lift2(f, a, b):
     """A scalar operand applies to every component of a vec3 operand."""
     if is_vec(a) and is_vec(b):
-        return tuple(f(x, y) for x, y in zip(a, b))
+        return tuple(f(x, y) for x, y in zip(a, b, strict=True))
     if is_vec(a):
         return tuple(f(x, b) for x in a)
     if is_vec(b):
@@ -42,6 +44,7 @@ def lift2(f, a, b):
 
 
 # ---- scalar operations --------------------------------------------------
+
 
 def _div(a, b):
     if b == 0:
@@ -136,39 +139,119 @@ def _step(x):
 
 # ---- the language's operators and built-ins ------------------------------
 
-def add(a, b): return lift2(lambda x, y: x + y, a, b)
-def sub(a, b): return lift2(lambda x, y: x - y, a, b)
-def mul(a, b): return lift2(lambda x, y: x * y, a, b)
-def div(a, b): return lift2(_div, a, b)
-def neg(a): return lift1(lambda x: -x, a)
-def pow_(a, b): return _pow(a, b)
 
-def abs_(a): return lift1(abs, a)
-def sqrt(a): return lift1(_sqrt, a)
-def exp(a): return lift1(_exp, a)
-def log(a): return lift1(_log, a)
-def tanh(a): return lift1(math.tanh, a)
-def step(a): return lift1(_step, a)
-def min_(a, b): return lift2(_min, a, b)
-def max_(a, b): return lift2(_max, a, b)
-def clamp(x, lo, hi): return min_(max_(x, lo), hi)
+def add(a, b):
+    return lift2(lambda x, y: x + y, a, b)
+
+
+def sub(a, b):
+    return lift2(lambda x, y: x - y, a, b)
+
+
+def mul(a, b):
+    return lift2(lambda x, y: x * y, a, b)
+
+
+def div(a, b):
+    return lift2(_div, a, b)
+
+
+def neg(a):
+    return lift1(lambda x: -x, a)
+
+
+def pow_(a, b):
+    return _pow(a, b)
+
+
+def abs_(a):
+    return lift1(abs, a)
+
+
+def sqrt(a):
+    return lift1(_sqrt, a)
+
+
+def exp(a):
+    return lift1(_exp, a)
+
+
+def log(a):
+    return lift1(_log, a)
+
+
+def tanh(a):
+    return lift1(math.tanh, a)
+
+
+def step(a):
+    return lift1(_step, a)
+
+
+def min_(a, b):
+    return lift2(_min, a, b)
+
+
+def max_(a, b):
+    return lift2(_max, a, b)
+
+
+def clamp(x, lo, hi):
+    return min_(max_(x, lo), hi)
+
 
 # Reductions associate left to right: (x + y) + z.
-def sum_(v): return (v[0] + v[1]) + v[2]
-def dot(a, b): return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
-def norm(v): return _sqrt(dot(v, v))
-def norm1(v): return (abs(v[0]) + abs(v[1])) + abs(v[2])
-def dist(a, b): return norm(sub(a, b))
-def dist1(a, b): return norm1(sub(a, b))
-def vec3(x, y, z): return (x, y, z)
+def sum_(v):
+    return (v[0] + v[1]) + v[2]
+
+
+def dot(a, b):
+    return (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
+
+
+def norm(v):
+    return _sqrt(dot(v, v))
+
+
+def norm1(v):
+    return (abs(v[0]) + abs(v[1])) + abs(v[2])
+
+
+def dist(a, b):
+    return norm(sub(a, b))
+
+
+def dist1(a, b):
+    return norm1(sub(a, b))
+
+
+def vec3(x, y, z):
+    return (x, y, z)
+
 
 # Comparisons are ordered: false whenever an operand is NaN, `!=` included.
-def lt(a, b): return a < b
-def le(a, b): return a <= b
-def gt(a, b): return a > b
-def ge(a, b): return a >= b
-def eq(a, b): return a == b
-def ne(a, b): return not isnan(a) and not isnan(b) and a != b
+def lt(a, b):
+    return a < b
+
+
+def le(a, b):
+    return a <= b
+
+
+def gt(a, b):
+    return a > b
+
+
+def ge(a, b):
+    return a >= b
+
+
+def eq(a, b):
+    return a == b
+
+
+def ne(a, b):
+    return not isnan(a) and not isnan(b) and a != b
 
 
 def select(c, a, b):
@@ -185,6 +268,7 @@ def total(terms):
 
 
 # ---- JSON ----------------------------------------------------------------
+
 
 def to_json(x):
     """Non-finite numbers as the strings rewardc uses."""

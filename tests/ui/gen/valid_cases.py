@@ -6,14 +6,48 @@ reference (docs/language.md) through the helpers in ieee.py: each case's
 
     python3 tests/ui/gen/valid_cases.py
 """
+
 import json
-import math
 import random
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ieee import *  # noqa: E402,F401,F403
+from ieee import (
+    INF,
+    NAN,
+    abs_,
+    add,
+    clamp,
+    dist,
+    dist1,
+    div,
+    dot,
+    eq,
+    exp,
+    ge,
+    gt,
+    le,
+    log,
+    lt,
+    max_,
+    min_,
+    mul,
+    ne,
+    neg,
+    norm,
+    norm1,
+    pow_,
+    select,
+    sqrt,
+    step,
+    sub,
+    sum_,
+    tanh,
+    to_json,
+    total,
+    vec3,
+)
 
 OUT = Path(__file__).resolve().parent.parent / "valid"
 CASES = []
@@ -43,15 +77,18 @@ term times = -x ^ 2 * 3        # (-(x ^ 2)) * 3
 term double_neg = x ^ - -1     # x ^ (-(-1))
 """,
     {"x": [3.0, -2.0, 0.5, -0.5]},
-    lambda r: ([
-        ("neg_pow", neg(pow_(r["x"], 2.0))),
-        ("neg_exp", pow_(r["x"], neg(2.0))),
-        ("right", pow_(2.0, pow_(3.0, 2.0))),
-        ("neg_chain", pow_(2.0, neg(pow_(1.0, 2.0)))),
-        ("paren", pow_(neg(r["x"]), 2.0)),
-        ("times", mul(neg(pow_(r["x"], 2.0)), 3.0)),
-        ("double_neg", pow_(r["x"], neg(neg(1.0)))),
-    ], None),
+    lambda r: (
+        [
+            ("neg_pow", neg(pow_(r["x"], 2.0))),
+            ("neg_exp", pow_(r["x"], neg(2.0))),
+            ("right", pow_(2.0, pow_(3.0, 2.0))),
+            ("neg_chain", pow_(2.0, neg(pow_(1.0, 2.0)))),
+            ("paren", pow_(neg(r["x"]), 2.0)),
+            ("times", mul(neg(pow_(r["x"], 2.0)), 3.0)),
+            ("double_neg", pow_(r["x"], neg(neg(1.0)))),
+        ],
+        None,
+    ),
 )
 
 case(
@@ -72,30 +109,36 @@ term pow_in_sum = a + b * c ^ 2  # a + (b * (c ^ 2))
 term div_div = a / b / c       # (a / b) / c
 """,
     {"a": [10.0, 1.0, -7.5], "b": [4.0, 3.0, 0.25], "c": [2.0, 7.0, -3.0]},
-    lambda r: ([
-        ("left_sub", sub(sub(r["a"], r["b"]), r["c"])),
-        ("div_mul", mul(div(r["a"], r["b"]), r["c"])),
-        ("mul_div", div(mul(r["a"], r["b"]), r["c"])),
-        ("mixed", add(sub(r["a"], mul(r["b"], r["c"])), r["a"])),
-        ("neg_mul", mul(r["a"], neg(r["b"]))),
-        ("neg_neg", sub(neg(r["a"]), neg(r["b"]))),
-        ("pow_in_sum", add(r["a"], mul(r["b"], pow_(r["c"], 2.0)))),
-        ("div_div", div(div(r["a"], r["b"]), r["c"])),
-    ], None),
+    lambda r: (
+        [
+            ("left_sub", sub(sub(r["a"], r["b"]), r["c"])),
+            ("div_mul", mul(div(r["a"], r["b"]), r["c"])),
+            ("mul_div", div(mul(r["a"], r["b"]), r["c"])),
+            ("mixed", add(sub(r["a"], mul(r["b"], r["c"])), r["a"])),
+            ("neg_mul", mul(r["a"], neg(r["b"]))),
+            ("neg_neg", sub(neg(r["a"]), neg(r["b"]))),
+            ("pow_in_sum", add(r["a"], mul(r["b"], pow_(r["c"], 2.0)))),
+            ("div_div", div(div(r["a"], r["b"]), r["c"])),
+        ],
+        None,
+    ),
 )
 
 
 def _bool_prec(r):
     a, b, c, x = r["a"], r["b"], r["c"], r["x"]
     one = lambda p: 1.0 if p else 0.0  # noqa: E731
-    return ([
-        ("not_and", one((not a) and b)),          # (not a) and b
-        ("or_and", one(a or (b and c))),          # a or (b and c)
-        ("not_not", one(not (not a))),
-        ("not_cmp", one((not gt(x, 0.0)) or c)),  # not (x > 0) or c
-        ("cmp_and", one(gt(x, 0.0) and lt(x, 2.0))),
-        ("arith_cmp", one(lt(add(x, 1.0), mul(2.0, x)))),  # (x + 1) < (2 * x)
-    ], (not a) and b)
+    return (
+        [
+            ("not_and", one((not a) and b)),  # (not a) and b
+            ("or_and", one(a or (b and c))),  # a or (b and c)
+            ("not_not", one(bool(a))),
+            ("not_cmp", one((not gt(x, 0.0)) or c)),  # not (x > 0) or c
+            ("cmp_and", one(gt(x, 0.0) and lt(x, 2.0))),
+            ("arith_cmp", one(lt(add(x, 1.0), mul(2.0, x)))),  # (x + 1) < (2 * x)
+        ],
+        (not a) and b,
+    )
 
 
 case(
@@ -129,15 +172,18 @@ term arith_cmp = if x + 1 < 2 * x then 1 else 0
 
 def _if_nesting(r):
     a, b, x = r["a"], r["b"], r["x"]
-    return ([
-        # else binds to the nearest if
-        ("inner_then", select(a, select(b, 1.0, 2.0), 3.0)),
-        ("else_if", select(a, 1.0, select(b, 2.0, 3.0))),
-        # an else arm extends as far right as it can
-        ("wide_else", select(a, 1.0, add(2.0, x))),
-        ("paren_if", add(select(a, 1.0, 2.0), x)),
-        ("deep", select(a, select(b, select(gt(x, 0.0), 1.0, 2.0), 3.0), 4.0)),
-    ], None)
+    return (
+        [
+            # else binds to the nearest if
+            ("inner_then", select(a, select(b, 1.0, 2.0), 3.0)),
+            ("else_if", select(a, 1.0, select(b, 2.0, 3.0))),
+            # an else arm extends as far right as it can
+            ("wide_else", select(a, 1.0, add(2.0, x))),
+            ("paren_if", add(select(a, 1.0, 2.0), x)),
+            ("deep", select(a, select(b, select(gt(x, 0.0), 1.0, 2.0), 3.0), 4.0)),
+        ],
+        None,
+    )
 
 
 case(
@@ -165,18 +211,21 @@ XS = [2.0, -3.5, 0.0, 0.25, 100.0]
 
 def _scalar_builtins(r):
     x, y = r["x"], r["y"]
-    return ([
-        ("abs", abs_(x)),
-        ("sqrt", sqrt(abs_(x))),
-        ("exp", exp(mul(x, 0.1))),
-        ("log", log(add(abs_(x), 1.0))),
-        ("tanh", tanh(x)),
-        ("step", step(x)),
-        ("min", min_(x, y)),
-        ("max", max_(x, y)),
-        ("clamp", clamp(x, -1.0, 1.0)),
-        ("clamp_y", clamp(y, x, 1.0)),
-    ], None)
+    return (
+        [
+            ("abs", abs_(x)),
+            ("sqrt", sqrt(abs_(x))),
+            ("exp", exp(mul(x, 0.1))),
+            ("log", log(add(abs_(x), 1.0))),
+            ("tanh", tanh(x)),
+            ("step", step(x)),
+            ("min", min_(x, y)),
+            ("max", max_(x, y)),
+            ("clamp", clamp(x, -1.0, 1.0)),
+            ("clamp_y", clamp(y, x, 1.0)),
+        ],
+        None,
+    )
 
 
 case(
@@ -222,9 +271,17 @@ def _vec_builtins(r):
 
 
 _vec_src = ["reward builtins_vec3", "input v: vec3", "input w: vec3", ""]
-for _f, _e in [("abs", "abs(v)"), ("sqrt", "sqrt(abs(v))"), ("exp", "exp(v)"), ("log", "log(abs(v))"),
-               ("tanh", "tanh(v)"), ("step", "step(v)"), ("min", "min(v, w)"), ("max", "max(v, w)"),
-               ("clamp", "clamp(v, w, 2)")]:
+for _f, _e in [
+    ("abs", "abs(v)"),
+    ("sqrt", "sqrt(abs(v))"),
+    ("exp", "exp(v)"),
+    ("log", "log(abs(v))"),
+    ("tanh", "tanh(v)"),
+    ("step", "step(v)"),
+    ("min", "min(v, w)"),
+    ("max", "max(v, w)"),
+    ("clamp", "clamp(v, w, 2)"),
+]:
     for _c in "xyz":
         _vec_src.append(f"term {_f}_{_c} = {_e}.{_c}")
 case(
@@ -250,11 +307,24 @@ def _broadcast(r):
     return (out, None)
 
 
-_bc_src = ["# A scalar operand applies to every component of a vec3 operand.",
-           "reward broadcasting", "input v: vec3", "input s: scalar", ""]
-for _f, _e in [("clamp", "clamp(v, -1, 1)"), ("min", "min(v, 0.5)"), ("max", "max(0.5, v)"),
-               ("times", "(v * s)"), ("rsub", "(s - v)"), ("div", "(v / s)"), ("rdiv", "(s / v)"),
-               ("plus", "(s + v)"), ("sclamp", "clamp(s, vec3(-1, 0, 1), vec3(0, 1, 2))")]:
+_bc_src = [
+    "# A scalar operand applies to every component of a vec3 operand.",
+    "reward broadcasting",
+    "input v: vec3",
+    "input s: scalar",
+    "",
+]
+for _f, _e in [
+    ("clamp", "clamp(v, -1, 1)"),
+    ("min", "min(v, 0.5)"),
+    ("max", "max(0.5, v)"),
+    ("times", "(v * s)"),
+    ("rsub", "(s - v)"),
+    ("div", "(v / s)"),
+    ("rdiv", "(s / v)"),
+    ("plus", "(s + v)"),
+    ("sclamp", "clamp(s, vec3(-1, 0, 1), vec3(0, 1, 2))"),
+]:
     for _c in "xyz":
         _bc_src.append(f"term {_f}_{_c} = {_e}.{_c}")
 case(
@@ -267,14 +337,17 @@ case(
 
 def _reductions(r):
     a, b = r["a"], r["b"]
-    return ([
-        ("norm", norm(a)),
-        ("norm1", norm1(a)),
-        ("dist", dist(a, b)),
-        ("dist1", dist1(a, b)),
-        ("dot", dot(a, b)),
-        ("sum", sum_(a)),
-    ], None)
+    return (
+        [
+            ("norm", norm(a)),
+            ("norm1", norm1(a)),
+            ("dist", dist(a, b)),
+            ("dist1", dist1(a, b)),
+            ("dot", dot(a, b)),
+            ("sum", sum_(a)),
+        ],
+        None,
+    )
 
 
 case(
@@ -293,22 +366,29 @@ term dist1 = dist1(a, b)
 term dot = dot(a, b)
 term sum = sum(a)
 """,
-    {"a": [(3.0, 4.0, 12.0), (1e16, 1.0, -1e16), (-1.0, -2.0, 2.0)],
-     "b": [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)]},
+    {
+        "a": [(3.0, 4.0, 12.0), (1e16, 1.0, -1e16), (-1.0, -2.0, 2.0)],
+        "b": [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0), (1.0, 1.0, 1.0)],
+    },
     _reductions,
 )
 
 
 def _components(r):
     a, b = r["a"], r["b"]
-    return ([
-        ("ax", a[0]), ("ay", a[1]), ("az", a[2]),
-        ("diff_z", sub(a, b)[2]),
-        ("literal_y", vec3(1.0, 2.0, 3.0)[1]),
-        ("call_x", abs_(b)[0]),
-        ("neg_comp", neg(a[0])),          # -a.x is -(a.x)
-        ("pow_comp", pow_(a[1], 2.0)),    # a.y ^ 2 is (a.y) ^ 2
-    ], None)
+    return (
+        [
+            ("ax", a[0]),
+            ("ay", a[1]),
+            ("az", a[2]),
+            ("diff_z", sub(a, b)[2]),
+            ("literal_y", vec3(1.0, 2.0, 3.0)[1]),
+            ("call_x", abs_(b)[0]),
+            ("neg_comp", neg(a[0])),  # -a.x is -(a.x)
+            ("pow_comp", pow_(a[1], 2.0)),  # a.y ^ 2 is (a.y) ^ 2
+        ],
+        None,
+    )
 
 
 case(
@@ -337,12 +417,15 @@ def _bool_values(r):
     enabled = True
     disabled = not enabled
     strict = enabled and not disabled
-    return ([
-        ("gated", select(enabled and done, -1.0, 0.0)),
-        ("off", select(disabled, 100.0, 0.0)),
-        ("strict_pos", select(strict and gt(x, 0.0), 1.0, 0.0)),
-        ("flag", select(select(done, False, True), 1.0, 0.0)),
-    ], done or gt(x, 1.0))
+    return (
+        [
+            ("gated", select(enabled and done, -1.0, 0.0)),
+            ("off", select(disabled, 100.0, 0.0)),
+            ("strict_pos", select(strict and gt(x, 0.0), 1.0, 0.0)),
+            ("flag", select(select(done, False, True), 1.0, 0.0)),
+        ],
+        done or gt(x, 1.0),
+    )
 
 
 case(
@@ -369,23 +452,27 @@ term flag = if (if done then false else true) then 1 else 0
 
 # ---------------------------------------------------------------- NaN, inf, -0
 
+
 def _nan_minmax(r):
     x, y = r["x"], r["y"]
-    return ([
-        ("min_xy", min_(x, y)),
-        ("min_yx", min_(y, x)),
-        ("max_xy", max_(x, y)),
-        ("max_yx", max_(y, x)),
-        # 1 / z exposes the sign of a zero: -inf for -0, inf for +0.
-        ("min_zeros", div(1.0, min_(0.0, -0.0))),
-        ("min_zeros_rev", div(1.0, min_(-0.0, 0.0))),
-        ("max_zeros", div(1.0, max_(-0.0, 0.0))),
-        ("max_zeros_rev", div(1.0, max_(0.0, -0.0))),
-        ("min_inputs_inv", div(1.0, min_(x, y))),
-        ("max_inputs_inv", div(1.0, max_(x, y))),
-        ("vmin_y", min_(vec3(1.0, x, 3.0), 2.0)[1]),
-        ("vmax_z", max_(vec3(x, y, 5.0), vec3(0.0, 0.0, div(0.0, 0.0)))[2]),
-    ], None)
+    return (
+        [
+            ("min_xy", min_(x, y)),
+            ("min_yx", min_(y, x)),
+            ("max_xy", max_(x, y)),
+            ("max_yx", max_(y, x)),
+            # 1 / z exposes the sign of a zero: -inf for -0, inf for +0.
+            ("min_zeros", div(1.0, min_(0.0, -0.0))),
+            ("min_zeros_rev", div(1.0, min_(-0.0, 0.0))),
+            ("max_zeros", div(1.0, max_(-0.0, 0.0))),
+            ("max_zeros_rev", div(1.0, max_(0.0, -0.0))),
+            ("min_inputs_inv", div(1.0, min_(x, y))),
+            ("max_inputs_inv", div(1.0, max_(x, y))),
+            ("vmin_y", min_(vec3(1.0, x, 3.0), 2.0)[1]),
+            ("vmax_z", max_(vec3(x, y, 5.0), vec3(0.0, 0.0, div(0.0, 0.0)))[2]),
+        ],
+        None,
+    )
 
 
 case(
@@ -417,17 +504,20 @@ term vmax_z = max(vec3(x, y, 5), vec3(0, 0, 0 / 0)).z
 def _nan_cmp(r):
     x, y = r["x"], r["y"]
     one = lambda p: 1.0 if p else 0.0  # noqa: E731
-    return ([
-        ("lt", one(lt(x, y))),
-        ("le", one(le(x, y))),
-        ("gt", one(gt(x, y))),
-        ("ge", one(ge(x, y))),
-        ("eq", one(eq(x, y))),
-        ("ne", one(ne(x, y))),
-        ("not_eq", one(not eq(x, y))),
-        ("self_eq", one(eq(x, x))),
-        ("self_ne", one(ne(x, x))),
-    ], ne(x, y))
+    return (
+        [
+            ("lt", one(lt(x, y))),
+            ("le", one(le(x, y))),
+            ("gt", one(gt(x, y))),
+            ("ge", one(ge(x, y))),
+            ("eq", one(eq(x, y))),
+            ("ne", one(ne(x, y))),
+            ("not_eq", one(not eq(x, y))),
+            ("self_eq", one(eq(x, x))),
+            ("self_ne", one(ne(x, x))),
+        ],
+        ne(x, y),
+    )
 
 
 case(
@@ -451,8 +541,7 @@ term not_eq = if not (x == y) then 1 else 0
 term self_eq = if x == x then 1 else 0
 term self_ne = if x != x then 1 else 0
 """,
-    {"x": [NAN, 1.0, NAN, 1.0, 2.0, 1.0, -0.0, INF, -INF],
-     "y": [1.0, NAN, NAN, 2.0, 1.0, 1.0, 0.0, INF, INF]},
+    {"x": [NAN, 1.0, NAN, 1.0, 2.0, 1.0, -0.0, INF, -INF], "y": [1.0, NAN, NAN, 2.0, 1.0, 1.0, 0.0, INF, INF]},
     _nan_cmp,
 )
 
@@ -482,18 +571,21 @@ term vz = step(vec3(x, 0 / 0, -1)).z
 
 def _div_zero(r):
     x = r["x"]
-    return ([
-        ("pos", div(1.0, 0.0)),
-        ("negnum", div(neg(1.0), 0.0)),
-        ("zero", div(0.0, 0.0)),
-        ("negzero", div(1.0, neg(0.0))),
-        ("by_input", div(x, 0.0)),
-        ("input_by_neg_zero", div(x, neg(0.0))),
-        ("inf_minus_inf", sub(div(1.0, 0.0), div(1.0, 0.0))),
-        ("inf_times_zero", mul(div(1.0, 0.0), 0.0)),
-        ("overflow", mul(1e308, 10.0)),
-        ("vec", div(vec3(1.0, neg(1.0), 0.0), x)[1]),
-    ], None)
+    return (
+        [
+            ("pos", div(1.0, 0.0)),
+            ("negnum", div(neg(1.0), 0.0)),
+            ("zero", div(0.0, 0.0)),
+            ("negzero", div(1.0, neg(0.0))),
+            ("by_input", div(x, 0.0)),
+            ("input_by_neg_zero", div(x, neg(0.0))),
+            ("inf_minus_inf", sub(div(1.0, 0.0), div(1.0, 0.0))),
+            ("inf_times_zero", mul(div(1.0, 0.0), 0.0)),
+            ("overflow", mul(1e308, 10.0)),
+            ("vec", div(vec3(1.0, neg(1.0), 0.0), x)[1]),
+        ],
+        None,
+    )
 
 
 case(
@@ -521,17 +613,20 @@ term vec = (vec3(1, -1, 0) / x).y
 
 def _math_domain(r):
     x = r["x"]
-    return ([
-        ("sqrt", sqrt(x)),
-        ("log", log(x)),
-        ("exp", exp(x)),
-        ("tanh", tanh(x)),
-        ("abs", abs_(x)),
-        ("inv_sqrt_neg_zero", div(1.0, sqrt(neg(0.0)))),
-        ("log_zero", log(0.0)),
-        ("log_neg_zero", log(neg(0.0))),
-        ("vsqrt_y", sqrt(vec3(4.0, neg(1.0), x))[1]),
-    ], None)
+    return (
+        [
+            ("sqrt", sqrt(x)),
+            ("log", log(x)),
+            ("exp", exp(x)),
+            ("tanh", tanh(x)),
+            ("abs", abs_(x)),
+            ("inv_sqrt_neg_zero", div(1.0, sqrt(neg(0.0)))),
+            ("log_zero", log(0.0)),
+            ("log_neg_zero", log(neg(0.0))),
+            ("vsqrt_y", sqrt(vec3(4.0, neg(1.0), x))[1]),
+        ],
+        None,
+    )
 
 
 case(
@@ -559,17 +654,20 @@ term vsqrt_y = sqrt(vec3(4, -1, x)).y
 
 def _pow_edges(r):
     x, y = r["x"], r["y"]
-    return ([
-        ("xy", pow_(x, y)),
-        ("zero_neg", pow_(0.0, neg(1.0))),
-        ("neg_base_frac", pow_(neg(8.0), div(1.0, 3.0))),
-        ("neg_base_int", pow_(neg(2.0), 3.0)),
-        ("neg_of_pow", neg(pow_(2.0, 2.0))),
-        ("pow_of_neg", pow_(neg(2.0), 2.0)),
-        ("one_nan", pow_(1.0, div(0.0, 0.0))),
-        ("nan_zero", pow_(div(0.0, 0.0), 0.0)),
-        ("sqrt_pow", pow_(x, 0.5)),
-    ], None)
+    return (
+        [
+            ("xy", pow_(x, y)),
+            ("zero_neg", pow_(0.0, neg(1.0))),
+            ("neg_base_frac", pow_(neg(8.0), div(1.0, 3.0))),
+            ("neg_base_int", pow_(neg(2.0), 3.0)),
+            ("neg_of_pow", neg(pow_(2.0, 2.0))),
+            ("pow_of_neg", pow_(neg(2.0), 2.0)),
+            ("one_nan", pow_(1.0, div(0.0, 0.0))),
+            ("nan_zero", pow_(div(0.0, 0.0), 0.0)),
+            ("sqrt_pow", pow_(x, 0.5)),
+        ],
+        None,
+    )
 
 
 case(
@@ -597,6 +695,7 @@ term sqrt_pow = x ^ 0.5
 
 # ---------------------------------------------------------------- declarations
 
+
 def _params(r):
     x = r["x"]
     a = 2.0
@@ -606,14 +705,17 @@ def _params(r):
     e = clamp(b, 0.0, 5.0)
     f = select(gt(a, 1.0), b, a)
     g = sub(c, a)
-    return ([
-        ("scaled", mul(x, b)),
-        ("vec", dot(c, vec3(x, x, x))),
-        ("norm", d),
-        ("clamped", e),
-        ("chosen", f),
-        ("shift", g[2]),
-    ], None)
+    return (
+        [
+            ("scaled", mul(x, b)),
+            ("vec", dot(c, vec3(x, x, x))),
+            ("norm", d),
+            ("clamped", e),
+            ("chosen", f),
+            ("shift", g[2]),
+        ],
+        None,
+    )
 
 
 case(
@@ -647,8 +749,8 @@ def _term_refs(r):
     x = r["x"]
     a = x
     b = mul(a, 2.0)
-    l = add(a, b)
-    c = sub(l, 1.0)
+    l_ = add(a, b)  # the reward's `let l`
+    c = sub(l_, 1.0)
     return ([("a", a), ("b", b), ("c", c), ("d", add(c, c))], None)
 
 
@@ -723,11 +825,14 @@ def _success_use(r):
     a, g, x = r["achieved"], r["goal"], r["x"]
     d = dist(a, g)
     s = lt(d, 0.05)
-    return ([
-        ("sparse", select(s, 0.0, neg(1.0))),
-        ("bonus", select(s and gt(x, 0.0), 10.0, 0.0)),
-        ("failure", select(not s, d, 0.0)),
-    ], s)
+    return (
+        [
+            ("sparse", select(s, 0.0, neg(1.0))),
+            ("bonus", select(s and gt(x, 0.0), 10.0, 0.0)),
+            ("failure", select(not s, d, 0.0)),
+        ],
+        s,
+    )
 
 
 case(
@@ -746,19 +851,24 @@ term sparse = if success then 0 else -1
 term bonus = if success and x > 0 then 10 else 0
 term failure = if not success then d else 0
 """,
-    {"achieved": [(1.3, 0.75, 0.42), (1.3, 0.75, 0.42), (1.0, 1.0, 1.0)],
-     "goal": [(1.31, 0.76, 0.43), (1.36, 0.75, 0.42), (1.0, 1.0, 1.049)],
-     "x": [1.0, 1.0, -1.0]},
+    {
+        "achieved": [(1.3, 0.75, 0.42), (1.3, 0.75, 0.42), (1.0, 1.0, 1.0)],
+        "goal": [(1.31, 0.76, 0.43), (1.36, 0.75, 0.42), (1.0, 1.0, 1.049)],
+        "x": [1.0, 1.0, -1.0],
+    },
     _success_use,
 )
 
 
 def _if_types(r):
     c, v, x = r["c"], r["v"], r["x"]
-    return ([
-        ("vec_arms", sum_(select(c, v, neg(v)))),
-        ("nested_vec", select(c, vec3(1.0, 2.0, 3.0), mul(v, 2.0))[1]),
-    ], select(c, gt(x, 0.0), lt(x, 0.0)))
+    return (
+        [
+            ("vec_arms", sum_(select(c, v, neg(v)))),
+            ("nested_vec", select(c, vec3(1.0, 2.0, 3.0), mul(v, 2.0))[1]),
+        ],
+        select(c, gt(x, 0.0), lt(x, 0.0)),
+    )
 
 
 case(
@@ -775,20 +885,26 @@ success if c then x > 0 else x < 0
 term vec_arms = sum(if c then v else -v)
 term nested_vec = (if c then vec3(1, 2, 3) else v * 2).y
 """,
-    {"c": [True, False, True, False], "v": [(1.0, 2.0, 3.0), (1.0, 2.0, 3.0), (-1.0, 0.0, 4.0), (0.5, 0.5, 0.5)],
-     "x": [1.0, 1.0, -1.0, -1.0]},
+    {
+        "c": [True, False, True, False],
+        "v": [(1.0, 2.0, 3.0), (1.0, 2.0, 3.0), (-1.0, 0.0, 4.0), (0.5, 0.5, 0.5)],
+        "x": [1.0, 1.0, -1.0, -1.0],
+    },
     _if_types,
 )
 
 
 def _neg_vec(r):
     a, b, x = r["a"], r["b"], r["x"]
-    return ([
-        ("neg_sum", sum_(neg(a))),
-        ("neg_diff_x", neg(sub(a, b))[0]),
-        ("double_neg", neg(neg(x))),
-        ("neg_norm", neg(norm(a))),
-    ], None)
+    return (
+        [
+            ("neg_sum", sum_(neg(a))),
+            ("neg_diff_x", neg(sub(a, b))[0]),
+            ("double_neg", neg(neg(x))),
+            ("neg_norm", neg(norm(a))),
+        ],
+        None,
+    )
 
 
 case(
@@ -811,12 +927,15 @@ term neg_norm = -norm(a)
 
 def _clamp_edges(r):
     x = r["x"]
-    return ([
-        ("inverted", clamp(x, 1.0, 0.0)),
-        ("nan_lo", clamp(x, div(0.0, 0.0), 1.0)),
-        ("plain", clamp(x, neg(1.0), 1.0)),
-        ("vec_hi_y", clamp(vec3(x, x, x), 0.0, vec3(1.0, 0.5, 2.0))[1]),
-    ], None)
+    return (
+        [
+            ("inverted", clamp(x, 1.0, 0.0)),
+            ("nan_lo", clamp(x, div(0.0, 0.0), 1.0)),
+            ("plain", clamp(x, neg(1.0), 1.0)),
+            ("vec_hi_y", clamp(vec3(x, x, x), 0.0, vec3(1.0, 0.5, 2.0))[1]),
+        ],
+        None,
+    )
 
 
 case(
@@ -839,12 +958,15 @@ term vec_hi_y = clamp(vec3(x, x, x), 0, vec3(1, 0.5, 2)).y
 
 def _sources(r):
     grip, obj, goal, act, done = r["grip"], r["object"], r["goal"], r["act"], r["done"]
-    return ([
-        ("reach", neg(dist(grip, obj))),
-        ("place", neg(dist1(obj, goal))),
-        ("effort", mul(neg(0.1), abs_(act))),
-        ("done_bonus", select(done, 1.0, 0.0)),
-    ], done)
+    return (
+        [
+            ("reach", neg(dist(grip, obj))),
+            ("place", neg(dist1(obj, goal))),
+            ("effort", mul(neg(0.1), abs_(act))),
+            ("done_bonus", select(done, 1.0, 0.0)),
+        ],
+        done,
+    )
 
 
 case(
@@ -865,8 +987,13 @@ term place = -dist1(object, goal)
 term effort = -0.1 * abs(act)
 term done_bonus = if done then 1 else 0
 """,
-    {"grip": [(1.3, 0.75, 0.42), (2.0, 0.0, 0.0)], "object": [(1.3, 0.7, 0.42), (1.2, 0.8, 0.5)],
-     "goal": [(1.3, 0.7, 0.42), (1.4, 0.9, 0.6)], "act": [0.5, -2.0], "done": [True, False]},
+    {
+        "grip": [(1.3, 0.75, 0.42), (2.0, 0.0, 0.0)],
+        "object": [(1.3, 0.7, 0.42), (1.2, 0.8, 0.5)],
+        "goal": [(1.3, 0.7, 0.42), (1.4, 0.9, 0.6)],
+        "act": [0.5, -2.0],
+        "done": [True, False],
+    },
     _sources,
 )
 
@@ -887,18 +1014,21 @@ case(
 
 
 def _literals(r):
-    return ([
-        ("milli", 1e-3),
-        ("upper_e", 1e3),
-        ("plus_exp", 2.5e+2),
-        ("leading_zeros", 7.0),
-        ("zero", 0.0),
-        ("largest", 1.7976931348623157e308),
-        ("tiny", 5e-324),
-        ("underflow", 0.0),  # 1e-400 rounds to 0
-        ("true_val", select(True, 1.0, 0.0)),
-        ("false_val", select(False, 1.0, 0.0)),
-    ], None)
+    return (
+        [
+            ("milli", 1e-3),
+            ("upper_e", 1e3),
+            ("plus_exp", 2.5e2),
+            ("leading_zeros", 7.0),
+            ("zero", 0.0),
+            ("largest", 1.7976931348623157e308),
+            ("tiny", 5e-324),
+            ("underflow", 0.0),  # 1e-400 rounds to 0
+            ("true_val", select(True, 1.0, 0.0)),
+            ("false_val", select(False, 1.0, 0.0)),
+        ],
+        None,
+    )
 
 
 case(
@@ -928,10 +1058,17 @@ def _names(r):
     android = mul(x[2], 2.0)
     iffy = 3.0
     norm_value = 2.0  # the let `norm`, not the built-in
-    return ([
-        ("notx_", notx), ("orange_", orange), ("android_", android), ("iffy_", iffy),
-        ("terms", mul(norm(x), norm_value)), ("x_", x[0]),
-    ], None)
+    return (
+        [
+            ("notx_", notx),
+            ("orange_", orange),
+            ("android_", android),
+            ("iffy_", iffy),
+            ("terms", mul(norm(x), norm_value)),
+            ("x_", x[0]),
+        ],
+        None,
+    )
 
 
 case(
@@ -959,16 +1096,20 @@ term x_ = x.x
     _names,
 )
 
+
 def _shaping(r):
     a, pa, g, push = r["achieved"], r["prev.achieved"], r["goal"], r["push"]
     gamma = 0.9
     phi = lambda ach: neg(dist(ach, g))  # noqa: E731  (the goal is the same in both states)
     sparse = select(lt(dist(a, g), 0.05), 0.0, neg(1.0))
-    return ([
-        ("sparse", sparse),
-        ("progress", sub(mul(gamma, phi(a)), phi(pa))),
-        ("effort", mul(neg(0.01), norm(push))),
-    ], None)
+    return (
+        [
+            ("sparse", sparse),
+            ("progress", sub(mul(gamma, phi(a)), phi(pa))),
+            ("effort", mul(neg(0.01), norm(push))),
+        ],
+        None,
+    )
 
 
 case(
@@ -988,10 +1129,12 @@ term sparse = if dist(achieved, goal) < 0.05 then 0 else -1
 shaping progress = -dist(achieved, goal)
 term effort = -0.01 * norm(push)
 """,
-    {"achieved": [(1.0, 1.0, 1.0), (1.3, 0.7, 0.42), (0.0, 0.0, 0.0)],
-     "goal": [(1.2, 1.0, 1.0), (1.3, 0.7, 0.44), (1.0, 0.0, 0.0)],
-     "push": [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.6, 0.8, 0.0)],
-     "prev.achieved": [(1.5, 1.0, 1.0), (1.3, 0.7, 0.42), (-1.0, 0.0, 0.0)]},
+    {
+        "achieved": [(1.0, 1.0, 1.0), (1.3, 0.7, 0.42), (0.0, 0.0, 0.0)],
+        "goal": [(1.2, 1.0, 1.0), (1.3, 0.7, 0.44), (1.0, 0.0, 0.0)],
+        "push": [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.6, 0.8, 0.0)],
+        "prev.achieved": [(1.5, 1.0, 1.0), (1.3, 0.7, 0.42), (-1.0, 0.0, 0.0)],
+    },
     _shaping,
 )
 
@@ -999,17 +1142,22 @@ term effort = -0.01 * norm(push)
 def _shaping_reads(r):
     a, pa, g, h, ph = r["achieved"], r["prev.achieved"], r["goal"], r["height"], r["prev.height"]
     gamma = 0.9
+
     # Every declaration the potential reads is recomputed on the previous state.
     def phi(ach, height):
         d = dist(ach, g)
         near = neg(d)
         succ = lt(d, 0.05)
         return add(add(mul(2.0, near), height), select(succ, 1.0, 0.0))
+
     d = dist(a, g)
-    return ([
-        ("near", neg(d)),
-        ("progress", sub(mul(gamma, phi(a, h)), phi(pa, ph))),
-    ], lt(d, 0.05))
+    return (
+        [
+            ("near", neg(d)),
+            ("progress", sub(mul(gamma, phi(a, h)), phi(pa, ph))),
+        ],
+        lt(d, 0.05),
+    )
 
 
 case(
@@ -1029,21 +1177,26 @@ success d < 0.05
 term near = -d
 shaping progress = 2 * near + height + (if success then 1 else 0)
 """,
-    {"achieved": [(1.0, 1.0, 1.0), (1.3, 0.7, 0.42), (0.0, 0.0, 0.0)],
-     "goal": [(1.2, 1.0, 1.0), (1.3, 0.7, 0.44), (1.0, 0.0, 0.0)],
-     "height": [0.5, 0.25, -1.0],
-     "prev.achieved": [(1.5, 1.0, 1.0), (1.3, 0.7, 0.30), (-1.0, 0.0, 0.0)],
-     "prev.height": [0.5, 0.75, 2.0]},
+    {
+        "achieved": [(1.0, 1.0, 1.0), (1.3, 0.7, 0.42), (0.0, 0.0, 0.0)],
+        "goal": [(1.2, 1.0, 1.0), (1.3, 0.7, 0.44), (1.0, 0.0, 0.0)],
+        "height": [0.5, 0.25, -1.0],
+        "prev.achieved": [(1.5, 1.0, 1.0), (1.3, 0.7, 0.30), (-1.0, 0.0, 0.0)],
+        "prev.height": [0.5, 0.75, 2.0],
+    },
     _shaping_reads,
 )
 
 
 # ---------------------------------------------------------------- paper rewards, many rows
 
+
 def _rows(n, seed):
     rng = random.Random(seed)
+
     def v(lo, hi):
-        return tuple(rng.uniform(a, b) for a, b in zip(lo, hi))
+        return tuple(rng.uniform(a, b) for a, b in zip(lo, hi, strict=True))
+
     lo, hi = (1.0, 0.3, 0.35), (1.6, 1.2, 0.9)
     grip, ach, goal = [], [], []
     for i in range(n):
@@ -1097,6 +1250,7 @@ term manhattan = -dot(penalties, step(abs(grip - goal) - eps))
 
 # ---------------------------------------------------------------- writer
 
+
 def main():
     OUT.mkdir(parents=True, exist_ok=True)
     for name, source, inputs, compute in CASES:
@@ -1115,7 +1269,8 @@ def main():
         expected = {"total": totals, "terms": terms, "success": succ if has_success else None}
         (OUT / f"{name}.reward").write_bytes(source.encode())
         (OUT / f"{name}.inputs.json").write_text(
-            json.dumps({k: [to_json(x) for x in v] for k, v in inputs.items()}, indent=1) + "\n")
+            json.dumps({k: [to_json(x) for x in v] for k, v in inputs.items()}, indent=1) + "\n"
+        )
         (OUT / f"{name}.expected.json").write_text(json.dumps(expected, indent=1) + "\n")
     print(f"wrote {len(CASES)} cases to {OUT}")
 
