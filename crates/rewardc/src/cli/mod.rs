@@ -15,6 +15,7 @@ macro_rules! outln {
 mod bench;
 mod check;
 mod eval;
+mod fmt;
 mod ranges;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -71,6 +72,18 @@ enum Command {
         #[arg(long = "param", value_name = "NAME=VALUE")]
         params: Vec<String>,
     },
+    /// Rewrite reward files in the canonical layout (`-` formats standard
+    /// input to standard output).
+    Fmt {
+        /// Write nothing; exit 1 when a file would change.
+        #[arg(long)]
+        check: bool,
+        /// Write nothing; print a unified diff of what would change (exit 1 if any).
+        #[arg(long)]
+        diff: bool,
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
     /// Print the checked IR of a reward as JSON.
     Ir { file: PathBuf },
     /// Explain a diagnostic code (e.g. E0003).
@@ -122,6 +135,7 @@ where
             params,
             backend,
         } => eval::run(&file, &inputs, &params, &backend),
+        Command::Fmt { check, diff, files } => fmt::run(&files, check, diff),
         Command::Bench { file, n, format } => bench::run(&file, &n, format),
         Command::Ranges {
             file,
