@@ -293,6 +293,28 @@ class StopRequest:
         os.write(2, (message + "\n").encode())
 
 
+#: Set by `rewardc sweep` for its runs: the pid of the process that started the run.
+PARENT_PID = "REWARDC_PARENT_PID"
+
+
+def stop_with_parent() -> None:
+    """Asks for SIGTERM when the process that started this one dies (Linux; when `PARENT_PID` is set).
+
+    A sweep killed on its own (SIGKILL, a lost Ray worker) would otherwise leave its runs
+    training as orphans; with this they checkpoint and stop (`StopRequest`), and the next
+    sweep resumes them.
+    """
+    parent = os.environ.get(PARENT_PID)
+    if not parent or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    pr_set_pdeathsig = 1
+    ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
+    if str(os.getppid()) != parent:  # it died before the request
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
 @contextmanager
 def run_lock(out: Path, wait: float = 0.0) -> Iterator[None]:
     """Holds `out/.lock` for the block: a second process training into the same directory gets a `RunFileError`.

@@ -237,6 +237,7 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
     (run_dir / DONE).unlink(missing_ok=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env[_ckpt.PARENT_PID] = str(os.getpid())  # the run checkpoints and stops if this process dies
     # The child imports the same rewardc as this process (a source checkout, a Ray worker's runtime env).
     package_root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = os.pathsep.join(p for p in [package_root, env.get("PYTHONPATH", "")] if p)

@@ -996,6 +996,7 @@ def _print_summary(result: TrainResult) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """`rewardc train ...`; `argv` excludes the program and subcommand names."""
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    _ckpt.stop_with_parent()
     try:
         result = train(
             args.reward,

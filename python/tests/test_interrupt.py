@@ -520,6 +520,33 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
     assert json.loads((out / "summary.json").read_text())["counts"] == {"finished": 2}
 
 
+@pytest.mark.slow
+def test_the_runs_of_a_sweep_killed_on_its_own_checkpoint_and_stop(tmp_path):
+    """SIGKILL to the sweep alone (not its process group): its run is told (SIGTERM on the parent's death)."""
+    out = tmp_path / "sweep"
+    run = out / "runs" / "vanilla" / "seed_0"
+    cmd = [sys.executable, "-m", "rewardc", "sweep", str(VANILLA), "--seeds", "1", "--out", str(out),
+           "--timesteps", str(TOTAL), *TINY[:6], "--hp", "learning_starts=100"]  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, env=_env(), start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        _wait(proc, lambda: _latest(run) is not None, "a checkpoint")
+        reached = max(_evaluated(run))
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 60
+        while json.loads((run / "run.json").read_text())["status"] == "running":
+            assert time.monotonic() < deadline, "the orphaned run did not stop within 60 s"
+            time.sleep(0.1)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the run too, should it still be there
+    record = json.loads((run / "run.json").read_text())
+    assert record["status"] == "interrupted" and reached <= record["timesteps_done"] == _latest(run) < TOTAL
+    with ckpt.run_lock(run, wait=30):  # and it has let go of the run
+        pass
+
+
 def test_a_corrupt_sweep_json_is_an_error_and_is_kept(tmp_path, capsys):
     out = tmp_path / "sweep"
     sw.plan([VANILLA], out=out, env="FetchReach-v4", seeds=1, timesteps=400)
