@@ -187,8 +187,11 @@ def save(checkpoints: Path, model: Any, wall_time: float, keep: int) -> Checkpoi
 
 
 def _prune(checkpoints: Path, keep: int, newest: str) -> None:
-    old = sorted((p for p in checkpoints.glob("step_*") if p.is_dir() and p.name != newest), key=_step_of)
-    for p in old[: max(0, len(old) - (keep - 1))]:
+    """Keeps `newest` and the `keep - 1` checkpoints before it; later ones are of a timeline a resume abandoned."""
+    step = _step_of(checkpoints / newest)
+    others = sorted((p for p in checkpoints.glob("step_*") if p.is_dir() and p.name != newest), key=_step_of)
+    older = [p for p in others if _step_of(p) < step]
+    for p in [p for p in others if _step_of(p) > step] + older[: max(0, len(older) - (keep - 1))]:
         shutil.rmtree(p, ignore_errors=True)
 
 

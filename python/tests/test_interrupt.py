@@ -398,6 +398,17 @@ def test_a_kill_during_a_checkpoint_leaves_the_previous_one_latest_and_intact(tm
     assert _hashes(tmp_path) == before
 
 
+def test_checkpoints_of_an_abandoned_timeline_are_pruned_first(tmp_path):
+    checkpoints = tmp_path / "checkpoints"
+    for steps in (100, 200, 300):
+        ckpt.save(checkpoints, _FakeModel(steps), wall_time=steps / 100, keep=3)
+    # Resumed from step_100 (say step_200 and step_300 were damaged): the next checkpoint replaces that timeline.
+    (checkpoints / "latest.json").write_text(json.dumps({"dir": "step_100", "timesteps": 100}))
+    ckpt.save(checkpoints, _FakeModel(150), wall_time=1.5, keep=3)
+    assert sorted(p.name for p in checkpoints.glob("step_*")) == ["step_100", "step_150"]
+    assert ckpt.read_latest(checkpoints).timesteps == 150
+
+
 def test_atomic_write_keeps_the_old_file_when_interrupted(tmp_path):
     path = tmp_path / "run.json"
     _io.write_json(path, {"status": "running"})
