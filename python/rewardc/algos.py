@@ -36,7 +36,7 @@ from stable_baselines3.common.noise import ActionNoise
 __all__ = ["EpsilonRandomDDPG"]
 
 
-class EpsilonRandomDDPG(DDPG):  # type: ignore[misc]
+class EpsilonRandomDDPG(DDPG):
     """SB3's DDPG, whose exploration replaces the (noisy) action by a uniformly random one with probability `random_eps`.
 
     The coin and the random action come from the action space's random

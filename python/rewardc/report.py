@@ -202,9 +202,7 @@ def check_consistency(runs: Sequence[Run]) -> list[str]:
 # -- metrics ---------------------------------------------------------------------------------------
 
 
-def steps_to_converge(
-    timesteps: Sequence[float], success: Sequence[float], threshold: float, hold: int = HOLD
-) -> float:
+def steps_to_converge(timesteps: Any, success: Any, threshold: float, hold: int = HOLD) -> float:
     """The first evaluation timestep from which success stays >= `threshold` for `hold` consecutive evaluations; inf if none."""
     t = np.asarray(timesteps, dtype=np.float64)
     ok = np.asarray(success, dtype=np.float64) >= threshold
@@ -215,7 +213,7 @@ def steps_to_converge(
     return math.inf
 
 
-def success_auc(timesteps: Sequence[float], success: Sequence[float]) -> float:
+def success_auc(timesteps: Any, success: Any) -> float:
     """The area under the success curve over the evaluated span, as a fraction of it (0: never, 1: from the start)."""
     t = np.asarray(timesteps, dtype=np.float64)
     s = np.asarray(success, dtype=np.float64)
@@ -236,17 +234,17 @@ def _rliable() -> tuple[Any, Any, Any]:
 
     import pandas.util._decorators as decorators
 
-    original = decorators.deprecate_kwarg
+    original: Any = getattr(decorators, "deprecate_kwarg")  # noqa: B009 - private, untyped
     if next(iter(inspect.signature(original).parameters)) == "klass":
 
         def compatible(old_arg_name: str, new_arg_name: str | None = None, *args: Any, **kwargs: Any) -> Any:
             return original(FutureWarning, old_arg_name, new_arg_name, *args, **kwargs)
 
-        decorators.deprecate_kwarg = compatible  # type: ignore[assignment]
+        setattr(decorators, "deprecate_kwarg", compatible)  # noqa: B010 - private, untyped
     try:
         from rliable import library, metrics, plot_utils
     finally:
-        decorators.deprecate_kwarg = original
+        setattr(decorators, "deprecate_kwarg", original)  # noqa: B010
     return library, metrics, plot_utils
 
 
@@ -259,10 +257,13 @@ def _interval(
     with warnings.catch_warnings():
         # arch 7 deprecates the `random_state` argument rliable passes; it still seeds the bootstrap.
         warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
-        return library.get_interval_estimates(scores, func, reps=resamples, random_state=np.random.RandomState(seed))
+        result: tuple[dict[str, np.ndarray], dict[str, np.ndarray]] = library.get_interval_estimates(
+            scores, func, reps=resamples, random_state=np.random.RandomState(seed)
+        )
+    return result
 
 
-def _ci_mean(values: Sequence[float], resamples: int = 2000) -> tuple[float, float]:
+def _ci_mean(values: Any, resamples: int = 2000) -> tuple[float, float]:
     """The 95 % percentile-bootstrap CI of the mean (rliable's bootstrap); the value itself for fewer than 2."""
     x = np.asarray([v for v in values if not math.isnan(v)], dtype=np.float64)
     if len(x) == 0:
@@ -346,12 +347,12 @@ def aggregate(
     if not rows:
         return rows
     auc = {r.reward: np.asarray(r.auc)[:, None] for r in rows if r.auc}
-    score = {r.reward: np.asarray(r.score)[:, None] for r in rows if r.score}
+    convergence = {r.reward: np.asarray(r.score)[:, None] for r in rows if r.score}
     iqm = lambda s: np.array([metrics.aggregate_iqm(s)])  # noqa: E731
     mean = lambda s: np.array([metrics.aggregate_mean(s)])  # noqa: E731
     iqm_auc, ci_iqm_auc = _interval(auc, iqm, resamples)
     mean_auc, ci_mean_auc = _interval(auc, mean, resamples)
-    iqm_score, ci_iqm_score = _interval(score, iqm, resamples)
+    iqm_score, ci_iqm_score = _interval(convergence, iqm, resamples)
     for row in rows:
         if row.reward not in auc:
             continue
@@ -414,7 +415,7 @@ def _curve(runs: Sequence[Run], resamples: int, band: str) -> tuple[np.ndarray, 
 # -- figures ---------------------------------------------------------------------------------------
 
 
-def _plt():
+def _plt() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
