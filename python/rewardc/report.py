@@ -115,7 +115,14 @@ def _study(sweep_dir: Path) -> Any:
     from .study import STUDY_FILE, Study
 
     path = sweep_dir / STUDY_FILE
-    return Study.load(path) if path.exists() else None
+    if path.exists():
+        return Study.load(path)
+    # A sweep run with `--study FILE --out DIR` elsewhere: the study file sweep.json names.
+    if (sweep_dir / "sweep.json").exists():
+        recorded = (read_record(sweep_dir / "sweep.json", SweepRecord).study or {}).get("file")
+        if recorded and Path(recorded).exists():
+            return Study.load(recorded)
+    return None
 
 
 def load_runs(

@@ -204,3 +204,15 @@ def test_committed_study_files_and_cluster_configs_are_valid():
     for config in ("ray-aws.yaml", "ray-onprem.yaml"):
         data = yaml.safe_load((REPO / "studies" / "fetchpickandplace-v4-paper" / config).read_text())
         validate_config(prepare_config(data))
+
+
+def test_report_finds_the_study_of_a_sweep_written_elsewhere(tmp_path):
+    from rewardc import report as rep
+
+    study = Study.load(_study(tmp_path))
+    kwargs = sw.study_arguments(study, out=tmp_path / "elsewhere")
+    kwargs.pop("study")
+    sw.plan(**kwargs, study=study)
+    found = rep._study(tmp_path / "elsewhere")
+    assert found is not None and found.name == "tiny" and found.evaluation.hold == 2
+    assert rep._study(tmp_path) is None
