@@ -636,7 +636,8 @@ impl<'f> Lowerer<'f> {
     }
 
     fn push_term(&mut self, name: &ast::Ident, v: Typed, potential: Option<NodeId>) {
-        if self.program.terms.iter().all(|t| t.name != name.name) {
+        // A name already bound is a redefinition, which `declare` reports.
+        if !self.scope.contains_key(&name.name) {
             self.program.terms.push(ir::Term {
                 name: name.name.clone(),
                 value: v.node,

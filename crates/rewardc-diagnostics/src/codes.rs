@@ -70,6 +70,7 @@ registry! {
     JitFailed = "E0021", "jit-failed", Error, "the JIT backend could not compile a valid program";
     PotentialReadsShaping = "E0022", "potential-reads-shaping", Error, "a `shaping` potential reads a shaping term";
     InternalError = "E0023", "internal-compiler-error", Error, "the compiler broke one of its own invariants";
+    TooManyIfs = "E0024", "too-many-ifs", Error, "a declaration holds more `if` expressions than the parser accepts";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";

@@ -44,12 +44,23 @@ fn too_deep(span: Span) -> Diagnostic {
         format!("expression is nested more than {MAX_NESTING} levels deep"),
     )
     .primary(span, "nested too deeply")
-    .help("split the expression into `let` declarations")
+    .note(format!("the nesting limit is {MAX_NESTING}: each parenthesis, `if`, operator, call, component access and unary `-` or `not` adds a level"))
+    .help("split the expression into `let` declarations; each declaration starts again at depth 0")
+}
+
+fn too_many_ifs(span: Span) -> Diagnostic {
+    Diagnostic::new(
+        Code::TooManyIfs,
+        format!("a declaration may hold at most {MAX_IFS_PER_DECLARATION} `if` expressions, and this one holds more"),
+    )
+    .primary(span, format!("`if` number {} of this declaration", MAX_IFS_PER_DECLARATION + 1))
+    .note("the parser reads each `if` by recursion; this limit bounds it before parsing starts")
+    .help("move parts of the expression into `let` declarations; the count starts again at each declaration")
 }
 
 /// An upper bound on how deeply pest will recurse on `text` (parentheses
 /// plus `if`s per declaration), for hosts that pick a stack size; a source
-/// the parser rejects for nesting gives `usize::MAX`.
+/// the parser rejects for a limit gives `usize::MAX`.
 pub fn nesting_bound(text: &str) -> usize {
     prescan_nesting(text).unwrap_or(usize::MAX)
 }
@@ -60,11 +71,16 @@ pub fn nesting_bound(text: &str) -> usize {
 pub const MAX_IFS_PER_DECLARATION: usize = 1024;
 
 /// Bounds the parser's recursion before pest runs: parentheses and `if`s
-/// are the only constructs pest parses recursively.
+/// are the only constructs pest parses recursively. The `if` count starts
+/// again at each declaration keyword outside parentheses; `success` counts
+/// as one only where an operand cannot stand (after a name, a number or a
+/// `)`), since `if success then ...` reads it.
 fn prescan_nesting(text: &str) -> Result<usize, Diagnostic> {
     let bytes = text.as_bytes();
     let (mut depth, mut ifs, mut i) = (0usize, 0usize, 0usize);
     let mut deepest = 0;
+    // Whether the last token leaves the expression waiting for an operand.
+    let mut operand_expected = true;
     let is_ident = |b: u8| b.is_ascii_alphanumeric() || b == b'_';
     while i < bytes.len() {
         match bytes[i] {
@@ -74,26 +90,42 @@ fn prescan_nesting(text: &str) -> Result<usize, Diagnostic> {
                 }
                 continue;
             }
-            b'(' => depth += 1,
-            b')' => depth = depth.saturating_sub(1),
+            b'(' => {
+                depth += 1;
+                operand_expected = true;
+            }
+            b')' => {
+                depth = depth.saturating_sub(1);
+                operand_expected = false;
+            }
             b if is_ident(b) && (i == 0 || !is_ident(bytes[i - 1])) => {
                 let start = i;
                 while i < bytes.len() && is_ident(bytes[i]) {
                     i += 1;
                 }
-                match &text[start..i] {
-                    "if" => ifs += 1,
-                    "input" | "param" | "let" | "term" | "shaping" | "success" if depth == 0 => {
-                        ifs = 0
-                    }
-                    _ => {}
+                let word = &text[start..i];
+                let declaration = match word {
+                    "input" | "param" | "let" | "term" | "shaping" => true,
+                    "success" => !operand_expected,
+                    _ => false,
+                };
+                if word == "if" {
+                    ifs += 1;
+                } else if declaration && depth == 0 {
+                    ifs = 0;
                 }
-                if depth > MAX_NESTING || ifs > MAX_IFS_PER_DECLARATION {
+                operand_expected = declaration
+                    || matches!(word, "if" | "then" | "else" | "and" | "or" | "not" | "in");
+                if depth > MAX_NESTING {
                     return Err(too_deep(Span::new(start, i)));
+                }
+                if ifs > MAX_IFS_PER_DECLARATION {
+                    return Err(too_many_ifs(Span::new(start, i)));
                 }
                 continue;
             }
-            _ => {}
+            b if b.is_ascii_whitespace() => {}
+            b => operand_expected = b != b']',
         }
         if depth > MAX_NESTING {
             return Err(too_deep(Span::new(i, i + 1)));

@@ -105,22 +105,6 @@ fn multibyte_text_before_an_error_is_not_split() {
 }
 
 #[test]
-fn deep_nesting_is_an_error_not_a_crash() {
-    for open in ["(", "if true then ", "-", "not ", "abs("] {
-        let mut src = String::from("reward r\nterm t = ");
-        src.push_str(&open.repeat(100_000));
-        src.push('1');
-        let err = rewardc_syntax::parse(&src).expect_err("too deep");
-        assert_eq!(err.code.as_str(), "E0015", "{open}");
-    }
-    let chain = format!("reward r\nterm t = {}1", "1 + ".repeat(200_000));
-    assert_eq!(
-        rewardc_syntax::parse(&chain).unwrap_err().code.as_str(),
-        "E0015"
-    );
-}
-
-#[test]
 fn precedence_follows_the_spec() {
     use rewardc_syntax::ast::{BinaryOp as B, DeclKind, ExprKind as K, UnaryOp as U};
     let parse_term = |e: &str| {

@@ -1,6 +1,7 @@
 """Writes the nesting-limit cases under invalid/ (run once; the files are committed).
 
-The parser accepts at most 256 levels of nesting (rewardc_syntax::MAX_NESTING).
+The parser accepts at most 256 levels of nesting (rewardc_syntax::MAX_NESTING)
+and 1024 `if`s per declaration (rewardc_syntax::MAX_IFS_PER_DECLARATION).
 """
 
 from pathlib import Path
@@ -17,6 +18,9 @@ cases = {
     "too_deep_chain": "reward too_deep_chain\ninput x: scalar\nterm t = x" + " + x" * N + "\n",
     # 300 unary minus signs.
     "too_deep_negation": "reward too_deep_negation\ninput x: scalar\nterm t = " + "- " * N + "x\n",
+    # More `if`s in one declaration than the parser reads (1024); `success`
+    # inside the expression does not start a new declaration.
+    "too_many_ifs": "reward too_many_ifs\nterm t = " + "if success then " * 1100 + "1\n",
 }
 
 for name, text in cases.items():
