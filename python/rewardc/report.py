@@ -116,12 +116,12 @@ def _study(sweep_dir: Path) -> Any:
 
     path = sweep_dir / STUDY_FILE
     if path.exists():
-        return Study.load(path)
+        return Study.load(path, check_rewards=False)
     # A sweep run with `--study FILE --out DIR` elsewhere: the study file sweep.json names.
     if (sweep_dir / "sweep.json").exists():
         recorded = (read_record(sweep_dir / "sweep.json", SweepRecord).study or {}).get("file")
         if recorded and Path(recorded).exists():
-            return Study.load(recorded)
+            return Study.load(recorded, check_rewards=False)
     return None
 
 

@@ -112,8 +112,12 @@ class Study(_Strict):
         return self
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> Study:
-        """Reads and checks a study file (a directory means its `study.toml`)."""
+    def load(cls, path: str | os.PathLike[str], *, check_rewards: bool = True) -> Study:
+        """Reads and checks a study file (a directory means its `study.toml`).
+
+        `check_rewards`: that the reward files exist (to run the study; a report reads the copies
+        the sweep made, so it does not need them).
+        """
         path = Path(path)
         if path.is_dir():
             path = path / STUDY_FILE
@@ -128,7 +132,7 @@ class Study(_Strict):
         except ValidationError as e:
             problems = "; ".join(f"`{'.'.join(map(str, err['loc']))}`: {err['msg']}" for err in e.errors())
             raise StudyError(f"{path}: {problems}") from e
-        for reward in study.reward_files():
+        for reward in study.reward_files() if check_rewards else ():
             if not reward.exists():
                 raise StudyError(f"{path}: reward file `{reward}` does not exist")
         return study
