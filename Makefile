@@ -64,6 +64,7 @@ lint-rust: fmt-check
 lint-python: $(VENV)/.installed
 	$(VENV)/bin/ruff check
 	$(VENV)/bin/ruff format --check
+	$(VENV)/bin/mypy --strict python/rewardc
 
 test: lint test-rust test-python
 

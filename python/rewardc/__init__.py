@@ -12,6 +12,8 @@ batches of transitions::
 See :mod:`rewardc.reward` for the error model.
 """
 
+from typing import Any
+
 from rewardc._native import CompileError, __version__
 from rewardc.reward import Evaluation, Input, ParamValue, Reward, Source, from_ir, load, loads
 
@@ -42,7 +44,7 @@ _LAZY = {
 __all__ += list(_LAZY)
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     if name in _LAZY:
         import importlib
 

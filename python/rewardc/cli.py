@@ -25,7 +25,8 @@ def lazy(module: str, function: str = "main") -> Subcommand:
     """A subcommand that imports ``module`` only when it runs."""
 
     def run(args: list[str]) -> int | None:
-        return getattr(importlib.import_module(module), function)(args)
+        command: Subcommand = getattr(importlib.import_module(module), function)
+        return command(args)
 
     return run
 

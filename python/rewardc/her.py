@@ -31,12 +31,14 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
+from .protocols import RewardLike
 from .wrappers import INPUTS_INFO_KEY, InputBinding, RelabelError
 
 __all__ = ["RewardHerReplayBuffer"]
@@ -70,16 +72,16 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         self,
         buffer_size: int,
         observation_space: spaces.Dict,
-        action_space: spaces.Space,
+        action_space: spaces.Space[Any],
         env: VecEnv | None = None,
-        device: Any = "auto",
+        device: th.device | str = "auto",
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
         n_sampled_goal: int = 4,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         copy_info_dict: bool = False,
-        reward: Any = None,
+        reward: RewardLike | None = None,
         actions_are_scaled: bool = True,
         check_inputs: bool = True,
     ):
@@ -106,7 +108,7 @@ class RewardHerReplayBuffer(HerReplayBuffer):
             goal_selection_strategy=goal_selection_strategy,
             copy_info_dict=copy_info_dict,
         )
-        self.reward = reward
+        self.reward: RewardLike = reward
         self.actions_are_scaled = actions_are_scaled
         self.check_inputs = check_inputs
         self._bind()
@@ -114,11 +116,14 @@ class RewardHerReplayBuffer(HerReplayBuffer):
     def _bind(self) -> None:
         self._binding = InputBinding(self.reward, self.observation_space, self.action_space)
         space = self.action_space
-        self._unscale = (
+        # The action space's bounds, when stored actions are rescaled from them.
+        self._action_bounds: tuple[np.ndarray, np.ndarray] | None = None
+        if (
             self.actions_are_scaled
             and isinstance(space, spaces.Box)
             and bool(np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high)))
-        )
+        ):
+            self._action_bounds = (space.low, space.high)
         # The observation keys the inputs read, which are named as their sources, in the next
         # observations (and, for the `prev.NAME` inputs of a `shaping` potential, the observations).
         # The desired goal is the sample's, relabeled or not.
@@ -131,10 +136,11 @@ class RewardHerReplayBuffer(HerReplayBuffer):
 
     def _env_actions(self, actions: np.ndarray) -> np.ndarray:
         """Stored actions as the environment received them (SB3's `BasePolicy.unscale_action`)."""
-        if not self._unscale:
+        if self._action_bounds is None:
             return actions
-        low, high = self.action_space.low, self.action_space.high
-        return low + (0.5 * (actions + 1.0) * (high - low))
+        low, high = self._action_bounds
+        unscaled: np.ndarray = low + (0.5 * (actions + 1.0) * (high - low))
+        return unscaled
 
     def compute_rewards(
         self, batch_indices: np.ndarray, env_indices: np.ndarray, desired_goals: np.ndarray
@@ -266,11 +272,12 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         self._bind()
 
 
-def _reward_of(env: VecEnv | None) -> Any:
+def _reward_of(env: VecEnv | None) -> RewardLike:
     """The reward `rewardc.wrap` installed in `env` (a VecEnv), for a buffer built without `reward=`."""
     if env is not None:
         try:
-            return env.get_attr("rewardc_reward", indices=[0])[0]
+            reward: RewardLike = env.get_attr("rewardc_reward", indices=[0])[0]
+            return reward
         except AttributeError:
             pass
     raise RelabelError(

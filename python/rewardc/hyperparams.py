@@ -49,14 +49,14 @@ _SB3_DEFAULT = "SB3 default (the zoo entry does not set it)"
 SPECIAL_KEYS = ("n_timesteps", "policy", "normalize", "noise_type", "noise_std", "replay_buffer_class")
 
 
-class Hyperparams(dict):
+class Hyperparams(dict[str, Any]):
     """The hyperparameters of a run (a dict) and, in `.sources`, where each one comes from."""
 
-    def __init__(self, values: Mapping[str, Any] = (), sources: Mapping[str, str] | None = None):
-        super().__init__(values)
+    def __init__(self, values: Mapping[str, Any] | None = None, sources: Mapping[str, str] | None = None):
+        super().__init__(values or {})
         self.sources: dict[str, str] = dict(sources or {})
 
-    def copy(self) -> Hyperparams:  # type: ignore[override]
+    def copy(self) -> Hyperparams:
         return Hyperparams(copy.deepcopy(dict(self)), self.sources)
 
 

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rewardc import _native
-from rewardc._native import CompileError
+from rewardc._native import CompileError, NativeReward
 
 __all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
 
@@ -195,10 +195,10 @@ class Reward:
 
     __slots__ = ("_native", "_spec")
 
-    _native: _native.NativeReward
+    _native: NativeReward
     _spec: _Spec
 
-    def __init__(self, native: _native.NativeReward, _spec: _Spec | None = None) -> None:
+    def __init__(self, native: NativeReward, _spec: _Spec | None = None) -> None:
         """Wraps a native reward; use :func:`load`, :func:`loads` or :func:`from_ir` to make one."""
         self._native = native
         self._spec = _Spec.of(native) if _spec is None else _spec

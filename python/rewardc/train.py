@@ -67,7 +67,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, ParamSpec, TypeVar
+from typing import TYPE_CHECKING, Any, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -75,6 +75,15 @@ from . import _io
 from . import checkpoint as _ckpt
 from . import hyperparams as hyper
 from ._io import RunFileError
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.logger import Logger
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    from .protocols import RewardLike, RewardSpec
+    from .reward import Reward
 
 __all__ = ["EVALUATION_COLUMNS", "TrainResult", "main", "train"]
 
@@ -125,7 +134,7 @@ def _ensure_registered(env_id: str) -> None:
             print("\n".join(rest), file=sys.stderr)
 
 
-def _make_env(env_id: str, reward: Any, her: bool):
+def _make_env(env_id: str, reward: RewardLike, her: bool) -> Monitor:
     """One training or evaluation environment: the task, with the compiled reward, under a Monitor."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
@@ -185,7 +194,7 @@ def _csv_output_format() -> type[Any]:
     return AppendingCSVOutputFormat
 
 
-def _logger(out: Path, stdout: bool):
+def _logger(out: Path, stdout: bool) -> Logger:
     from stable_baselines3.common.logger import HumanOutputFormat, Logger, TensorBoardOutputFormat
 
     formats = [_csv_output_format()(str(out / "progress.csv")), TensorBoardOutputFormat(str(out / "tb"))]
@@ -235,8 +244,13 @@ def _read_evaluations(path: Path) -> list[dict[str, float]]:
 # -- callbacks ------------------------------------------------------------------------------------
 
 
-def _callbacks():
-    """The callback classes (built lazily: importing SB3 takes a second)."""
+def _callbacks() -> tuple[
+    type[BaseCallback], Callable[..., Any], Callable[[_Run, int, _ckpt.StopRequest | None], BaseCallback]
+]:
+    """The callback classes (built lazily: importing SB3 takes a second).
+
+    The evaluation callback's type is left open: `train` also calls its `evaluate`.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
@@ -380,7 +394,7 @@ class _Run:
         return _ckpt.save(self.checkpoints, model, self.wall_time(), self.keep).dir
 
 
-def _algo_class(algo: str):
+def _algo_class(algo: str) -> type[OffPolicyAlgorithm]:
     if algo == "tqc":
         from sb3_contrib import TQC
 
@@ -391,7 +405,8 @@ def _algo_class(algo: str):
         return EpsilonRandomDDPG
     import stable_baselines3 as sb3
 
-    return {"sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    classes: dict[str, type[OffPolicyAlgorithm]] = {"sac": sb3.SAC, "td3": sb3.TD3}
+    return classes[algo]
 
 
 def _schedule(value: Any) -> Any:
@@ -528,7 +543,7 @@ def _jsonable(value: Any) -> Any:
     return repr(value)
 
 
-def _reward_record(reward: Any, path: Path | None) -> dict[str, Any]:
+def _reward_record(reward: Reward, path: Path | None) -> dict[str, Any]:
     params = getattr(reward, "params", {})
     if not isinstance(params, Mapping):
         params = {p[0]: p[-1] for p in params}
@@ -543,7 +558,7 @@ def _reward_record(reward: Any, path: Path | None) -> dict[str, Any]:
     }
 
 
-def _load_reward(reward: Any, params: Mapping[str, Any] | None) -> tuple[Any, Path | None]:
+def _load_reward(reward: RewardSpec, params: Mapping[str, Any] | None) -> tuple[Reward, Path | None]:
     import rewardc
 
     path = None
@@ -555,14 +570,17 @@ def _load_reward(reward: Any, params: Mapping[str, Any] | None) -> tuple[Any, Pa
     return reward, path
 
 
-def _align_discount(reward: Any, gamma: float, params: Mapping[str, Any] | None) -> Any:
+def _align_discount(reward: Reward, gamma: float, params: Mapping[str, Any] | None) -> Reward:
     """A `shaping` term, `gamma * PHI(next) - PHI(prev)`, keeps the optimal
     policy only when `gamma` is the agent's discount: set the reward's
     `gamma` param to it, unless the caller chose one (then warn on a mismatch)."""
     shaped = any(t.get("potential") is not None for t in json.loads(reward.ir)["terms"])
     if not shaped or "gamma" not in reward.params:
         return reward
-    current = float(reward.params["gamma"])
+    value = reward.params["gamma"]
+    if isinstance(value, tuple):
+        raise ValueError(f"reward `{reward.name}` declares `gamma` as a vec3: a discount is a scalar")
+    current = float(value)
     if params and "gamma" in params:
         if current != gamma:
             warnings.warn(
@@ -593,7 +611,7 @@ def _holding_run_lock(fn: Callable[_P, _R]) -> Callable[_P, _R]:
 
 @_holding_run_lock
 def train(
-    reward: Any,
+    reward: RewardSpec,
     *,
     out: str | os.PathLike[str],
     env: str = "FetchReach-v4",
@@ -634,7 +652,7 @@ def train(
         studied. Observation normalization follows the hyperparameters' `normalize`.
     """
     import torch
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
     algo = algo.lower()
     out = Path(out)
@@ -653,7 +671,7 @@ def train(
     if isinstance(hyperparams, Mapping):
         file_overrides = dict(hyperparams)
     elif hyperparams is not None:
-        file_overrides = hyper.load_file(hyperparams, env)
+        file_overrides = hyper.load_file(Path(hyperparams), env)
         source = str(Path(hyperparams).resolve())
     hp = hyper.resolve(env, algo, file_overrides, source=source)
     for key, value in (overrides or {}).items():
@@ -663,7 +681,7 @@ def train(
 
     probe = _make_env(env, reward, her=False)
     goal_env = _is_goal_env(probe)
-    action_dim = int(np.prod(probe.action_space.shape))
+    action_dim = int(np.prod(probe.action_space.shape or ()))
     probe.close()
     use_her = goal_env if her is None else bool(her)
     if use_her and not goal_env:
@@ -700,8 +718,8 @@ def train(
     if torch_threads:
         torch.set_num_threads(torch_threads)
     try:
-        venv = DummyVecEnv([lambda: _make_env(env, reward, her=use_her)])
-        eval_venv = DummyVecEnv([lambda: _make_env(env, reward, her=False)])
+        venv: VecEnv = DummyVecEnv([lambda: _make_env(env, reward, her=use_her)])
+        eval_venv: VecEnv = DummyVecEnv([lambda: _make_env(env, reward, her=False)])
         normalize, norm_kwargs = _normalization(hp, norm_reward)
         if resume:
             # Stale temporaries of writers a kill interrupted (this process holds the run's lock).

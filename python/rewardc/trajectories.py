@@ -111,7 +111,7 @@ def reach_frames(points: np.ndarray, goal: np.ndarray, tolerance: float = DEFAUL
     points = np.asarray(points, dtype=np.float64)
     goal = np.asarray(goal, dtype=np.float64)
     close = np.abs(points - goal[:, None, :]) <= tolerance  # (E, T, 3)
-    first = np.argmax(close, axis=1).astype(np.float64)
+    first: np.ndarray = np.argmax(close, axis=1).astype(np.float64)
     first[~close.any(axis=1)] = np.nan
     return first
 

@@ -32,8 +32,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 
+from .protocols import EvaluationLike, RewardLike
 from .reward import Source
 
 __all__ = [
@@ -95,11 +97,18 @@ class BoundInput:
         return f"{self.source} of the previous observation" if self.prev else str(self.source)
 
 
-def _reward_name(reward: Any) -> str:
-    return str(getattr(reward, "name", "reward"))
+def _reward_name(reward: RewardLike) -> str:
+    return reward.name
 
 
-def _box_dim(space: spaces.Space | None) -> int | None:
+def _span(src: Source) -> tuple[int, int]:
+    """The `[start:end]` of an `observation` or `action` source."""
+    if src.start is None or src.end is None:
+        raise SourceError(f"`{src}` has no `[start:end]` range")
+    return src.start, src.end
+
+
+def _box_dim(space: spaces.Space[Any] | None) -> int | None:
     """The length of a 1-D Box, or None for anything else."""
     if isinstance(space, spaces.Box) and len(space.shape) == 1:
         return int(space.shape[0])
@@ -115,7 +124,9 @@ class InputBinding:
     `Reward.evaluate`, without a Python loop over rows.
     """
 
-    def __init__(self, reward: Any, observation_space: spaces.Space, action_space: spaces.Space | None):
+    def __init__(
+        self, reward: RewardLike, observation_space: spaces.Space[Any], action_space: spaces.Space[Any] | None
+    ):
         self.reward = reward
         self.observation_space = observation_space
         self.action_space = action_space
@@ -134,7 +145,7 @@ class InputBinding:
                     f"where to read it in the environment; declare one, e.g. `input {inp.name}: {ty} from "
                     f"observation[0:{_WIDTH[ty]}]`"
                 )
-            prev = getattr(inp, "prev_of", None) is not None or inp.name.startswith(_PREV)
+            prev = inp.previous_of is not None or inp.name.startswith(_PREV)
             bound = BoundInput(inp.name, ty, inp.source, prev)
             self._check_source(name, bound)
             inputs.append(bound)
@@ -149,7 +160,7 @@ class InputBinding:
         if bound.prev and src.kind in ("action", "info"):
             raise SourceError(f"{where}: a `shaping` potential can read observations and goals, not `{src.kind}`")
         if src.is_goal:
-            if not self.goal_conditioned:
+            if not self.goal_conditioned or not isinstance(obs_space, spaces.Dict):
                 raise SourceError(f"{where}, but the environment is not goal-conditioned (no `{src.kind}` observation)")
             dim = _box_dim(obs_space[src.kind])
             if dim is None or dim != bound.width:
@@ -161,16 +172,16 @@ class InputBinding:
                 raise SourceError(
                     f"{where}, but the observation is neither a 1-D Box nor a dict with an `observation` 1-D Box"
                 )
-            if src.end > dim:
+            if _span(src)[1] > dim:
                 raise SourceError(f"{where}, but the observation has only {dim} values")
         elif src.kind == "action":
             dim = _box_dim(self.action_space)
             if dim is None:
                 raise SourceError(f"{where}, but the action space is not a 1-D Box ({self.action_space})")
-            if src.end > dim:
+            if _span(src)[1] > dim:
                 raise SourceError(f"{where}, but the action has only {dim} values")
 
-    def _observation_vector_space(self) -> spaces.Space | None:
+    def _observation_vector_space(self) -> spaces.Space[Any] | None:
         space = self.observation_space
         if isinstance(space, spaces.Dict):
             return space.spaces.get("observation")
@@ -198,11 +209,11 @@ class InputBinding:
     @staticmethod
     def _column(values: Any, bound: BoundInput, start: int, end: int) -> np.ndarray:
         """`values[..., start:end]` as an evaluate() argument: `(N, 3)` for vec3, `(N,)` otherwise."""
-        col = np.asarray(values)[..., start:end]
+        col: npt.NDArray[Any] = np.asarray(values)[..., start:end]
         if bound.type != "vec3":
             col = col[..., 0]
         if bound.type == "bool":
-            return col != 0
+            return np.asarray(col != 0, dtype=np.bool_)
         return np.ascontiguousarray(col, dtype=np.float64)
 
     def read(
@@ -232,10 +243,10 @@ class InputBinding:
             return self._column(state["achieved_goal"], bound, 0, bound.width)
         if src.kind == "observation":
             vec = state["observation"] if isinstance(state, Mapping) else state
-            return self._column(vec, bound, src.start, src.end)
+            return self._column(vec, bound, *_span(src))
         if src.kind == "action":
-            return self._column(action, bound, src.start, src.end)
-        if info is None or src.key not in info:
+            return self._column(action, bound, *_span(src))
+        if info is None or src.key is None or src.key not in info:
             raise KeyError(src.key)
         return self._column(np.asarray(info[src.key], dtype=np.float64).reshape(-1, 1), bound, 0, 1)
 
@@ -243,7 +254,7 @@ class InputBinding:
         """Every input from batched transition arrays (see `read`), keyed by input name."""
         return {b.name: self.read(b, **transition) for b in self.inputs}
 
-    def evaluate(self, **transition: Any) -> Any:
+    def evaluate(self, **transition: Any) -> EvaluationLike:
         """`Reward.evaluate` on batched transition arrays (see `read`)."""
         return self.reward.evaluate(**self.gather(**transition))
 
@@ -292,7 +303,7 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     actions must sit inside.
     """
 
-    def __init__(self, env: gym.Env, reward: Any, *, her: bool = False):
+    def __init__(self, env: gym.Env[Any, Any], reward: RewardLike, *, her: bool = False):
         # Recorded in `env.spec`, so that `env.spec.make()` (which gymnasium's check_env calls)
         # rebuilds the wrapped environment.
         gym.utils.RecordConstructorArgs.__init__(self, reward=reward, her=her, _disable_deepcopy=True)
@@ -306,12 +317,12 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._last_obs: Any = None
 
     @property
-    def reward(self) -> Any:
+    def reward(self) -> RewardLike:
         """The compiled reward."""
         return self._reward
 
     @property
-    def rewardc_reward(self) -> Any:
+    def rewardc_reward(self) -> RewardLike:
         """The compiled reward, under a name no other wrapper uses (found by `get_wrapper_attr`)."""
         return self._reward
 
@@ -391,7 +402,7 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return np.ascontiguousarray(np.asarray(rows, dtype=np.float64).reshape(shape))
 
 
-def wrap(env: gym.Env, reward: Any, *, her: bool = False) -> RewardWrapper:
+def wrap(env: gym.Env[Any, Any], reward: RewardLike, *, her: bool = False) -> RewardWrapper:
     """Wraps `env` so that `reward` (a `rewardc.Reward`) gives its rewards; see `RewardWrapper`.
 
     Every input must have a `from` source that `env` has, else `SourceError`
