@@ -858,6 +858,9 @@ def _provenance_md(runs: Sequence[Run]) -> list[str]:
     if cpus:
         lines.append(f"CPU: {', '.join(cpus)}.")
     norm = {r.record.reward_normalized for r in runs}
+    unrecorded = sum(r.record.reward_normalized is None for r in runs)
+    if unrecorded:
+        lines.append(f"Whether the training reward was normalized is not recorded for {unrecorded} run(s).")
     if norm == {False}:
         lines.append("Training reward not normalized (observations normalized as `run.json` `normalization` says).")
     elif True in norm:
