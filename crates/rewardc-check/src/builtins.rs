@@ -79,3 +79,25 @@ pub fn signature(b: Builtin) -> &'static str {
         Builtin::Vec3 => "vec3(x, y, z)",
     }
 }
+
+/// What a built-in computes, in one line (editors show it on hover).
+pub fn doc(b: Builtin) -> &'static str {
+    match b {
+        Builtin::Abs => "absolute value, per component",
+        Builtin::Sqrt => "square root, per component (NaN below 0)",
+        Builtin::Exp => "e raised to the argument, per component",
+        Builtin::Log => "natural logarithm, per component (NaN below 0, -inf at 0)",
+        Builtin::Tanh => "hyperbolic tangent, per component",
+        Builtin::Step => "1 where the argument is > 0, else 0, per component",
+        Builtin::Min => "the smaller of two values, per component (NaN if either is)",
+        Builtin::Max => "the larger of two values, per component (NaN if either is)",
+        Builtin::Clamp => "`x` limited to `[lo, hi]`, per component",
+        Builtin::Norm => "Euclidean length of a vector",
+        Builtin::Norm1 => "sum of the absolute values of a vector's components",
+        Builtin::Dist => "Euclidean distance between two vectors: `norm(a - b)`",
+        Builtin::Dist1 => "Manhattan distance between two vectors: `norm1(a - b)`",
+        Builtin::Dot => "dot product of two vectors",
+        Builtin::Sum => "sum of a vector's components",
+        Builtin::Vec3 => "the vector of three scalars",
+    }
+}

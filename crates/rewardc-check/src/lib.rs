@@ -14,6 +14,28 @@ use rewardc_diagnostics::{Diagnostic, SourceFile, Span};
 use rewardc_ir::ValidProgram;
 use rewardc_syntax::ast;
 
+/// A built-in function as editors and documentation show it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BuiltinInfo {
+    pub name: &'static str,
+    /// How a call is written: `clamp(x, lo, hi)`.
+    pub signature: &'static str,
+    /// What it computes, in one line.
+    pub doc: &'static str,
+}
+
+/// Every built-in function, from the checker's own table.
+pub fn builtins() -> Vec<BuiltinInfo> {
+    builtins::BUILTINS
+        .iter()
+        .map(|b| BuiltinInfo {
+            name: b.0,
+            signature: builtins::signature(b.1),
+            doc: builtins::doc(b.1),
+        })
+        .collect()
+}
+
 /// Source spans of IR entities, kept beside the IR (never inside it).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SourceMap {

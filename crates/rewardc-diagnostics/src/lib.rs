@@ -17,6 +17,10 @@ pub use source::{LineCol, SourceFile};
 
 use serde::{Deserialize, Serialize};
 
+/// Where the explanation pages (`CODE.md`) live, relative to the
+/// repository's root; they are compiled into [`CodeInfo::explanation`].
+pub const PAGES_DIR: &str = "docs/errors";
+
 /// A half-open byte range `[start, end)` into one source file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub struct Span {

@@ -84,6 +84,8 @@ enum Command {
         #[arg(required = true)]
         files: Vec<PathBuf>,
     },
+    /// Run the language server on standard input and output (for editors).
+    Lsp,
     /// Print the checked IR of a reward as JSON.
     Ir { file: PathBuf },
     /// Explain a diagnostic code (e.g. E0003).
@@ -136,6 +138,7 @@ where
             backend,
         } => eval::run(&file, &inputs, &params, &backend),
         Command::Fmt { check, diff, files } => fmt::run(&files, check, diff),
+        Command::Lsp => rewardc_lsp::run_stdio(lsp_compile),
         Command::Bench { file, n, format } => bench::run(&file, &n, format),
         Command::Ranges {
             file,
@@ -161,6 +164,13 @@ where
             }
         },
     }
+}
+
+/// The language server checks with exactly what `rewardc check` runs.
+fn lsp_compile(name: &str, text: &str) -> rewardc_lsp::Outcome {
+    crate::compile(name, text)
+        .map(|c| (c.checked, c.warnings))
+        .map_err(|f| f.diagnostics)
 }
 
 #[doc(hidden)]
