@@ -445,16 +445,17 @@ def test_trimming_drops_rows_after_the_checkpoint_and_a_cut_row(tmp_path):
 
 def test_a_second_signal_after_the_debounce_stops_at_once():
     with ckpt.StopRequest() as stop:
+        stop.DEBOUNCE = 60.0  # a loaded machine may take long between two lines
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.01)  # the handler runs between bytecodes of the main thread
         assert stop.signum == signal.SIGINT
         os.kill(os.getpid(), signal.SIGINT)  # the same Ctrl-C, passed on by a sweep: ignored
         time.sleep(0.01)
-        time.sleep(ckpt.StopRequest.DEBOUNCE)
+        stop.DEBOUNCE = 0.0  # from now on, a second interrupt
 
         def interrupt_again() -> None:
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.5)
+            time.sleep(5)
 
         with pytest.raises(KeyboardInterrupt):
             interrupt_again()
