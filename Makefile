@@ -12,8 +12,8 @@ DEMO_TIMESTEPS ?= 5000
 PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
          rewards/paper/axes_priority.reward rewards/paper/manhattan.reward
 # Everything the extension is built from: rebuild it when any of it changes.
-NATIVE_SOURCES := $(shell find crates grammar -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
-                  Cargo.toml Cargo.lock pyproject.toml $(wildcard docs/errors/*.md)
+NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
+                  Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
 .PHONY: all build venv demo test test-rust test-python lint lint-rust lint-python bench fmt-check clean
 

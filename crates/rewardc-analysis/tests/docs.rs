@@ -7,7 +7,7 @@
 //!
 //! - compiles each example and checks that the lint fires on it, and that
 //!   it does not fire on the fixed example;
-//! - renders the page `docs/errors/CODE.md` (what `rewardc explain CODE`
+//! - renders the page `crates/rewardc-diagnostics/errors/CODE.md` (what `rewardc explain CODE`
 //!   prints) with the example's actual diagnostics, and the generated part
 //!   of `docs/lints.md`;
 //! - fails when the files on disk differ. `BLESS=1 cargo test -p
@@ -183,16 +183,16 @@ fn lint_pages_are_generated_from_doc_comments() {
         let (page, section) = page(*lint);
         // `rewardc explain` prints the page compiled into the registry.
         if !bless && info.explanation != page {
-            stale.push(format!("docs/errors/{}.md (as compiled in)", info.code));
+            stale.push(format!("crates/rewardc-diagnostics/errors/{}.md (as compiled in)", info.code));
         }
-        let path = root().join(format!("docs/errors/{}.md", info.code));
+        let path = root().join(format!("crates/rewardc-diagnostics/errors/{}.md", info.code));
         if bless {
             std::fs::write(&path, &page).unwrap();
         } else if std::fs::read_to_string(&path).ok().as_deref() != Some(page.as_str()) {
-            stale.push(format!("docs/errors/{}.md", info.code));
+            stale.push(format!("crates/rewardc-diagnostics/errors/{}.md", info.code));
         }
         table.push_str(&format!(
-            "| [{}](errors/{}.md) | `{}` | {} | {} |\n",
+            "| [{}](../crates/rewardc-diagnostics/errors/{}.md) | `{}` | {} | {} |\n",
             info.code,
             info.code,
             info.name,

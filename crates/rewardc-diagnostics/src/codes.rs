@@ -1,7 +1,7 @@
 //! The registry of stable diagnostic codes.
 //!
 //! Every code has a kebab-case name, a default severity, a one-line summary
-//! and an explanation page (`docs/errors/CODE.md`, compiled in, printed by
+//! and an explanation page (`errors/CODE.md` in this crate, compiled in, printed by
 //! `rewardc explain CODE`). Codes are never reused once retired: add new
 //! ones at the end.
 
@@ -32,7 +32,7 @@ macro_rules! registry {
                 name: $name,
                 severity: Severity::$sev,
                 summary: $summary,
-                explanation: include_str!(concat!("../../../docs/errors/", $code, ".md")),
+                explanation: include_str!(concat!("../errors/", $code, ".md")),
             }, )*
         ];
 

@@ -17,9 +17,10 @@ pub use source::{LineCol, SourceFile};
 
 use serde::{Deserialize, Serialize};
 
-/// Where the explanation pages (`CODE.md`) live, relative to the
-/// repository's root; they are compiled into [`CodeInfo::explanation`].
-pub const PAGES_DIR: &str = "docs/errors";
+/// The directory of the explanation pages (`CODE.md`): `errors/` in this
+/// crate's sources, compiled into [`CodeInfo::explanation`]. Editors link
+/// to the pages there when the sources are present.
+pub const PAGES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/errors");
 
 /// A half-open byte range `[start, end)` into one source file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]

@@ -439,12 +439,9 @@ fn file_name(uri: &Uri) -> String {
     s.strip_prefix("file://").unwrap_or(s).to_string()
 }
 
-/// The explanation page of `code`, where the source tree holds it.
+/// The explanation page of `code`, where the diagnostics crate's sources are.
 fn explanation(code: &str) -> Option<Uri> {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let path = std::path::Path::new(root)
-        .join(rewardc_diagnostics::PAGES_DIR)
-        .join(format!("{code}.md"));
+    let path = std::path::Path::new(rewardc_diagnostics::PAGES_DIR).join(format!("{code}.md"));
     let path = path.canonicalize().ok()?;
     format!("file://{}", path.display()).parse().ok()
 }

@@ -1,6 +1,6 @@
 //! The rewardc front end: source text to [`ast::File`].
 //!
-//! The grammar lives in `grammar/reward.pest`; pest is an implementation
+//! The grammar lives in `src/reward.pest`; pest is an implementation
 //! detail of this crate. Its rule names never reach a user: syntax errors
 //! are [`Diagnostic`]s phrased in the language's own words.
 

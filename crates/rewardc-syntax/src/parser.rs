@@ -6,7 +6,7 @@ use pest::Parser as _;
 use rewardc_diagnostics::{Code, Diagnostic, Span};
 
 #[derive(pest_derive::Parser)]
-#[grammar = "../../grammar/reward.pest"]
+#[grammar = "reward.pest"]
 struct RewardParser;
 
 /// The deepest expression nesting accepted (parentheses, `if`s, operator

@@ -1,7 +1,7 @@
 //! The lints: one pass per file, each with a stable code from the registry
 //! in `rewardc-diagnostics`, a kebab-case name, and a doc comment (what it
 //! does / why it matters / example / fix) from which its page
-//! `docs/errors/CODE.md` and `docs/lints.md` are generated (see
+//! `crates/rewardc-diagnostics/errors/CODE.md` and `docs/lints.md` are generated (see
 //! `tests/docs.rs`; `BLESS=1 cargo test -p rewardc-analysis --test docs`).
 //!
 //! A pass reads the shared [`Context`] and pushes diagnostics; it need not
