@@ -7,7 +7,9 @@
 pub mod ast;
 mod parser;
 
-pub use parser::{nesting_bound, parse, MAX_IFS_PER_DECLARATION, MAX_NESTING};
+pub use parser::{
+    nesting_bound, parse, DEEP_STACK, INLINE_NESTING, MAX_IFS_PER_DECLARATION, MAX_NESTING,
+};
 
 /// The keywords of the language; none may be used as a declared name.
 pub const KEYWORDS: &[&str] = &[

@@ -14,8 +14,37 @@ struct RewardParser;
 pub const MAX_NESTING: usize = 256;
 
 /// Parses `text` into an AST, or returns the (single) syntax error.
+///
+/// Any thread with the 2 MB stack Rust gives a new thread may call it: a
+/// source nested deeper than [`INLINE_NESTING`] is parsed on a thread of its
+/// own with a [`DEEP_STACK`] stack, enough for every source within the
+/// limits (a debug build overflowed a 2 MB stack at 16 nested parentheses).
 pub fn parse(text: &str) -> Result<File, Diagnostic> {
-    prescan_nesting(text)?;
+    if prescan_nesting(text)? <= INLINE_NESTING {
+        return parse_within_limits(text);
+    }
+    std::thread::scope(|s| {
+        let parser = std::thread::Builder::new()
+            .stack_size(DEEP_STACK)
+            .spawn_scoped(s, || parse_within_limits(text));
+        match parser {
+            Ok(parser) => parser
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+            // No thread to be had: try on this one (pest reports running out of stack).
+            Err(_) => parse_within_limits(text),
+        }
+    })
+}
+
+/// Nesting up to this bound (parentheses plus `if`s, see [`nesting_bound`])
+/// parses on the caller's thread.
+pub const INLINE_NESTING: usize = 8;
+
+/// The stack a deeper source is parsed on.
+pub const DEEP_STACK: usize = 64 << 20;
+
+fn parse_within_limits(text: &str) -> Result<File, Diagnostic> {
     let mut pairs = RewardParser::parse(Rule::program, text).map_err(|e| syntax_error(text, e))?;
     let program = pairs.next().expect("program rule");
     build_file(program)
@@ -218,6 +247,20 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
         pest::error::InputLocation::Pos(p) => p,
         pest::error::InputLocation::Span((s, _)) => s,
     };
+    // pest stops, rather than overflow, when the thread's stack runs low:
+    // that is the nesting, not the syntax.
+    if let pest::error::ErrorVariant::CustomError { message } = &err.variant {
+        if message.contains("limit") {
+            let width = text[pos..].chars().next().map_or(0, char::len_utf8);
+            return Diagnostic::new(
+                Code::NestingTooDeep,
+                "expression is nested too deeply for the stack of this thread",
+            )
+            .primary(Span::new(pos, pos + width), "the parser ran out of stack here")
+            .note(format!("the parser stopped: {message}"))
+            .help("split the expression into `let` declarations, or parse on a thread with a larger stack");
+        }
+    }
     let mut expected: Vec<&str> = match &err.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => {
             positives.iter().filter_map(|r| describe(*r)).collect()
@@ -629,5 +672,28 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
         Rule::kw_success => node(ExprKind::Success, span, 1),
         Rule::ident => node(ExprKind::Name(ident(pair)), span, 1),
         r => unreachable!("expression rule {r:?}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// pest ends a parse that would exhaust the stack with a custom error;
+    /// that is a nesting problem, never "expected valid syntax".
+    #[test]
+    fn running_out_of_stack_is_not_a_syntax_error() {
+        let text = "reward r\nterm t = ((((x))))";
+        for message in ["stack limit reached", "call limit reached"] {
+            let err = pest::error::Error::<Rule>::new_from_pos(
+                pest::error::ErrorVariant::CustomError {
+                    message: message.to_string(),
+                },
+                pest::Position::new(text, 20).unwrap(),
+            );
+            let d = syntax_error(text, err);
+            assert_eq!(d.code, Code::NestingTooDeep, "{}", d.message);
+            assert!(d.help.is_some() && d.notes[0].contains(message));
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! 100,000-deep cases run on the test harness's own thread and stack.
 
 use rewardc_diagnostics::{Code, Diagnostic};
-use rewardc_syntax::{MAX_IFS_PER_DECLARATION, MAX_NESTING};
+use rewardc_syntax::{INLINE_NESTING, MAX_IFS_PER_DECLARATION, MAX_NESTING};
 
 fn error(src: &str) -> Diagnostic {
     rewardc_syntax::parse(src).expect_err("over a limit")
@@ -120,13 +120,12 @@ fn the_if_limit_counts_one_declaration() {
     assert_eq!(error(&src).code, Code::TooManyIfs);
 }
 
-/// Parsing at the limits themselves recurses as deep as the limits allow,
-/// which takes more than a test thread's stack in a debug build: the facade
-/// (`rewardc::compile`) runs such sources on a thread of its own, as here.
-fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+/// `parse` is safe on any thread with Rust's default 2 MB stack, also at
+/// the limits themselves, where the parser recurses as deep as they allow.
+fn on_a_default_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     std::thread::scope(|s| {
         std::thread::Builder::new()
-            .stack_size(256 << 20)
+            .stack_size(2 << 20)
             .spawn_scoped(s, f)
             .unwrap()
             .join()
@@ -136,7 +135,7 @@ fn on_big_stack<T: Send>(f: impl FnOnce() -> T + Send) -> T {
 
 #[test]
 fn each_limit_is_exact() {
-    on_big_stack(|| {
+    on_a_default_thread(|| {
         let parens = |n| nested("(", "x", ")", n);
         assert!(rewardc_syntax::parse(&parens(MAX_NESTING)).is_ok());
         assert_eq!(error(&parens(MAX_NESTING + 1)).code, Code::NestingTooDeep);
@@ -165,5 +164,9 @@ fn each_limit_is_exact() {
             error(&ifs(MAX_IFS_PER_DECLARATION + 1)).code,
             Code::TooManyIfs
         );
+        // Either side of the depth up to which the caller's thread parses.
+        for n in [INLINE_NESTING, INLINE_NESTING + 1] {
+            assert!(rewardc_syntax::parse(&parens(n)).is_ok());
+        }
     });
 }
