@@ -15,6 +15,9 @@ __version__: Final[str]
 BACKENDS: Final[list[str]]
 #: The backend used when none is named.
 DEFAULT_BACKEND: Final[str]
+#: Batches of at least this many rows are evaluated without the GIL, on copies of the inputs
+#: (smaller ones keep it and read the arrays in place).
+RELEASE_GIL_ROWS: Final[int]
 
 _Value = float | bool | tuple[float, float, float]
 
@@ -61,8 +64,9 @@ class NativeReward:
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8] | None]:
         """One C-contiguous array per input in declaration order: float64 ``(n,)`` (scalar),
         float64 ``(n, 3)`` (vec3), uint8 ``(n,)`` (bool). Returns the float64 ``(1 + terms, n)``
-        block (total, then each term) and uint8 ``(n,)`` success flags or None. The GIL is
-        released while the kernel runs."""
+        block (total, then each term) and uint8 ``(n,)`` success flags or None. From
+        ``RELEASE_GIL_ROWS`` rows the inputs are copied and the GIL is released while the kernel
+        runs."""
 
 def compile(name: str, text: str, backend: str | None = None) -> NativeReward: ...
 def compile_bytes(name: str, data: bytes, backend: str | None = None) -> NativeReward: ...

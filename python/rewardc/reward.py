@@ -141,6 +141,10 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
         and value.ndim == (2 if inp.type == "vec3" else 1)
     ):
         return value, value.shape[0]
+    if isinstance(value, np.ma.MaskedArray):
+        raise ValueError(
+            f"input `{inp.name}` is a masked array, whose mask would be ignored: pass `a.filled(value)` instead"
+        )
     try:
         a = np.asarray(value)
     except Exception as e:  # ragged nesting and the like
@@ -187,8 +191,12 @@ def _param_value(value: Any) -> Any:
 class Reward:
     """A compiled reward with its param values bound.
 
-    Immutable and thread-safe: :meth:`evaluate` releases the GIL while the
-    kernel runs, so several threads can evaluate one ``Reward`` at once.
+    Immutable and thread-safe: for a batch of at least
+    ``rewardc._native.RELEASE_GIL_ROWS`` rows :meth:`evaluate` copies the
+    inputs and releases the GIL while the kernel runs on the copies, so
+    several threads can evaluate one ``Reward`` at once, and another thread
+    that resizes or frees an input meanwhile cannot pull memory from under
+    the kernel. Smaller batches keep the GIL and read the arrays in place.
     Pickles as its IR, param overrides and backend (re-validated on load),
     so it crosses into ``SubprocVecEnv`` workers.
     """
@@ -249,20 +257,23 @@ class Reward:
         """The checked IR as JSON, as ``rewardc ir FILE`` prints it; :func:`from_ir` reads it back."""
         return self._native.ir
 
-    def with_params(self, **overrides: Any) -> Reward:
+    def with_params(self, /, **overrides: Any) -> Reward:
         """A copy with new param values; the compiled code is shared, nothing is recompiled.
 
         Values are numbers, bools, or three numbers (a sequence or a ``(3,)``
         array) for a vec3. Params defined from an overridden param follow it.
         An unknown name or a value of the wrong type raises
-        :class:`CompileError` naming the param.
+        :class:`CompileError` naming the param. Any param name can be passed
+        (``self`` too), if need be as ``**{"name": value}``.
         """
         if not overrides:
             return self
         native = self._native.with_params([(k, _param_value(v)) for k, v in overrides.items()])
         return Reward(native, self._spec)
 
-    def evaluate(self, **inputs: npt.ArrayLike) -> Evaluation:
+    # `self` is positional-only so that an input may be called `self`; any parameter added here
+    # must be positional-only too, or it takes an input name away.
+    def evaluate(self, /, **inputs: npt.ArrayLike) -> Evaluation:
         """Evaluates the reward on a batch of ``N`` transitions, given every input by name.
 
         A vec3 input is ``(N, 3)`` or ``(3,)``, a scalar ``(N,)`` or ``()``,
@@ -272,8 +283,12 @@ class Reward:
         ``()``) is repeated to the ``N`` of the others; when every input is a
         single row, ``N`` is 1. Inputs given with rows must agree on ``N``.
 
+        Any input name can be passed (``self`` and Python keywords such as
+        ``lambda`` too, as ``**{"lambda": x}``).
+
         Raises ``ValueError`` naming the input that is missing, unknown,
-        mis-shaped or of the wrong type.
+        mis-shaped or of the wrong type. A masked array is refused (its mask
+        would be dropped silently): pass ``a.filled(value)``.
         """
         spec = self._spec
         if inputs.keys() != spec.names:

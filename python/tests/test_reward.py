@@ -451,13 +451,15 @@ def test_threads_share_one_reward(axes: rewardc.Reward) -> None:
         np.testing.assert_array_equal(got.success, want.success)
 
 
-def test_evaluate_releases_the_gil(axes: rewardc.Reward) -> None:
+def test_evaluate_releases_the_gil() -> None:
+    # The interpreter: its kernel outlasts the copy of the inputs, made with the GIL held.
+    interp = rewardc.load(PAPER / "axes_priority.reward", backend="interp")
     b = batch(1_000_000)
     spans: list[float] = []
 
     def work() -> None:
         start = time.perf_counter()
-        axes.evaluate(**b)
+        interp.evaluate(**b)
         spans.append(time.perf_counter() - start)
 
     t = threading.Thread(target=work)

@@ -117,6 +117,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         Backend::ALL.iter().map(|b| b.name()).collect::<Vec<_>>(),
     )?;
     m.add("DEFAULT_BACKEND", Backend::default().name())?;
+    m.add("RELEASE_GIL_ROWS", reward::RELEASE_GIL_ROWS)?;
     m.add("CompileError", m.py().get_type::<CompileError>())?;
     m.add_class::<NativeReward>()?;
     m.add_function(wrap_pyfunction!(compile, m)?)?;

@@ -1,7 +1,8 @@
 //! `NativeReward`: a newtype over [`rewardc::Reward`]. The Python class
 //! `rewardc.Reward` wraps it and does the array-like conversion; this side
 //! re-checks every array it is handed, so no call can reach a kernel with
-//! buffers that do not fit.
+//! buffers that do not fit, and copies the inputs before it releases the
+//! GIL, so no other thread can free them under the kernel.
 
 use crate::convert::{value_from_py, value_to_py};
 use crate::errors::{json_to_py, param_error, value_error};
@@ -10,11 +11,14 @@ use numpy::{
     Element, PyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
     PyUntypedArrayMethods,
 };
+use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyTuple;
 use rewardc::ir::{Batch, Column, Outputs, Type, Value};
 use serde_json::Value as Json;
+use std::cell::Cell;
+use std::ops::Range;
 use std::sync::Arc;
 
 /// A compiled reward with its param values bound, and the backend that runs it. Immutable.
@@ -39,7 +43,26 @@ impl NativeReward {
     }
 }
 
-/// A borrowed input array; the borrow is held while the kernel runs.
+/// Batches of at least this many rows run without the GIL, so that other
+/// Python threads run meanwhile; smaller ones keep it, and then no Python
+/// code runs between reading the inputs' layout and the kernel's last read.
+///
+/// Without the GIL the kernel reads private copies of the inputs, because
+/// any other thread may then resize, refill or free the caller's arrays
+/// (`ndarray.resize(refcheck=False)`, `ndarray.__setstate__`) however many
+/// references this call holds. A numpy borrow held across that window is no
+/// guard either: its release looks the array up by a data pointer that may
+/// have changed, and panics.
+pub const RELEASE_GIL_ROWS: usize = 1 << 15;
+
+/// An array of the kernel's element type for an input (its layout not yet checked).
+enum Typed<'py> {
+    F64(Bound<'py, PyArrayDyn<f64>>),
+    U8(Bound<'py, PyArrayDyn<u8>>),
+}
+
+/// What the kernel reads, borrowed until it returns: the caller's arrays
+/// (the GIL held throughout) or private copies of them (the GIL released).
 enum Held<'py> {
     F64(PyReadonlyArrayDyn<'py, f64>),
     U8(PyReadonlyArrayDyn<'py, u8>),
@@ -55,59 +78,185 @@ impl Held<'_> {
     }
 }
 
-/// Borrows `obj` as the column of `input` with `n` rows: float64 `(n,)` for
-/// a scalar, float64 `(n, 3)` for a vec3, uint8 `(n,)` for a bool, C-contiguous.
-fn hold<'py>(input: &rewardc::ir::Input, obj: &Bound<'py, PyAny>, n: usize) -> PyResult<Held<'py>> {
+/// `obj` as an array of the element type of `input`: float64 for a scalar
+/// or a vector, uint8 for a bool (native byte order; numpy's dtype check).
+fn typed<'py>(input: &rewardc::ir::Input, obj: &Bound<'py, PyAny>) -> PyResult<Typed<'py>> {
     let name = &input.name;
-    let (held, shape, c_order) = match input.ty {
-        Type::Scalar | Type::Vec3 => {
-            let a = obj.cast::<PyArrayDyn<f64>>().map_err(|_| {
+    match input.ty {
+        Type::Bool => obj
+            .cast::<PyArrayDyn<u8>>()
+            .map(|a| Typed::U8(a.clone()))
+            .map_err(|_| {
+                value_error(format!(
+                    "input `{name}` (bool) must be given as a uint8 numpy array"
+                ))
+            }),
+        _ => obj
+            .cast::<PyArrayDyn<f64>>()
+            .map(|a| Typed::F64(a.clone()))
+            .map_err(|_| {
                 value_error(format!(
                     "input `{name}` ({}) must be given as a float64 numpy array",
                     input.ty
                 ))
-            })?;
-            (
-                Held::F64(
-                    a.try_readonly()
-                        .map_err(|e| value_error(format!("input `{name}`: {e}")))?,
-                ),
-                a.shape().to_vec(),
-                a.is_c_contiguous(),
-            )
-        }
-        Type::Bool => {
-            let a = obj.cast::<PyArrayDyn<u8>>().map_err(|_| {
-                value_error(format!(
-                    "input `{name}` (bool) must be given as a uint8 numpy array"
-                ))
-            })?;
-            (
-                Held::U8(
-                    a.try_readonly()
-                        .map_err(|e| value_error(format!("input `{name}`: {e}")))?,
-                ),
-                a.shape().to_vec(),
-                a.is_c_contiguous(),
-            )
-        }
-    };
-    let want: &[usize] = if input.ty == Type::Vec3 {
-        &[n, 3]
+            }),
+    }
+}
+
+/// The shape of the column of `input` with `n` rows: `[n, 3]` for a vec3, else `[n]`.
+fn shape_of(input: &rewardc::ir::Input, n: usize) -> Vec<usize> {
+    if input.ty == Type::Vec3 {
+        vec![n, 3]
     } else {
-        &[n]
-    };
-    if shape != want {
+        vec![n]
+    }
+}
+
+/// Checks that `a` fits as the column of `input` with `n` rows: its shape, C-contiguous, aligned.
+fn check_layout<T: Element>(
+    input: &rewardc::ir::Input,
+    a: &Bound<'_, PyArrayDyn<T>>,
+    n: usize,
+) -> PyResult<()> {
+    let name = &input.name;
+    let want = shape_of(input, n);
+    if a.shape() != want.as_slice() {
         return Err(value_error(format!(
-            "input `{name}` ({}) must have shape {want:?}, got {shape:?}",
-            input.ty
+            "input `{name}` ({}) must have shape {want:?}, got {:?}",
+            input.ty,
+            a.shape()
         )));
     }
-    // `as_slice` accepts Fortran order too, which would read a vec3 column by column.
-    if !c_order {
+    // Checked apart: `as_slice` also takes Fortran order, which would read a vec3 column by column.
+    if !a.is_c_contiguous() {
         return Err(value_error(format!("input `{name}` must be C-contiguous")));
     }
-    Ok(held)
+    if !a.is_aligned() {
+        return Err(value_error(format!(
+            "input `{name}` must be aligned to its element size"
+        )));
+    }
+    Ok(())
+}
+
+impl Typed<'_> {
+    fn check_layout(&self, input: &rewardc::ir::Input, n: usize) -> PyResult<()> {
+        match self {
+            Typed::F64(a) => check_layout(input, a, n),
+            Typed::U8(a) => check_layout(input, a, n),
+        }
+    }
+}
+
+/// Borrows `a` as the column of `input` with `n` rows, checking its layout again.
+fn borrow<'py, T: Element>(
+    input: &rewardc::ir::Input,
+    a: &Bound<'py, PyArrayDyn<T>>,
+    n: usize,
+) -> PyResult<PyReadonlyArrayDyn<'py, T>> {
+    check_layout(input, a, n)?;
+    a.try_readonly()
+        .map_err(|e| value_error(format!("input `{}`: {e}", input.name)))
+}
+
+/// Memory for the inputs' private copies. Each thread keeps the last it used,
+/// up to [`KEEP_SCRATCH_BYTES`], so that a large batch evaluated again and
+/// again does not fault fresh pages in on every call (which costs more than
+/// the copy itself).
+struct Scratch {
+    f64s: Vec<f64>,
+    bytes: Vec<u8>,
+}
+
+/// The most scratch memory a thread keeps between calls.
+const KEEP_SCRATCH_BYTES: usize = 128 << 20;
+
+thread_local! {
+    static SCRATCH: Cell<Scratch> = const { Cell::new(Scratch::new()) };
+}
+
+impl Scratch {
+    const fn new() -> Scratch {
+        Scratch {
+            f64s: Vec::new(),
+            bytes: Vec::new(),
+        }
+    }
+
+    /// This thread's scratch, if it kept one.
+    fn take() -> Scratch {
+        SCRATCH.with(|s| s.replace(Scratch::new()))
+    }
+
+    /// Hands the memory back to this thread, unless it is too big to keep.
+    fn keep(self) {
+        if self.f64s.capacity() * 8 + self.bytes.capacity() <= KEEP_SCRATCH_BYTES {
+            SCRATCH.with(|s| s.set(self));
+        }
+    }
+
+    /// Copies each input (checking its layout again) and returns where its copy is.
+    fn copy(
+        &mut self,
+        inputs: &[rewardc::ir::Input],
+        typed: &[Typed<'_>],
+        n: usize,
+    ) -> PyResult<Vec<Range<usize>>> {
+        let no_memory =
+            |_| PyMemoryError::new_err(format!("no memory for a copy of {n} rows of inputs"));
+        let (mut f64s, mut bytes) = (0, 0);
+        for (i, t) in inputs.iter().zip(typed) {
+            match t {
+                Typed::F64(_) => f64s += shape_of(i, n).iter().product::<usize>(),
+                Typed::U8(_) => bytes += n,
+            }
+        }
+        self.f64s.clear();
+        self.bytes.clear();
+        self.f64s.try_reserve_exact(f64s).map_err(no_memory)?;
+        self.bytes.try_reserve_exact(bytes).map_err(no_memory)?;
+        inputs
+            .iter()
+            .zip(typed)
+            .map(|(i, t)| {
+                let slice_error =
+                    |e: numpy::AsSliceError| value_error(format!("input `{}`: {e}", i.name));
+                Ok(match t {
+                    Typed::F64(a) => {
+                        let start = self.f64s.len();
+                        self.f64s
+                            .extend_from_slice(borrow(i, a, n)?.as_slice().map_err(slice_error)?);
+                        start..self.f64s.len()
+                    }
+                    Typed::U8(a) => {
+                        let start = self.bytes.len();
+                        self.bytes
+                            .extend_from_slice(borrow(i, a, n)?.as_slice().map_err(slice_error)?);
+                        start..self.bytes.len()
+                    }
+                })
+            })
+            .collect()
+    }
+
+    /// The columns of the copies made by [`Scratch::copy`].
+    fn columns<'a>(
+        &'a self,
+        inputs: &[rewardc::ir::Input],
+        typed: &[Typed<'_>],
+        ranges: Vec<Range<usize>>,
+    ) -> Vec<Column<'a>> {
+        inputs
+            .iter()
+            .zip(typed)
+            .zip(ranges)
+            .map(|((i, t), r)| match t {
+                Typed::F64(_) if i.ty == Type::Vec3 => Column::Vec3(&self.f64s[r]),
+                Typed::F64(_) => Column::Scalar(&self.f64s[r]),
+                Typed::U8(_) => Column::Bool(&self.bytes[r]),
+            })
+            .collect()
+    }
 }
 
 /// `numpy.zeros(shape, dtype)`, called through Python so that an
@@ -246,7 +395,8 @@ impl NativeReward {
     }
 
     /// Evaluates `n` transitions. `columns` holds one array per input in
-    /// declaration order (see `hold` for the layout). Returns a float64
+    /// declaration order, C-contiguous and aligned: float64 `(n,)` for a
+    /// scalar, float64 `(n, 3)` for a vec3, uint8 `(n,)` for a bool. Returns a float64
     /// `(1 + terms, n)` array — the total, then each term — and the success
     /// flags as a uint8 `(n,)` array, or None.
     #[allow(clippy::type_complexity)]
@@ -265,25 +415,16 @@ impl NativeReward {
                 columns.len()
             )));
         }
-        let held = program
+        let typed = program
             .inputs
             .iter()
             .zip(&columns)
-            .map(|(i, c)| hold(i, c, n))
-            .collect::<PyResult<Vec<_>>>()?;
-        let batch_columns = held
-            .iter()
-            .zip(&program.inputs)
-            .map(|(h, i)| {
-                h.column(i.ty)
-                    .map_err(|e| value_error(format!("input `{}`: {e}", i.name)))
+            .map(|(i, c)| {
+                let t = typed(i, c)?;
+                t.check_layout(i, n)?;
+                Ok(t)
             })
             .collect::<PyResult<Vec<_>>>()?;
-        let batch = Batch {
-            n,
-            columns: batch_columns,
-        };
-
         let rows = program.terms.len() + 1;
         if rows
             .checked_mul(n)
@@ -292,11 +433,44 @@ impl NativeReward {
         {
             return Err(value_error(format!("{n} rows is too many to evaluate")));
         }
+        let release = n >= RELEASE_GIL_ROWS;
+        // Every allocation calls Python, which may run any code (a finalizer
+        // that resizes an input, say): all of them come before the inputs'
+        // layout is read, and none after.
         let block = zeros::<f64, _>(py, (rows, n))?;
         let success = program
             .success
             .map(|_| zeros::<u8, _>(py, (n,)))
             .transpose()?;
+        let mut scratch = Scratch::new();
+        let held: Vec<Held<'py>>;
+        let batch_columns = if release {
+            scratch = Scratch::take();
+            let ranges = scratch.copy(&program.inputs, &typed, n)?;
+            held = Vec::new();
+            scratch.columns(&program.inputs, &typed, ranges)
+        } else {
+            held = program
+                .inputs
+                .iter()
+                .zip(&typed)
+                .map(|(i, t)| match t {
+                    Typed::F64(a) => borrow(i, a, n).map(Held::F64),
+                    Typed::U8(a) => borrow(i, a, n).map(Held::U8),
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            held.iter()
+                .zip(&program.inputs)
+                .map(|(h, i)| {
+                    h.column(i.ty)
+                        .map_err(|e| value_error(format!("input `{}`: {e}", i.name)))
+                })
+                .collect::<PyResult<Vec<_>>>()?
+        };
+        let batch = Batch {
+            n,
+            columns: batch_columns,
+        };
         {
             let mut block_rw = block.readwrite();
             let mut success_rw = success.as_ref().map(|s| s.readwrite());
@@ -317,11 +491,18 @@ impl NativeReward {
                 terms,
                 success: success_lanes,
             };
-            // Python may run while the kernel does: it reads only borrowed
-            // inputs and writes only the fresh output arrays.
-            py.detach(|| self.inner.evaluate_into(&batch, &mut out))
-                .map_err(|e| value_error(e.to_string()))?;
+            let result = if release {
+                // Without the GIL the kernel reads only the private copies and
+                // writes only the fresh outputs, which no Python code can reach.
+                py.detach(|| self.inner.evaluate_into(&batch, &mut out))
+            } else {
+                self.inner.evaluate_into(&batch, &mut out)
+            };
+            result.map_err(|e| value_error(e.to_string()))?;
         }
+        drop(batch);
+        drop(held);
+        scratch.keep();
         Ok((block, success))
     }
 
