@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python lint lint-rust lint-python bench fmt-check clean
+.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python bench fmt-check clean
 
 all: build
 
@@ -54,6 +54,10 @@ test-rust:
 
 test-python: venv
 	$(PY) -m pytest python/tests -q
+
+# Everything but the tests marked `slow` (real training, Ray): for quick iterations, not for CI.
+test-python-fast: venv
+	$(PY) -m pytest python/tests -q -m "not slow"
 
 # The gates CI holds every change to (before the tests: they fail fastest).
 lint: lint-rust lint-python

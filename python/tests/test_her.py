@@ -320,10 +320,7 @@ shaping closer = -dist(grip, goal) - dist(achieved, goal)
 
 def test_shaping_reads_the_previous_state():
     """A `shaping` potential's `prev.NAME` inputs come from the observation before the action."""
-    try:
-        reward = rewardc.loads(SHAPED)
-    except rewardc.CompileError as e:
-        pytest.skip(f"this build has no `shaping` yet: {str(e).splitlines()[0]}")
+    reward = rewardc.loads(SHAPED)  # a compile error fails the test: `shaping` is part of the language
     assert {i.name for i in reward.inputs} >= {"prev.grip", "prev.achieved"}
     env = rewardc.wrap(gym.make("FetchPickAndPlace-v4"), reward)
     prev, _ = env.reset(seed=0)

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow
+
 ray = pytest.importorskip(
     "ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt"
 )

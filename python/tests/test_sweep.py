@@ -68,6 +68,7 @@ def _timesteps(run: Path) -> list[int]:
         return [int(float(r["timesteps"])) for r in csv.DictReader(f)]
 
 
+@pytest.mark.slow
 def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
     out = tmp_path / "sweep"
     runs = {

@@ -38,6 +38,7 @@ def run(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.slow
 def test_run_writes_its_files(run):
     out, result = run
     assert result.timesteps == 2000 and result.model_path == out / "model.zip"
@@ -89,6 +90,7 @@ def test_run_writes_its_files(run):
     assert record["final_evaluation"]["timesteps"] == 2000
 
 
+@pytest.mark.slow
 def test_resume_continues_the_timestep_count(run):
     out, _ = run
     before = read_csv(out / "evaluations.csv")
@@ -116,6 +118,7 @@ def test_resume_continues_the_timestep_count(run):
     assert data["num_timesteps"] == 2500
 
 
+@pytest.mark.slow
 def test_resume_after_a_crash_drops_what_came_after_the_checkpoint(run):
     """Resuming from an older checkpoint (as after a crash) continues from it and keeps the logs consistent."""
     out, _ = run
@@ -141,6 +144,7 @@ def test_resume_after_a_crash_drops_what_came_after_the_checkpoint(run):
     assert max(logged) == 2500 and logged.count(2500) <= 2
 
 
+@pytest.mark.slow
 def test_refuses_to_overwrite_or_mix_runs(run, paper):
     out, _ = run
     with pytest.raises(FileExistsError, match="--resume"):
@@ -153,6 +157,7 @@ def test_refuses_to_overwrite_or_mix_runs(run, paper):
         train(AXES, out=out, timesteps=2500, resume=True, overrides={"batch_size": 64})
 
 
+@pytest.mark.slow
 def test_cli_short_run(tmp_path, capsys):
     out = tmp_path / "cli"
     code = main(
