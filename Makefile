@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python bench fmt-check clean
+.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python bench fmt-check clean fuzz
 
 all: build
 
@@ -74,6 +74,23 @@ test: lint test-rust test-python
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000
+
+# A fuzzing campaign: every cargo-fuzz target in fuzz/ for FUZZ_SECONDS
+# each, one after another on one core (nightly, or stable through
+# RUSTC_BOOTSTRAP). Failing inputs land in fuzz/artifacts/TARGET/; copy
+# each to crates/rewardc-fuzzgen/regressions/TARGET/ so `make test`
+# replays it. The same targets run seeded and bounded in `make test`.
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?= parse_bytes check_generated jit_vs_interp validate_ir
+fuzz:
+	command -v cargo-fuzz >/dev/null || $(CARGO) install cargo-fuzz --locked
+	mkdir -p fuzz/corpus/parse_bytes fuzz/corpus/check_generated fuzz/corpus/jit_vs_interp fuzz/corpus/validate_ir
+	cp $$(find rewards tests/ui -name "*.reward") fuzz/corpus/parse_bytes/
+	for t in $(FUZZ_TARGETS); do \
+	  cp crates/rewardc-fuzzgen/regressions/$$t/* fuzz/corpus/$$t/ 2>/dev/null; \
+	  (cd fuzz && RUSTC_BOOTSTRAP=1 $(CARGO) fuzz run -s none $$t corpus/$$t -- \
+	    -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=4096 -timeout=30 -print_final_stats=1) || exit 1; \
+	done
 
 fmt-check:
 	$(CARGO) fmt --all -- --check
