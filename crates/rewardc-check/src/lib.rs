@@ -5,7 +5,7 @@
 //! success, returns the [`ValidProgram`] with a [`SourceMap`] that ties IR
 //! nodes and declarations back to source spans for later passes (lints).
 
-mod builtins;
+pub mod builtins;
 mod compact;
 mod lower;
 mod sources;
@@ -24,14 +24,14 @@ pub struct BuiltinInfo {
     pub doc: &'static str,
 }
 
-/// Every built-in function, from the checker's own table.
+/// Every built-in function, from the checker's registry.
 pub fn builtins() -> Vec<BuiltinInfo> {
     builtins::BUILTINS
         .iter()
         .map(|b| BuiltinInfo {
-            name: b.0,
-            signature: builtins::signature(b.1),
-            doc: builtins::doc(b.1),
+            name: b.name,
+            signature: b.signature,
+            doc: b.doc,
         })
         .collect()
 }

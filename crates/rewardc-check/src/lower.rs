@@ -6,7 +6,7 @@
 //! an error saying why; [`unlowered`] checks the converse at the end: every
 //! declaration that lowered without error reached the IR.
 
-use crate::builtins::{self, Builtin, Shape};
+use crate::builtins::{self, Lowering, Shape};
 use crate::{sources, SourceMap};
 use rewardc_diagnostics::{suggest, Code, Diagnostic, ErrorGuaranteed, Sink, Span};
 use rewardc_ir::{self as ir, BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value};
@@ -1246,19 +1246,22 @@ impl<'f> Lowerer<'f> {
         args: &[ast::Expr],
         ctx: Context<'_>,
     ) -> Lowered {
-        let Some((builtin, arity, shape)) = builtins::lookup(&func.name) else {
+        let Some(builtin) = builtins::lookup(&func.name) else {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,
                 format!("unknown function `{}`", func.name),
             )
             .primary(func.span, "not a built-in function");
-            let names = builtins::BUILTINS.iter().map(|b| b.0);
+            let names = builtins::BUILTINS.iter().map(|b| b.name);
             if let Some(s) = suggest(&func.name, names) {
                 d = d.help(format!("did you mean `{s}`?"));
             } else if self.scope.contains_key(&func.name) {
                 d = d.help(format!("`{}` is a value, not a function", func.name));
             } else {
-                d = d.note("the built-in functions are abs, sqrt, exp, log, tanh, step, min, max, clamp, norm, norm1, dist, dist1, dot, sum and vec3");
+                d = d.note(format!(
+                    "the built-in functions are {}",
+                    builtins::names("")
+                ));
             }
             let reported = self.error(d);
             for a in args {
@@ -1268,6 +1271,7 @@ impl<'f> Lowerer<'f> {
             return Err(reported);
         };
         let values: Vec<Lowered> = args.iter().map(|a| self.expr(a, ctx)).collect();
+        let arity = builtin.arity();
         if args.len() != arity {
             let s = if arity == 1 { "" } else { "s" };
             return Err(self.error(
@@ -1288,7 +1292,7 @@ impl<'f> Lowerer<'f> {
                         if args.len() == 1 { "" } else { "s" }
                     ),
                 )
-                .help(format!("call it as `{}`", builtins::signature(builtin))),
+                .help(format!("call it as `{}`", builtin.signature)),
             ));
         }
         let values: Vec<Typed> = values.into_iter().collect::<Result<_, _>>()?;
@@ -1304,10 +1308,10 @@ impl<'f> Lowerer<'f> {
                     ),
                 )
                 .primary(args[i].span, format!("this is {}", values[i].ty))
-                .help(format!("call it as `{}`", builtins::signature(builtin))),
+                .help(format!("call it as `{}`", builtin.signature)),
             )
         };
-        match shape {
+        match builtin.shape {
             Shape::Componentwise => {
                 if let Some(i) = values.iter().position(|v| v.ty == Type::Bool) {
                     return Err(bad(self, i, "scalar or vec3 arguments"));
@@ -1337,16 +1341,19 @@ impl<'f> Lowerer<'f> {
         let bin = |me: &mut Self, op: BinaryOp, ty: Type, lhs: NodeId, rhs: NodeId| {
             me.emit(ty, Op::Binary { op, lhs, rhs }, span)
         };
-        Ok(match builtin {
-            Builtin::Abs => unary(self, UnaryOp::Abs, wide, v(0)),
-            Builtin::Sqrt => unary(self, UnaryOp::Sqrt, wide, v(0)),
-            Builtin::Exp => unary(self, UnaryOp::Exp, wide, v(0)),
-            Builtin::Log => unary(self, UnaryOp::Log, wide, v(0)),
-            Builtin::Tanh => unary(self, UnaryOp::Tanh, wide, v(0)),
-            Builtin::Step => unary(self, UnaryOp::Step, wide, v(0)),
-            Builtin::Min => bin(self, BinaryOp::Min, wide, v(0), v(1)),
-            Builtin::Max => bin(self, BinaryOp::Max, wide, v(0), v(1)),
-            Builtin::Clamp => {
+        let ty = match builtin.shape {
+            Shape::Componentwise => wide,
+            Shape::Reduce => Type::Scalar,
+            Shape::Construct => Type::Vec3,
+        };
+        Ok(match builtin.lowering {
+            Lowering::Unary(op) => unary(self, op, ty, v(0)),
+            Lowering::Binary(op) => bin(self, op, ty, v(0), v(1)),
+            Lowering::OfDifference(op) => {
+                let diff = bin(self, BinaryOp::Sub, Type::Vec3, v(0), v(1));
+                unary(self, op, ty, diff.node)
+            }
+            Lowering::Clamp => {
                 let lower = bin(
                     self,
                     BinaryOp::Max,
@@ -1358,23 +1365,10 @@ impl<'f> Lowerer<'f> {
                     v(0),
                     v(1),
                 );
-                bin(self, BinaryOp::Min, wide, lower.node, v(2))
+                bin(self, BinaryOp::Min, ty, lower.node, v(2))
             }
-            Builtin::Norm => unary(self, UnaryOp::Norm, Type::Scalar, v(0)),
-            Builtin::Norm1 => unary(self, UnaryOp::Norm1, Type::Scalar, v(0)),
-            Builtin::Sum => unary(self, UnaryOp::Sum, Type::Scalar, v(0)),
-            Builtin::Dist | Builtin::Dist1 => {
-                let diff = bin(self, BinaryOp::Sub, Type::Vec3, v(0), v(1));
-                let op = if builtin == Builtin::Dist {
-                    UnaryOp::Norm
-                } else {
-                    UnaryOp::Norm1
-                };
-                unary(self, op, Type::Scalar, diff.node)
-            }
-            Builtin::Dot => bin(self, BinaryOp::Dot, Type::Scalar, v(0), v(1)),
-            Builtin::Vec3 => self.emit(
-                Type::Vec3,
+            Lowering::MakeVec3 => self.emit(
+                ty,
                 Op::MakeVec3 {
                     x: v(0),
                     y: v(1),
