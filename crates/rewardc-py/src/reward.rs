@@ -53,6 +53,10 @@ impl NativeReward {
 /// references this call holds. A numpy borrow held across that window is no
 /// guard either: its release looks the array up by a data pointer that may
 /// have changed, and panics.
+///
+/// The value is a round number, not a measured crossover: the copy costs
+/// about as much as the kernel (both are bound by memory), so above it a call
+/// takes about twice as long and lets other threads run for half of it.
 pub const RELEASE_GIL_ROWS: usize = 1 << 15;
 
 /// An array of the kernel's element type for an input (its layout not yet checked).
@@ -61,8 +65,7 @@ enum Typed<'py> {
     U8(Bound<'py, PyArrayDyn<u8>>),
 }
 
-/// What the kernel reads, borrowed until it returns: the caller's arrays
-/// (the GIL held throughout) or private copies of them (the GIL released).
+/// The caller's arrays, borrowed until the kernel returns (the GIL held throughout).
 enum Held<'py> {
     F64(PyReadonlyArrayDyn<'py, f64>),
     U8(PyReadonlyArrayDyn<'py, u8>),
