@@ -54,9 +54,9 @@ impl NativeReward {
 /// guard either: its release looks the array up by a data pointer that may
 /// have changed, and panics.
 ///
-/// The value is a round number, not a measured crossover: the copy costs
-/// about as much as the kernel (both are bound by memory), so above it a call
-/// takes about twice as long and lets other threads run for half of it.
+/// The value is a round number, not a measured crossover. Above it a call
+/// took 2.2-2.3x as long as reading in place (docs/reliability.md), and
+/// other threads run only while the kernel does, not during the copy.
 pub const RELEASE_GIL_ROWS: usize = 1 << 15;
 
 /// An array of the kernel's element type for an input (its layout not yet checked).
