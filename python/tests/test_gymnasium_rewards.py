@@ -33,13 +33,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-from conftest import REPO  # noqa: F401  (registers gymnasium-robotics' environments)
+import rewardc
+from conftest import REPO
 
 STEPS = 2_000
 
@@ -97,7 +99,7 @@ def pendulum(s: Step) -> Terms:
     cos, sin, thdot = (float(x) for x in s.prev_obs)
     th = math.atan2(sin, cos)
     u = float(np.clip(float(s.action[0]), -2.0, 2.0))
-    return {"cost": -(th * th + 0.1 * thdot * thdot + 0.001 * u * u)}
+    return {"cost": -((th * th + 0.1 * (thdot * thdot)) + 0.001 * (u * u))}
 
 
 def mountain_car(s: Step) -> Terms:
@@ -306,3 +308,52 @@ def test_numpy_oracle_reproduces_the_environment(case: Case) -> None:
     assert float32_steps > 0, "no float32 episode: the run never reset"
     assert all(len(values) == 2 for values in seen.values()), f"a branch never taken: {seen}"
     assert case.success is None or successes > 0, "the goal was never reached"
+
+
+# -- the shipped `.reward` files through `rewardc.wrap` -----------------------------------------
+
+
+def reward_path(case: Case) -> Path:
+    return REPO / "rewards" / case.family / f"{case.env_id}.reward"
+
+
+class KeepEnvSuccess(gym.Wrapper[Any, Any, Any, Any]):
+    """Keeps the environment's own `is_success` as `env_is_success` (`rewardc.wrap` writes its own)."""
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info)
+        if "is_success" in info:
+            info["env_is_success"] = info["is_success"]
+        return obs, reward, terminated, truncated, info
+
+
+SHIPPED = [c for c in CASES if reward_path(c).exists()]
+
+
+@pytest.mark.parametrize("case", SHIPPED, ids=[c.env_id for c in SHIPPED])
+def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
+    reward = rewardc.load(reward_path(case))
+    env = rewardc.wrap(KeepEnvSuccess(make_env(case)), reward)
+    compared = set()
+    for i, (step, f32) in enumerate(run(case, env)):
+        rtol = case.rtol32 if f32 else case.rtol
+        where = f"{case.env_id} step {i}"
+        terms = step.info["reward_terms"]
+        oracle = case.oracle(step)
+        assert list(terms) == list(oracle), where
+        scale = sum(abs(v) for v in terms.values())
+        # The compiled total against the environment's own reward, ...
+        assert_close(f"{where}: total", step.reward, step.info["env_reward"], rtol, scale)
+        for name, value in terms.items():
+            # ... each term against the component the environment reports, ...
+            env_value = info_component(step, name)
+            if env_value is not None:
+                assert_close(f"{where}: term `{name}`", value, env_value, rtol)
+                compared.add(name)
+            # ... and against the numpy oracle, which reads the same values in float64.
+            assert_close(f"{where}: term `{name}` vs numpy", value, oracle[name], 1e-12)
+        if case.success is not None:
+            assert bool(step.info["is_success"]) == bool(step.info["env_is_success"]), f"{where}: is_success"
+    env.close()
+    assert compared == {k[len("reward_") :] for k in step.info if k.startswith("reward_") and k != "reward_terms"}
