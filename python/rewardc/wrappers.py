@@ -109,8 +109,8 @@ def _span(src: Source) -> tuple[int, int]:
 
 
 def _box_dim(space: spaces.Space[Any] | None) -> int | None:
-    """The length of a 1-D Box, or None for anything else."""
-    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+    """The length of a 1-D Box or MultiBinary (read as numbers, 0.0 and 1.0), or None for anything else."""
+    if isinstance(space, (spaces.Box, spaces.MultiBinary)) and len(space.shape) == 1:
         return int(space.shape[0])
     return None
 
@@ -162,10 +162,14 @@ class InputBinding:
         if src.is_goal:
             if not self.goal_conditioned or not isinstance(obs_space, spaces.Dict):
                 raise SourceError(f"{where}, but the environment is not goal-conditioned (no `{src.kind}` observation)")
-            dim = _box_dim(obs_space[src.kind])
-            if dim is None or dim != bound.width:
-                shape = getattr(obs_space[src.kind], "shape", None)
-                raise SourceError(f"{where}, which has shape {shape}, but a {bound.type} needs ({bound.width},)")
+            goal_space = obs_space[src.kind]
+            dim = _box_dim(goal_space)
+            if dim is None:
+                raise SourceError(
+                    f"{where}, which is a {type(goal_space).__name__} space, not a 1-D Box or MultiBinary"
+                )
+            if dim != bound.width:
+                raise SourceError(f"{where}, which has shape ({dim},), but a {bound.type} needs ({bound.width},)")
         elif src.kind == "observation":
             dim = _box_dim(self._observation_vector_space())
             if dim is None:

@@ -357,3 +357,81 @@ def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
             assert bool(step.info["is_success"]) == bool(step.info["env_is_success"]), f"{where}: is_success"
     env.close()
     assert compared == {k[len("reward_") :] for k in step.info if k.startswith("reward_") and k != "reward_terms"}
+
+
+# -- MultiBinary goals (SB3's BitFlippingEnv) ---------------------------------------------------
+
+BITS3 = """reward bit_flipping_3
+input achieved: vec3 from achieved_goal
+input goal: vec3 from desired_goal
+success not (dist(achieved, goal) > 0)
+term sparse = if success then 0 else -1
+"""
+
+
+def test_multibinary_goals_are_read_as_numbers() -> None:
+    from stable_baselines3.common.envs import BitFlippingEnv
+
+    env = rewardc.wrap(BitFlippingEnv(n_bits=3, continuous=True), rewardc.loads(BITS3))
+    obs, _ = env.reset(seed=0)
+    obs, r, _, _, info = env.step(np.where(obs["achieved_goal"] == 1, -1.0, 1.0))  # flip every 0 bit
+    assert obs["achieved_goal"].tolist() == [1, 1, 1]
+    assert (r, info["is_success"], info["env_reward"]) == (0.0, 1.0, 0.0)
+
+
+def test_a_goal_space_that_is_not_a_vector_is_named() -> None:
+    from stable_baselines3.common.envs import BitFlippingEnv
+
+    env = BitFlippingEnv(n_bits=3, continuous=True, discrete_obs_space=True)
+    with pytest.raises(rewardc.SourceError, match=r"`achieved_goal`, which is a Discrete space"):
+        rewardc.wrap(env, rewardc.loads(BITS3))
+
+
+def her_on_bit_flipping(reward: rewardc.Reward, n_bits: int, steps: int) -> Any:
+    """SAC with `RewardHerReplayBuffer` on `BitFlippingEnv(continuous=True)`, trained for `steps` steps."""
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.envs import BitFlippingEnv
+
+    from rewardc.her import RewardHerReplayBuffer
+
+    env = rewardc.wrap(BitFlippingEnv(n_bits=n_bits, continuous=True), reward, her=True)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=RewardHerReplayBuffer,
+        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
+        learning_starts=200,
+        buffer_size=steps,
+        batch_size=64,
+        policy_kwargs=dict(net_arch=[64, 64]),
+        seed=0,
+        device="cpu",
+    )
+    model.learn(steps)
+    return model
+
+
+def check_relabeled_rewards(model: Any, n_bits: int) -> None:
+    """Every sampled reward, real and relabeled, is SB3's own `compute_reward` of the sample."""
+    from stable_baselines3.common.envs import BitFlippingEnv
+
+    buffer = model.replay_buffer
+    np.random.seed(0)  # noqa: NPY002 (SB3's HER sampling draws from numpy's global generator)
+    samples = buffer.sample(1024)
+    next_obs = {k: v.cpu().numpy() for k, v in samples.next_observations.items()}
+    rewards = samples.rewards.cpu().numpy()[:, 0]
+    own = BitFlippingEnv(n_bits=n_bits, continuous=True).compute_reward(
+        next_obs["achieved_goal"], next_obs["desired_goal"], None
+    )
+    np.testing.assert_array_equal(rewards, own)
+    # The relabeled part of the batch (after the real samples) reaches its goal often, the real part
+    # rarely: the relabeling is what produced the zeros.
+    n_real = 1024 - int(buffer.her_ratio * 1024)
+    assert (rewards[n_real:] == 0).mean() > 0.2
+    assert set(np.unique(rewards[n_real:])) == {-1.0, 0.0}
+
+
+@pytest.mark.slow
+def test_her_relabels_multibinary_goals() -> None:
+    model = her_on_bit_flipping(rewardc.loads(BITS3), n_bits=3, steps=600)
+    check_relabeled_rewards(model, n_bits=3)
