@@ -2,23 +2,25 @@
 //! computed front to back over the arena (operands precede their users).
 
 use crate::interval::{BoolSet, Interval};
+use rewardc_ir::ops::{self, Lanes, Libm};
 use rewardc_ir::{BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram, Value};
 
 /// The set of values a node can take: an interval per lane, or a bool set.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum AbstractValue {
     Scalar(Interval),
     Bool(BoolSet),
-    Vec3([Interval; 3]),
+    /// One interval per component.
+    Vec(Vec<Interval>),
 }
 
 impl AbstractValue {
     /// The exact set holding one constant.
     pub fn of(v: &Value) -> AbstractValue {
-        match *v {
-            Value::Scalar(x) => AbstractValue::Scalar(Interval::point(x)),
-            Value::Bool(b) => AbstractValue::Bool(BoolSet::exactly(b)),
-            Value::Vec3(a) => AbstractValue::Vec3(a.map(Interval::point)),
+        match v {
+            Value::Scalar(x) => AbstractValue::Scalar(Interval::point(*x)),
+            Value::Bool(b) => AbstractValue::Bool(BoolSet::exactly(*b)),
+            Value::Vec(a) => AbstractValue::Vec(a.iter().map(|&x| Interval::point(x)).collect()),
         }
     }
 
@@ -27,7 +29,7 @@ impl AbstractValue {
         match ty {
             Type::Scalar => AbstractValue::Scalar(Interval::UNBOUNDED),
             Type::Bool => AbstractValue::Bool(BoolSet::BOTH),
-            Type::Vec3 => AbstractValue::Vec3([Interval::UNBOUNDED; 3]),
+            Type::Vec(n) => AbstractValue::Vec(vec![Interval::UNBOUNDED; n as usize]),
         }
     }
 
@@ -46,20 +48,28 @@ impl AbstractValue {
         }
     }
 
-    pub fn lanes(&self) -> [Interval; 3] {
+    /// The numeric lanes (one for a scalar, N for a `vecN`; none for a bool).
+    pub fn intervals(&self) -> Vec<Interval> {
         match self {
-            AbstractValue::Vec3(l) => *l,
-            AbstractValue::Scalar(i) => [*i; 3],
+            AbstractValue::Scalar(i) => vec![*i],
+            AbstractValue::Vec(l) => l.clone(),
+            AbstractValue::Bool(_) => vec![],
+        }
+    }
+
+    /// Lane `k`, a scalar standing for every lane.
+    fn lane(&self, k: usize) -> Interval {
+        match self {
+            AbstractValue::Scalar(i) => *i,
+            AbstractValue::Vec(l) => l[k],
             AbstractValue::Bool(_) => unreachable!("validated IR: number expected"),
         }
     }
 
-    /// The numeric lanes (one for a scalar, three for a vec3; none for a bool).
-    pub fn intervals(&self) -> Vec<Interval> {
+    fn width(&self) -> Option<usize> {
         match self {
-            AbstractValue::Scalar(i) => vec![*i],
-            AbstractValue::Vec3(l) => l.to_vec(),
-            AbstractValue::Bool(_) => vec![],
+            AbstractValue::Vec(l) => Some(l.len()),
+            _ => None,
         }
     }
 
@@ -71,21 +81,31 @@ impl AbstractValue {
     fn map(&self, f: impl Fn(Interval) -> Interval) -> AbstractValue {
         match self {
             AbstractValue::Scalar(i) => AbstractValue::Scalar(f(*i)),
-            AbstractValue::Vec3(l) => AbstractValue::Vec3(l.map(f)),
+            AbstractValue::Vec(l) => AbstractValue::Vec(l.iter().map(|&i| f(i)).collect()),
             AbstractValue::Bool(_) => unreachable!("validated IR: number expected"),
         }
     }
 
-    fn zip(&self, o: &AbstractValue, f: impl Fn(Interval, Interval) -> Interval) -> AbstractValue {
-        match (self, o) {
-            (AbstractValue::Scalar(a), AbstractValue::Scalar(b)) => {
-                AbstractValue::Scalar(f(*a, *b))
+    /// `f` lane by lane over `operands`, scalars broadcast.
+    fn zip_all(operands: &[&AbstractValue], f: impl Fn(&[Interval]) -> Interval) -> AbstractValue {
+        match operands.iter().find_map(|o| o.width()) {
+            None => {
+                let l: Vec<Interval> = operands.iter().map(|o| o.scalar()).collect();
+                AbstractValue::Scalar(f(&l))
             }
-            _ => {
-                let (a, b) = (self.lanes(), o.lanes());
-                AbstractValue::Vec3([f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])])
-            }
+            Some(n) => AbstractValue::Vec(
+                (0..n)
+                    .map(|k| {
+                        let l: Vec<Interval> = operands.iter().map(|o| o.lane(k)).collect();
+                        f(&l)
+                    })
+                    .collect(),
+            ),
         }
+    }
+
+    fn zip(&self, o: &AbstractValue, f: impl Fn(Interval, Interval) -> Interval) -> AbstractValue {
+        AbstractValue::zip_all(&[self, o], |l| f(l[0], l[1]))
     }
 
     /// The union of two sets of the same type (the arms of an `if`).
@@ -99,9 +119,78 @@ impl AbstractValue {
     fn empty_like(&self) -> AbstractValue {
         match self {
             AbstractValue::Scalar(_) => AbstractValue::Scalar(Interval::EMPTY),
-            AbstractValue::Vec3(_) => AbstractValue::Vec3([Interval::EMPTY; 3]),
+            AbstractValue::Vec(l) => AbstractValue::Vec(vec![Interval::EMPTY; l.len()]),
             AbstractValue::Bool(_) => AbstractValue::Bool(BoolSet::NONE),
         }
+    }
+}
+
+/// [`Lanes`] on intervals: the compound ops of `rewardc_ir::ops`, run on
+/// sets instead of numbers. Each lane operation is sound, so their
+/// composition is too.
+struct IntervalLanes;
+
+impl Lanes for IntervalLanes {
+    type F = Interval;
+    type M = BoolSet;
+    fn constant(&mut self, x: f64) -> Interval {
+        Interval::point(x)
+    }
+    fn add(&mut self, a: Interval, b: Interval) -> Interval {
+        a.add(b)
+    }
+    fn sub(&mut self, a: Interval, b: Interval) -> Interval {
+        a.sub(b)
+    }
+    fn mul(&mut self, a: Interval, b: Interval) -> Interval {
+        a.mul(b)
+    }
+    fn div(&mut self, a: Interval, b: Interval) -> Interval {
+        a.div(b)
+    }
+    fn min(&mut self, a: Interval, b: Interval) -> Interval {
+        a.min(b)
+    }
+    fn max(&mut self, a: Interval, b: Interval) -> Interval {
+        a.max(b)
+    }
+    fn neg(&mut self, a: Interval) -> Interval {
+        a.neg()
+    }
+    fn abs(&mut self, a: Interval) -> Interval {
+        a.abs()
+    }
+    fn sqrt(&mut self, a: Interval) -> Interval {
+        a.sqrt()
+    }
+    fn compare(&mut self, op: BinaryOp, a: Interval, b: Interval) -> BoolSet {
+        compare(op, a, b)
+    }
+    fn and(&mut self, a: BoolSet, b: BoolSet) -> BoolSet {
+        a.and(b)
+    }
+    fn select(&mut self, c: BoolSet, t: Interval, o: Interval) -> Interval {
+        match (c.can_be_true, c.can_be_false) {
+            (true, true) => t.union(o),
+            (true, false) => t,
+            (false, true) => o,
+            (false, false) => Interval::EMPTY,
+        }
+    }
+    fn call(&mut self, f: Libm, x: Interval, y: Interval) -> Interval {
+        x.libm2(f, y)
+    }
+}
+
+fn compare(op: BinaryOp, a: Interval, b: Interval) -> BoolSet {
+    match op {
+        BinaryOp::Lt => a.lt(b),
+        BinaryOp::Le => a.le(b),
+        BinaryOp::Gt => b.lt(a),
+        BinaryOp::Ge => b.le(a),
+        BinaryOp::Eq => a.eq(b),
+        BinaryOp::Ne => a.ne(b),
+        _ => unreachable!("not a comparison: {op:?}"),
     }
 }
 
@@ -154,10 +243,20 @@ pub fn input_range(program: &Program, index: usize) -> AbstractValue {
             Interval::new(lo, hi)
         }
     };
-    match (range.lo, range.hi) {
-        (Value::Scalar(lo), Value::Scalar(hi)) => AbstractValue::Scalar(lane(lo, hi)),
-        (Value::Vec3(lo), Value::Vec3(hi)) => {
-            AbstractValue::Vec3([lane(lo[0], hi[0]), lane(lo[1], hi[1]), lane(lo[2], hi[2])])
+    let (lo, hi) = (range.lo.lanes(), range.hi.lanes());
+    let at = |v: &[f64], k: usize| if v.len() == 1 { v[0] } else { v[k] };
+    match input.ty {
+        Type::Scalar if lo.len() == 1 && hi.len() == 1 => AbstractValue::Scalar(lane(lo[0], hi[0])),
+        Type::Vec(n)
+            if [lo.len(), hi.len()]
+                .iter()
+                .all(|&l| l == 1 || l == n as usize) =>
+        {
+            AbstractValue::Vec(
+                (0..n as usize)
+                    .map(|k| lane(at(&lo, k), at(&hi, k)))
+                    .collect(),
+            )
         }
         _ => AbstractValue::any(input.ty),
     }
@@ -184,13 +283,13 @@ pub fn analyze_with(program: &ValidProgram, params: ParamValues<'_>) -> Ranges {
     };
     let mut nodes: Vec<AbstractValue> = Vec::with_capacity(p.nodes.len());
     for node in &p.nodes {
-        let at = |id: NodeId| nodes[id as usize];
+        let at = |id: NodeId| &nodes[id as usize];
         let v = match &node.op {
             Op::Const { value } => AbstractValue::of(value),
             Op::Input { index } => input_range(p, *index as usize),
             Op::Param { index } => param(*index as usize),
-            Op::Unary { op, arg } => unary(*op, &at(*arg)),
-            Op::Binary { op, lhs, rhs } => binary(*op, &at(*lhs), &at(*rhs)),
+            Op::Unary { op, arg } => unary(*op, at(*arg)),
+            Op::Binary { op, lhs, rhs } => binary(*op, at(*lhs), at(*rhs)),
             Op::Select {
                 cond,
                 then,
@@ -199,15 +298,39 @@ pub fn analyze_with(program: &ValidProgram, params: ParamValues<'_>) -> Ranges {
                 let c = at(*cond).bool_set();
                 let (t, o) = (at(*then), at(*otherwise));
                 match (c.can_be_true, c.can_be_false) {
-                    (true, true) => t.union(&o),
-                    (true, false) => t,
-                    (false, true) => o,
+                    (true, true) => t.union(o),
+                    (true, false) => t.clone(),
+                    (false, true) => o.clone(),
                     (false, false) => t.empty_like(),
                 }
             }
-            Op::Component { arg, axis } => AbstractValue::Scalar(at(*arg).lanes()[*axis as usize]),
+            Op::Component { arg, axis } => AbstractValue::Scalar(at(*arg).lane(*axis as usize)),
             Op::MakeVec3 { x, y, z } => {
-                AbstractValue::Vec3([at(*x).scalar(), at(*y).scalar(), at(*z).scalar()])
+                AbstractValue::Vec(vec![at(*x).scalar(), at(*y).scalar(), at(*z).scalar()])
+            }
+            Op::Slice { arg, start, end } => {
+                AbstractValue::Vec(at(*arg).intervals()[*start as usize..*end as usize].to_vec())
+            }
+            Op::Concat { parts } => {
+                AbstractValue::Vec(parts.iter().flat_map(|&p| at(p).intervals()).collect())
+            }
+            Op::Tolerance {
+                sigmoid,
+                x,
+                lo,
+                hi,
+                margin,
+                value_at_margin,
+            } => {
+                let (m, v) = (at(*margin).scalar(), at(*value_at_margin).scalar());
+                AbstractValue::zip_all(&[at(*x), at(*lo), at(*hi)], |l| {
+                    ops::tolerance(&mut IntervalLanes, *sigmoid, l[0], l[1], l[2], m, v)
+                })
+            }
+            Op::Norm { norm, arg, params } => {
+                let p: Vec<Interval> = params.iter().map(|&p| at(p).scalar()).collect();
+                let r = at(*arg).intervals();
+                AbstractValue::Scalar(ops::mjpc_norm(&mut IntervalLanes, *norm, &r, &p))
             }
         };
         nodes.push(v);
@@ -232,39 +355,53 @@ pub fn analyze_with(program: &ValidProgram, params: ParamValues<'_>) -> Ranges {
 }
 
 fn unary(op: UnaryOp, a: &AbstractValue) -> AbstractValue {
+    let l = &mut IntervalLanes;
+    let lanes = || a.intervals();
     match op {
         UnaryOp::Not => AbstractValue::Bool(a.bool_set().not()),
         UnaryOp::Neg => a.map(Interval::neg),
         UnaryOp::Abs => a.map(Interval::abs),
         UnaryOp::Sqrt => a.map(Interval::sqrt),
-        UnaryOp::Exp => a.map(Interval::exp),
-        UnaryOp::Log => a.map(Interval::log),
-        UnaryOp::Tanh => a.map(Interval::tanh),
         UnaryOp::Step => a.map(Interval::step),
-        UnaryOp::Sum => {
-            let [x, y, z] = a.lanes();
-            AbstractValue::Scalar(x.add(y).add(z))
+        UnaryOp::Sum => AbstractValue::Scalar(ops::sum(l, &lanes())),
+        UnaryOp::Norm1 => AbstractValue::Scalar(ops::norm1(l, &lanes())),
+        UnaryOp::Norm => AbstractValue::Scalar(norm(&lanes())),
+        UnaryOp::MaxOf => AbstractValue::Scalar(ops::max_of(l, &lanes())),
+        UnaryOp::MinOf => AbstractValue::Scalar(ops::min_of(l, &lanes())),
+        UnaryOp::Mean => AbstractValue::Scalar(ops::mean(l, &lanes())),
+        UnaryOp::NormInf => AbstractValue::Scalar(ops::norm_inf(l, &lanes())),
+        UnaryOp::Finite => AbstractValue::Bool(finite(&lanes())),
+        UnaryOp::QuatConj => AbstractValue::Vec(ops::quat_conj(l, &lanes()).to_vec()),
+        _ => {
+            let f = ops::libm_of(op).expect("a componentwise libm op");
+            a.map(|i| i.libm(f))
         }
-        UnaryOp::Norm1 => {
-            let [x, y, z] = a.lanes().map(Interval::abs);
-            AbstractValue::Scalar(x.add(y).add(z))
-        }
-        UnaryOp::Norm => AbstractValue::Scalar(norm(a.lanes())),
     }
 }
 
-/// `sqrt((x*x + y*y) + z*z)`: monotone in each `|lane|`, so its ends are the
+/// Whether every lane can be finite, and whether one can be NaN or infinite.
+fn finite(lanes: &[Interval]) -> BoolSet {
+    let may_fail = |i: &Interval| {
+        i.nan || (!i.is_empty() && (i.lo == f64::NEG_INFINITY || i.hi == f64::INFINITY))
+    };
+    BoolSet {
+        can_be_true: lanes.iter().all(Interval::has_finite),
+        can_be_false: lanes.iter().any(may_fail),
+    }
+}
+
+/// `sqrt(dot(v, v))`: monotone in each `|lane|`, so its ends are the
 /// formula at the lanes' smallest and largest distances from zero. This is
 /// what makes `dist` tight: the nearest point of the box is used per lane.
-pub fn norm(lanes: [Interval; 3]) -> Interval {
-    let m = lanes.map(Interval::abs);
+pub fn norm(lanes: &[Interval]) -> Interval {
+    let m: Vec<Interval> = lanes.iter().map(|l| l.abs()).collect();
     let nan = m.iter().any(|l| l.nan);
     if m.iter().any(Interval::is_empty) {
         return Interval::EMPTY.with_nan(nan);
     }
     let at = |f: fn(&Interval) -> f64| {
-        let [x, y, z] = [f(&m[0]), f(&m[1]), f(&m[2])];
-        ((x * x + y * y) + z * z).sqrt()
+        let v: Vec<f64> = m.iter().map(f).collect();
+        ops::norm(&mut ops::OneLane, &v)
     };
     Interval {
         lo: at(|l| l.lo),
@@ -274,7 +411,7 @@ pub fn norm(lanes: [Interval; 3]) -> Interval {
 }
 
 fn binary(op: BinaryOp, a: &AbstractValue, b: &AbstractValue) -> AbstractValue {
-    let cmp = |f: fn(Interval, Interval) -> BoolSet| AbstractValue::Bool(f(a.scalar(), b.scalar()));
+    let l = &mut IntervalLanes;
     match op {
         BinaryOp::Add => a.zip(b, Interval::add),
         BinaryOp::Sub => a.zip(b, Interval::sub),
@@ -282,18 +419,20 @@ fn binary(op: BinaryOp, a: &AbstractValue, b: &AbstractValue) -> AbstractValue {
         BinaryOp::Div => a.zip(b, Interval::div),
         BinaryOp::Min => a.zip(b, Interval::min),
         BinaryOp::Max => a.zip(b, Interval::max),
+        BinaryOp::Atan2 => a.zip(b, |y, x| y.libm2(Libm::Atan2, x)),
         BinaryOp::Pow => AbstractValue::Scalar(a.scalar().pow(b.scalar())),
-        BinaryOp::Lt => cmp(Interval::lt),
-        BinaryOp::Le => cmp(Interval::le),
-        BinaryOp::Gt => cmp(|x, y| y.lt(x)),
-        BinaryOp::Ge => cmp(|x, y| y.le(x)),
-        BinaryOp::Eq => cmp(Interval::eq),
-        BinaryOp::Ne => cmp(Interval::ne),
         BinaryOp::And => AbstractValue::Bool(a.bool_set().and(b.bool_set())),
         BinaryOp::Or => AbstractValue::Bool(a.bool_set().or(b.bool_set())),
-        BinaryOp::Dot => {
-            let (x, y) = (a.lanes(), b.lanes());
-            AbstractValue::Scalar(x[0].mul(y[0]).add(x[1].mul(y[1])).add(x[2].mul(y[2])))
+        BinaryOp::Dot => AbstractValue::Scalar(ops::dot(l, &a.intervals(), &b.intervals())),
+        BinaryOp::QuatMul => {
+            AbstractValue::Vec(ops::quat_mul(l, &a.intervals(), &b.intervals()).to_vec())
         }
+        BinaryOp::QuatRotate => {
+            AbstractValue::Vec(ops::quat_rotate(l, &a.intervals(), &b.intervals()).to_vec())
+        }
+        BinaryOp::QuatAngle => {
+            AbstractValue::Scalar(ops::quat_angle(l, &a.intervals(), &b.intervals()))
+        }
+        _ => AbstractValue::Bool(compare(op, a.scalar(), b.scalar())),
     }
 }

@@ -228,11 +228,15 @@ impl<'a> Context<'a> {
                 Some(c) => format!("always {c}"),
                 None => "either true or false".into(),
             },
-            A::Vec3(l) => {
-                let lanes: Vec<String> = ["x", "y", "z"]
+            A::Vec(l) => {
+                // A vec3 by its axes, wider vectors by index.
+                let lanes: Vec<String> = l
                     .iter()
-                    .zip(l)
-                    .map(|(a, i)| format!("{a} in {}", fmt::range(i)))
+                    .enumerate()
+                    .map(|(k, i)| match (l.len(), k) {
+                        (3, _) => format!("{} in {}", ["x", "y", "z"][k], fmt::range(i)),
+                        _ => format!("[{k}] in {}", fmt::range(i)),
+                    })
                     .collect();
                 lanes.join(", ")
             }
@@ -260,11 +264,12 @@ impl<'a> Context<'a> {
 
 /// A constant as the language writes it.
 pub fn value(v: &rewardc_ir::Value) -> String {
-    match *v {
-        rewardc_ir::Value::Scalar(x) => fmt::num(x),
+    match v {
+        rewardc_ir::Value::Scalar(x) => fmt::num(*x),
         rewardc_ir::Value::Bool(b) => b.to_string(),
-        rewardc_ir::Value::Vec3([x, y, z]) => {
-            format!("vec3({}, {}, {})", fmt::num(x), fmt::num(y), fmt::num(z))
+        rewardc_ir::Value::Vec(l) => {
+            let lanes: Vec<String> = l.iter().map(|&x| fmt::num(x)).collect();
+            format!("vec{}({})", l.len(), lanes.join(", "))
         }
     }
 }

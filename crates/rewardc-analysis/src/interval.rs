@@ -17,6 +17,8 @@
 /// at most 2 ulps of error for these functions; the margin is cheap.
 const LIBM_ULPS: u32 = 8;
 
+use rewardc_ir::ops::Libm;
+
 /// A set of f64 values: `[lo, hi]` (no non-NaN value when `lo > hi`) plus
 /// possibly NaN.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,6 +221,11 @@ impl Interval {
 
     fn has_inf(&self) -> bool {
         self.has_pos_inf() || self.has_neg_inf()
+    }
+
+    /// Whether a finite value is possible (the set is not only infinities or NaN).
+    pub fn has_finite(&self) -> bool {
+        !(self.is_empty() || (self.is_point() && self.lo.is_infinite()))
     }
 
     /// Both ends finite (or no non-NaN value).
@@ -461,6 +468,123 @@ impl Interval {
         };
         r.monotone_libm(rewardc_ir::ops::log, 1.0, f64::NEG_INFINITY, f64::INFINITY)
             .with_nan(nan)
+    }
+
+    /// A monotone non-increasing libm function `f`: `-g(-x)` ordering by hand.
+    fn decreasing_libm(self, f: fn(f64) -> f64) -> Interval {
+        if self.is_empty() {
+            return self;
+        }
+        if self.is_point() {
+            return Interval::point(f(self.lo)).with_nan(self.nan);
+        }
+        Interval {
+            lo: down(f(self.hi), LIBM_ULPS),
+            hi: up(f(self.lo), LIBM_ULPS),
+            nan: self.nan,
+        }
+    }
+
+    /// The part of `self` in `[lo, hi]` (a libm function's domain); values
+    /// outside it give NaN.
+    fn domain(self, lo: f64, hi: f64) -> (Interval, bool) {
+        let nan = self.nan || (!self.is_empty() && (self.lo < lo || self.hi > hi));
+        let r = Interval {
+            lo: self.lo.max(lo),
+            hi: self.hi.min(hi),
+            nan: false,
+        };
+        (r, nan)
+    }
+
+    /// A periodic function bounded by `bound` whose infinities give NaN
+    /// (`sin`, `cos`, `tan`, `wrap_angle`).
+    fn periodic(self, f: fn(f64) -> f64, bound: Interval) -> Interval {
+        let nan = self.nan || self.has_inf();
+        if !self.has_finite() {
+            return Interval::nothing(nan);
+        }
+        if self.is_point() {
+            return Interval::point(f(self.lo)).with_nan(nan);
+        }
+        bound.with_nan(nan)
+    }
+
+    /// The one-argument libm function `f` (see [`Libm`]); two-argument
+    /// ones go through [`Interval::libm2`].
+    pub fn libm(self, f: Libm) -> Interval {
+        use std::f64::consts::PI;
+        let eval = |x: f64| f.eval(x, 0.0);
+        match f {
+            Libm::Exp => self.exp(),
+            Libm::Log => self.log(),
+            Libm::Tanh => self.tanh(),
+            Libm::Sin => self.periodic(f64::sin, Interval::new(-1.0, 1.0)),
+            Libm::Cos => self.periodic(f64::cos, Interval::new(-1.0, 1.0)),
+            Libm::Tan => self.periodic(f64::tan, Interval::UNBOUNDED),
+            Libm::WrapAngle => self.periodic(rewardc_ir::ops::wrap_angle, Interval::new(-PI, PI)),
+            Libm::Asin | Libm::Atanh => {
+                let (r, nan) = self.domain(-1.0, 1.0);
+                if r.is_empty() {
+                    return Interval::nothing(nan);
+                }
+                let f = if f == Libm::Asin {
+                    f64::asin
+                } else {
+                    f64::atanh
+                };
+                r.monotone_libm(f, 0.0, f64::NEG_INFINITY, f64::INFINITY)
+                    .with_nan(nan)
+            }
+            Libm::Acos => {
+                let (r, nan) = self.domain(-1.0, 1.0);
+                if r.is_empty() {
+                    return Interval::nothing(nan);
+                }
+                r.decreasing_libm(f64::acos).with_nan(nan)
+            }
+            Libm::Acosh => {
+                let (r, nan) = self.domain(1.0, f64::INFINITY);
+                if r.is_empty() {
+                    return Interval::nothing(nan);
+                }
+                r.monotone_libm(f64::acosh, 1.0, 0.0, f64::INFINITY)
+                    .with_nan(nan)
+            }
+            Libm::Atan => self.monotone_libm(f64::atan, 0.0, -PI, PI),
+            Libm::Sinh => self.monotone_libm(f64::sinh, 0.0, f64::NEG_INFINITY, f64::INFINITY),
+            Libm::Cosh => {
+                if self.is_point() {
+                    return Interval::point(eval(self.lo)).with_nan(self.nan);
+                }
+                let m = self.abs();
+                if m.is_point() {
+                    // [-a, a]: cosh is even, so its ends are cosh(a) and cosh(0).
+                    return Interval::new(1.0, up(eval(m.hi), LIBM_ULPS)).with_nan(self.nan);
+                }
+                m.monotone_libm(f64::cosh, 0.0, 1.0, f64::INFINITY)
+            }
+            Libm::Pow | Libm::Atan2 => unreachable!("two-argument function: {f:?}"),
+        }
+    }
+
+    /// The two-argument libm function `f(self, y)`.
+    pub fn libm2(self, f: Libm, y: Interval) -> Interval {
+        use std::f64::consts::PI;
+        match f {
+            Libm::Pow => self.pow(y),
+            Libm::Atan2 => {
+                let nan = self.nan || y.nan;
+                if self.is_empty() || y.is_empty() {
+                    return Interval::nothing(nan);
+                }
+                if self.is_point() && y.is_point() {
+                    return Interval::point(self.lo.atan2(y.lo)).with_nan(nan);
+                }
+                Interval::new(down(-PI, LIBM_ULPS), up(PI, LIBM_ULPS)).with_nan(nan)
+            }
+            _ => self.libm(f),
+        }
     }
 
     /// `1 if x > 0 else 0`, NaN giving 0.

@@ -80,7 +80,7 @@ fn random_value(rng: &mut Rng, ty: Type) -> Value {
     match ty {
         Type::Scalar => Value::Scalar(rng.pick(WILD)),
         Type::Bool => Value::Bool(rng.chance(0.5)),
-        Type::Vec3 => Value::Vec3([rng.pick(WILD), rng.pick(WILD), rng.pick(WILD)]),
+        Type::Vec(n) => Value::Vec((0..n).map(|_| rng.pick(WILD)).collect()),
     }
 }
 
@@ -104,8 +104,8 @@ fn random_program(rng: &mut Rng) -> Program {
         let ty = rng.pick(&[
             Type::Scalar,
             Type::Scalar,
-            Type::Vec3,
-            Type::Vec3,
+            Type::VEC3,
+            Type::VEC3,
             Type::Bool,
         ]);
         let range = match ty {
@@ -118,11 +118,11 @@ fn random_program(rng: &mut Rng) -> Program {
                     hi: Value::Scalar(hi),
                 })
             }
-            Type::Vec3 => {
-                let lanes = [nice_range(rng), nice_range(rng), nice_range(rng)];
+            Type::Vec(n) => {
+                let lanes: Vec<(f64, f64)> = (0..n).map(|_| nice_range(rng)).collect();
                 Some(Range {
-                    lo: Value::Vec3(lanes.map(|l| l.0)),
-                    hi: Value::Vec3(lanes.map(|l| l.1)),
+                    lo: Value::Vec(lanes.iter().map(|l| l.0).collect()),
+                    hi: Value::Vec(lanes.iter().map(|l| l.1).collect()),
                 })
             }
         };
@@ -136,9 +136,15 @@ fn random_program(rng: &mut Rng) -> Program {
         push(&mut p, ty, Op::Input { index: i as u32 });
     }
     for i in 0..rng.below(3) {
-        let ty = rng.pick(&[Type::Scalar, Type::Vec3, Type::Bool]);
+        let ty = rng.pick(&[Type::Scalar, Type::VEC3, Type::Bool]);
         let default = random_value(rng, ty);
-        let value = push(&mut p, ty, Op::Const { value: default });
+        let value = push(
+            &mut p,
+            ty,
+            Op::Const {
+                value: default.clone(),
+            },
+        );
         p.params.push(Param {
             name: format!("p{i}"),
             ty,
@@ -148,10 +154,10 @@ fn random_program(rng: &mut Rng) -> Program {
         push(&mut p, ty, Op::Param { index: i as u32 });
     }
     for _ in 0..rng.below(3) {
-        let ty = rng.pick(&[Type::Scalar, Type::Vec3]);
+        let ty = rng.pick(&[Type::Scalar, Type::VEC3]);
         let v = match ty {
             Type::Scalar => Value::Scalar(rng.pick(NICE)),
-            _ => Value::Vec3([rng.pick(NICE), rng.pick(NICE), rng.pick(NICE)]),
+            _ => Value::Vec((0..3).map(|_| rng.pick(NICE)).collect()),
         };
         push(&mut p, ty, Op::Const { value: v });
     }
@@ -161,7 +167,7 @@ fn random_program(rng: &mut Rng) -> Program {
             .collect()
     };
     for _ in 0..4 + rng.below(24) {
-        let (s, v, b) = (of(&p, Type::Scalar), of(&p, Type::Vec3), of(&p, Type::Bool));
+        let (s, v, b) = (of(&p, Type::Scalar), of(&p, Type::VEC3), of(&p, Type::Bool));
         let num = |rng: &mut Rng| -> Option<NodeId> {
             match (s.is_empty(), v.is_empty()) {
                 (true, true) => None,
@@ -198,8 +204,8 @@ fn random_program(rng: &mut Rng) -> Program {
                     BinaryOp::Max,
                 ]);
                 let b = if rng.chance(0.5) { num(rng)? } else { a };
-                let ty = if ty_of(a) == Type::Vec3 || ty_of(b) == Type::Vec3 {
-                    Type::Vec3
+                let ty = if ty_of(a) == Type::VEC3 || ty_of(b) == Type::VEC3 {
+                    Type::VEC3
                 } else {
                     Type::Scalar
                 };
@@ -265,7 +271,7 @@ fn random_program(rng: &mut Rng) -> Program {
                         Type::Scalar,
                         Op::Component {
                             arg: a,
-                            axis: rng.below(3) as u8,
+                            axis: rng.below(3) as u16,
                         },
                     )),
                 }
@@ -307,7 +313,7 @@ fn random_program(rng: &mut Rng) -> Program {
                 }
             }
             7 if !s.is_empty() => Some((
-                Type::Vec3,
+                Type::VEC3,
                 Op::MakeVec3 {
                     x: rng.pick(&s),
                     y: rng.pick(&s),
@@ -382,8 +388,8 @@ fn expose(program: &Program) -> (Program, Vec<(NodeId, usize)>) {
                 });
                 shown.push((id, 0));
             }
-            Type::Vec3 => {
-                for axis in 0..3u8 {
+            Type::Vec(n) => {
+                for axis in 0..n {
                     add(&mut p, Op::Component { arg: id, axis }, axis as usize);
                 }
             }
@@ -451,7 +457,7 @@ fn sample(rng: &mut Rng, program: &Program, index: usize) -> Vec<f64> {
 fn inside(v: f64, set: &AbstractValue, lane: usize) -> bool {
     match set {
         AbstractValue::Scalar(i) => i.contains(v),
-        AbstractValue::Vec3(l) => l[lane].contains(v),
+        AbstractValue::Vec(l) => l[lane].contains(v),
         // Exposed as `if b then 1 else 0`.
         AbstractValue::Bool(b) => b.contains(v == 1.0),
     }
@@ -484,7 +490,7 @@ fn check_rows(
         .enumerate()
         .map(|(i, input)| match input.ty {
             Type::Scalar => Column::Scalar(&columns[i]),
-            Type::Vec3 => Column::Vec3(&columns[i]),
+            Type::Vec(w) => Column::Vec(w, &columns[i]),
             Type::Bool => Column::Bool(&bools[i]),
         })
         .collect();
@@ -561,7 +567,7 @@ fn check_rows(
 fn check_program(rng: &mut Rng, program: &Program, rounds: usize) -> Result<(), String> {
     let (exposed, shown) = expose(program);
     let valid = validate(exposed).map_err(|e| format!("generated IR is invalid: {e}"))?;
-    let defaults: Vec<Value> = program.params.iter().map(|q| q.default).collect();
+    let defaults: Vec<Value> = program.params.iter().map(|q| q.default.clone()).collect();
     let unknown = analyze_with(&valid, ParamValues::Unknown);
     for round in 0..rounds {
         let params: Vec<Value> = if round == 0 {

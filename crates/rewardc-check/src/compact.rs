@@ -58,27 +58,7 @@ pub fn compact(mut program: Program, mut map: SourceMap) -> (Program, SourceMap)
 }
 
 fn remap(op: &mut Op, new_id: &[u32]) {
-    let r = |id: &mut NodeId| *id = new_id[*id as usize];
-    match op {
-        Op::Const { .. } | Op::Input { .. } | Op::Param { .. } => {}
-        Op::Unary { arg, .. } | Op::Component { arg, .. } => r(arg),
-        Op::Binary { lhs, rhs, .. } => {
-            r(lhs);
-            r(rhs);
-        }
-        Op::Select {
-            cond,
-            then,
-            otherwise,
-        } => {
-            r(cond);
-            r(then);
-            r(otherwise);
-        }
-        Op::MakeVec3 { x, y, z } => {
-            r(x);
-            r(y);
-            r(z);
-        }
+    for id in op.operands_mut() {
+        *id = new_id[*id as usize];
     }
 }

@@ -304,7 +304,7 @@ fn evaluate_ranges(
                 break;
             }
             if a > b {
-                let which = if lo.ty() == Type::Vec3 {
+                let which = if lo.ty() == Type::VEC3 {
                     format!(" on `{}`", axes[k])
                 } else {
                     String::new()
@@ -431,7 +431,7 @@ impl<'f> Lowerer<'f> {
                         return Ok(v);
                     }
                     let help = match v.ty {
-                        Type::Vec3 => {
+                        Type::VEC3 => {
                             "reduce it to a scalar, e.g. with `sum(...)`, `norm(...)` or `.x`"
                         }
                         _ => "turn it into a number, e.g. `if COND then 1 else 0`",
@@ -504,8 +504,9 @@ impl<'f> Lowerer<'f> {
     fn finish_param(&mut self, span: Span) -> Result<(), ErrorGuaranteed> {
         let i = self.program.params.len() - 1;
         let value = self.program.params[i].value;
-        let defaults: Vec<Value> = self.program.params[..i].iter().map(|p| p.default).collect();
-        match rewardc_interp::eval_constant(&self.nodes, &defaults, value) {
+        let before = &self.program.params[..i];
+        let default = |k: usize| before.get(k).map(|p| &p.default);
+        match rewardc_interp::eval_constant_with(&self.nodes, &default, value) {
             Some(v) => {
                 self.program.params[i].default = v;
                 Ok(())
@@ -527,7 +528,7 @@ impl<'f> Lowerer<'f> {
         let t = match ty.name.as_str() {
             "scalar" => Ok(Type::Scalar),
             "bool" => Ok(Type::Bool),
-            "vec3" => Ok(Type::Vec3),
+            "vec3" => Ok(Type::VEC3),
             other => {
                 let mut d = Diagnostic::new(Code::TypeMismatch, format!("unknown type `{other}`"))
                     .primary(ty.span, "not a type")
@@ -578,7 +579,7 @@ impl<'f> Lowerer<'f> {
                                 format!("the range of {t} input `{}` must have {t} bounds, but one is {bad}", name.name),
                             )
                             .primary(bad_span, format!("this is {bad}"))
-                            .help(if t == Type::Vec3 { "write `vec3(x0, y0, z0) .. vec3(x1, y1, z1)`" } else { "write `LO .. HI` with numbers" }),
+                            .help(if t == Type::VEC3 { "write `vec3(x0, y0, z0) .. vec3(x1, y1, z1)`" } else { "write `LO .. HI` with numbers" }),
                         ));
                     } else {
                         bounds = Some((a, b, span));
@@ -1003,7 +1004,7 @@ impl<'f> Lowerer<'f> {
             K::Unary { op, arg } => {
                 let a = self.expr(arg, ctx)?;
                 match (op, a.ty) {
-                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec3) => Ok(self.emit(
+                    (ast::UnaryOp::Neg, Type::Scalar | Type::VEC3) => Ok(self.emit(
                         a.ty,
                         Op::Unary {
                             op: UnaryOp::Neg,
@@ -1100,7 +1101,7 @@ impl<'f> Lowerer<'f> {
                 axis_span,
             } => {
                 let a = self.expr(arg, ctx)?;
-                if a.ty != Type::Vec3 {
+                if a.ty != Type::VEC3 {
                     let c = ["x", "y", "z"][*axis as usize];
                     return Err(self.error(
                         Diagnostic::new(
@@ -1115,7 +1116,7 @@ impl<'f> Lowerer<'f> {
                     Type::Scalar,
                     Op::Component {
                         arg: a.node,
-                        axis: *axis,
+                        axis: u16::from(*axis),
                     },
                     e.span,
                 ))
@@ -1172,9 +1173,9 @@ impl<'f> Lowerer<'f> {
             A::Add | A::Sub | A::Mul | A::Div => {
                 let ty = match (a.ty, b.ty) {
                     (Type::Scalar, Type::Scalar) => Type::Scalar,
-                    (Type::Vec3, Type::Vec3)
-                    | (Type::Vec3, Type::Scalar)
-                    | (Type::Scalar, Type::Vec3) => Type::Vec3,
+                    (Type::VEC3, Type::VEC3)
+                    | (Type::VEC3, Type::Scalar)
+                    | (Type::Scalar, Type::VEC3) => Type::VEC3,
                     _ => {
                         let d = mismatch("scalar or vec3", "arithmetic takes numbers; turn a bool into one with `if COND then 1 else 0`");
                         return Err(self.error(d));
@@ -1318,7 +1319,7 @@ impl<'f> Lowerer<'f> {
                 }
             }
             Shape::Reduce => {
-                if let Some(i) = values.iter().position(|v| v.ty != Type::Vec3) {
+                if let Some(i) = values.iter().position(|v| v.ty != Type::VEC3) {
                     return Err(bad(self, i, "vec3 arguments"));
                 }
             }
@@ -1328,8 +1329,8 @@ impl<'f> Lowerer<'f> {
                 }
             }
         }
-        let wide = if values.iter().any(|v| v.ty == Type::Vec3) {
-            Type::Vec3
+        let wide = if values.iter().any(|v| v.ty == Type::VEC3) {
+            Type::VEC3
         } else {
             Type::Scalar
         };
@@ -1344,21 +1345,21 @@ impl<'f> Lowerer<'f> {
         let ty = match builtin.shape {
             Shape::Componentwise => wide,
             Shape::Reduce => Type::Scalar,
-            Shape::Construct => Type::Vec3,
+            Shape::Construct => Type::VEC3,
         };
         Ok(match builtin.lowering {
             Lowering::Unary(op) => unary(self, op, ty, v(0)),
             Lowering::Binary(op) => bin(self, op, ty, v(0), v(1)),
             Lowering::OfDifference(op) => {
-                let diff = bin(self, BinaryOp::Sub, Type::Vec3, v(0), v(1));
+                let diff = bin(self, BinaryOp::Sub, Type::VEC3, v(0), v(1));
                 unary(self, op, ty, diff.node)
             }
             Lowering::Clamp => {
                 let lower = bin(
                     self,
                     BinaryOp::Max,
-                    if values[0].ty == Type::Vec3 || values[1].ty == Type::Vec3 {
-                        Type::Vec3
+                    if values[0].ty == Type::VEC3 || values[1].ty == Type::VEC3 {
+                        Type::VEC3
                     } else {
                         Type::Scalar
                     },
@@ -1384,7 +1385,7 @@ fn zero(t: Type) -> Value {
     match t {
         Type::Scalar => Value::Scalar(0.0),
         Type::Bool => Value::Bool(false),
-        Type::Vec3 => Value::Vec3([0.0; 3]),
+        Type::Vec(n) => Value::Vec(vec![0.0; n as usize]),
     }
 }
 

@@ -1,15 +1,17 @@
 //! Well-typed IR programs: a node-by-node [`Builder`] that types nodes as
 //! the validator does, and [`program`], which draws a random program from
-//! it (every op kind, every unary and binary op, scalar/vec3 broadcasting,
+//! it (every op kind, every unary and binary op, scalar/vector broadcasting
+//! over vectors of widths 1 to 7,
 //! nested selects, bool inputs and params, several terms, with or without
 //! success).
 
 use crate::values::SPECIAL;
 use arbitrary::{Result, Unstructured};
 use rewardc_ir::{
-    validate, BinaryOp, Input, Node, NodeId, Op, Param, Program, Term, Type, UnaryOp, ValidProgram,
-    Value, IR_VERSION,
+    validate, BinaryOp, Input, MjpcNorm, Node, NodeId, Op, Param, Program, Sigmoid, Term, Type,
+    UnaryOp, ValidProgram, Value, IR_VERSION,
 };
+use std::collections::HashMap;
 
 /// Builds a [`Program`] node by node, giving each node the type its op computes.
 pub struct Builder {
@@ -51,15 +53,16 @@ impl Builder {
     }
 
     pub fn param(&mut self, name: &str, default: Value) -> NodeId {
-        let value = self.constant(default);
+        let ty = default.ty();
+        let value = self.constant(default.clone());
         self.p.params.push(Param {
             name: name.into(),
-            ty: default.ty(),
+            ty,
             default,
             value,
         });
         let index = (self.p.params.len() - 1) as u32;
-        self.push(default.ty(), Op::Param { index })
+        self.push(ty, Op::Param { index })
     }
 
     pub fn constant(&mut self, value: Value) -> NodeId {
@@ -72,7 +75,8 @@ impl Builder {
 
     pub fn unary(&mut self, op: UnaryOp, arg: NodeId) -> NodeId {
         let ty = match op {
-            UnaryOp::Norm | UnaryOp::Norm1 | UnaryOp::Sum => Type::Scalar,
+            _ if op.is_reduction() => Type::Scalar,
+            UnaryOp::Finite => Type::Bool,
             _ => self.ty(arg),
         };
         self.push(ty, Op::Unary { op, arg })
@@ -80,17 +84,26 @@ impl Builder {
 
     pub fn binary(&mut self, op: BinaryOp, lhs: NodeId, rhs: NodeId) -> NodeId {
         let ty = if op.is_arithmetic() {
-            if self.ty(lhs) == Type::Vec3 || self.ty(rhs) == Type::Vec3 {
-                Type::Vec3
+            if self.ty(lhs).is_vec() {
+                self.ty(lhs)
             } else {
-                Type::Scalar
+                self.ty(rhs)
             }
         } else if op.is_comparison() || matches!(op, BinaryOp::And | BinaryOp::Or) {
             Type::Bool
         } else {
-            Type::Scalar
+            match op {
+                BinaryOp::QuatMul => Type::VEC4,
+                BinaryOp::QuatRotate => Type::VEC3,
+                _ => Type::Scalar,
+            }
         };
         self.push(ty, Op::Binary { op, lhs, rhs })
+    }
+
+    /// Any other op, of the given result type (checked by `finish`).
+    pub fn op(&mut self, ty: Type, op: Op) -> NodeId {
+        self.push(ty, op)
     }
 
     pub fn select(&mut self, cond: NodeId, then: NodeId, otherwise: NodeId) -> NodeId {
@@ -105,12 +118,12 @@ impl Builder {
         )
     }
 
-    pub fn component(&mut self, arg: NodeId, axis: u8) -> NodeId {
+    pub fn component(&mut self, arg: NodeId, axis: u16) -> NodeId {
         self.push(Type::Scalar, Op::Component { arg, axis })
     }
 
     pub fn make_vec3(&mut self, x: NodeId, y: NodeId, z: NodeId) -> NodeId {
-        self.push(Type::Vec3, Op::MakeVec3 { x, y, z })
+        self.push(Type::VEC3, Op::MakeVec3 { x, y, z })
     }
 
     pub fn term(&mut self, name: &str, value: NodeId) {
@@ -135,35 +148,34 @@ impl Builder {
 /// The nodes built so far, by type.
 struct Pools {
     b: Builder,
-    scalar: Vec<NodeId>,
-    bool: Vec<NodeId>,
-    vec3: Vec<NodeId>,
+    pools: HashMap<Type, Vec<NodeId>>,
+}
+
+/// The vector widths generated: one lane, the pair, vec3, the quaternion,
+/// and odd widths whose two-row blocks straddle registers.
+const WIDTHS: [u16; 6] = [1, 2, 3, 4, 5, 7];
+
+fn vec_of(r: usize) -> Type {
+    Type::Vec(WIDTHS[r % WIDTHS.len()])
 }
 
 impl Pools {
     fn add(&mut self, id: NodeId) -> NodeId {
-        match self.b.ty(id) {
-            Type::Scalar => self.scalar.push(id),
-            Type::Bool => self.bool.push(id),
-            Type::Vec3 => self.vec3.push(id),
-        }
+        let ty = self.b.ty(id);
+        self.pools.entry(ty).or_default().push(id);
         id
     }
 
     /// A node of type `ty`, mostly one of the last few (so chains get deep);
     /// a new constant if there is none yet.
     fn pick(&mut self, ty: Type, r: u16) -> NodeId {
-        let pool = match ty {
-            Type::Scalar => &self.scalar,
-            Type::Bool => &self.bool,
-            Type::Vec3 => &self.vec3,
-        };
+        let pool = self.pools.get(&ty).map(Vec::as_slice).unwrap_or(&[]);
         if pool.is_empty() {
-            let x = |k: u16| SPECIAL[(r as usize + k as usize) % SPECIAL.len()];
+            let x = |k: usize| SPECIAL[(r as usize + k) % SPECIAL.len()];
             let value = match ty {
                 Type::Scalar => Value::Scalar(x(0)),
                 Type::Bool => Value::Bool(r & 1 == 0),
-                Type::Vec3 => Value::Vec3([x(0), x(7), x(13)]),
+                Type::Vec(n) => Value::Vec((0..n as usize).map(|k| x(7 * k)).collect()),
             };
             let id = self.b.constant(value);
             return self.add(id);
@@ -176,8 +188,9 @@ impl Pools {
         }
     }
 
-    fn numeric(&mut self, vec3: bool, r: u16) -> NodeId {
-        self.pick(if vec3 { Type::Vec3 } else { Type::Scalar }, r)
+    /// A scalar, or a vector of type `vec` when `wide`.
+    fn numeric(&mut self, wide: bool, vec: Type, r: u16) -> NodeId {
+        self.pick(if wide { vec } else { Type::Scalar }, r)
     }
 }
 
@@ -189,6 +202,15 @@ const UNARY: &[UnaryOp] = &[
     UnaryOp::Log,
     UnaryOp::Tanh,
     UnaryOp::Step,
+    UnaryOp::Sin,
+    UnaryOp::Cos,
+    UnaryOp::Tan,
+    UnaryOp::Asin,
+    UnaryOp::Acos,
+    UnaryOp::Atan,
+    UnaryOp::Sinh,
+    UnaryOp::Cosh,
+    UnaryOp::WrapAngle,
 ];
 const ARITH: &[BinaryOp] = &[
     BinaryOp::Add,
@@ -197,6 +219,7 @@ const ARITH: &[BinaryOp] = &[
     BinaryOp::Div,
     BinaryOp::Min,
     BinaryOp::Max,
+    BinaryOp::Atan2,
 ];
 const COMPARE: &[BinaryOp] = &[
     BinaryOp::Lt,
@@ -206,32 +229,46 @@ const COMPARE: &[BinaryOp] = &[
     BinaryOp::Eq,
     BinaryOp::Ne,
 ];
-const REDUCE: &[UnaryOp] = &[UnaryOp::Norm, UnaryOp::Norm1, UnaryOp::Sum];
-const TYPES: [Type; 3] = [Type::Scalar, Type::Bool, Type::Vec3];
+const REDUCE: &[UnaryOp] = &[
+    UnaryOp::Norm,
+    UnaryOp::Norm1,
+    UnaryOp::Sum,
+    UnaryOp::MaxOf,
+    UnaryOp::MinOf,
+    UnaryOp::Mean,
+    UnaryOp::NormInf,
+];
+
+/// A scalar, a bool or a vector of one of [`WIDTHS`].
+fn any_type(u: &mut Unstructured<'_>) -> Result<Type> {
+    Ok(match u.int_in_range(0..=3)? {
+        0 => Type::Scalar,
+        1 => Type::Bool,
+        _ => vec_of(u.arbitrary::<u8>()? as usize),
+    })
+}
 
 /// A random well-typed program of at most `max_steps` nodes past its
 /// inputs and params.
 pub fn program(u: &mut Unstructured<'_>, max_steps: usize) -> Result<ValidProgram> {
     let mut p = Pools {
         b: Builder::new("generated"),
-        scalar: vec![],
-        bool: vec![],
-        vec3: vec![],
+        pools: HashMap::new(),
     };
     for i in 0..u.int_in_range(0..=4)? {
-        let id = p.b.input(&format!("in{i}"), *u.choose(&TYPES)?);
+        let ty = any_type(u)?;
+        let id = p.b.input(&format!("in{i}"), ty);
         p.add(id);
     }
     for i in 0..u.int_in_range(0..=3)? {
-        let v = [
-            crate::values::number(u)?,
-            crate::values::number(u)?,
-            crate::values::number(u)?,
-        ];
-        let default = match u.choose(&TYPES)? {
-            Type::Scalar => Value::Scalar(v[0]),
-            Type::Bool => Value::Bool(v[0] < 0.5),
-            Type::Vec3 => Value::Vec3(v),
+        let default = match any_type(u)? {
+            Type::Scalar => Value::Scalar(crate::values::number(u)?),
+            Type::Bool => Value::Bool(crate::values::number(u)? < 0.5),
+            Type::Vec(n) => Value::Vec(
+                (0..n)
+                    .map(|_| crate::values::number(u))
+                    .collect::<Result<_>>()?,
+            ),
         };
         let id = p.b.param(&format!("p{i}"), default);
         p.add(id);
@@ -241,9 +278,11 @@ pub fn program(u: &mut Unstructured<'_>, max_steps: usize) -> Result<ValidProgra
         let (kind, k): (u8, u8) = (u.arbitrary()?, u.arbitrary()?);
         let (a, b, c): (u16, u16, u16) = (u.arbitrary()?, u.arbitrary()?, u.arbitrary()?);
         let k = k as usize;
-        let id = match kind % 12 {
+        // The vector type of this step's vector operands.
+        let vec = vec_of(c as usize / 7);
+        let id = match kind % 16 {
             0 => {
-                let x = p.numeric(k & 16 != 0, a);
+                let x = p.numeric(k & 16 != 0, vec, a);
                 p.b.unary(UNARY[k % UNARY.len()], x)
             }
             1 => {
@@ -251,14 +290,14 @@ pub fn program(u: &mut Unstructured<'_>, max_steps: usize) -> Result<ValidProgra
                 p.b.unary(UnaryOp::Not, x)
             }
             2 => {
-                let x = p.pick(Type::Vec3, a);
+                let x = p.pick(vec, a);
                 p.b.unary(REDUCE[k % REDUCE.len()], x)
             }
-            // Arithmetic is the bulk of real rewards: two kinds of twelve.
+            // Arithmetic is the bulk of real rewards: two kinds of sixteen.
             3 | 4 => {
                 let shape = k / ARITH.len();
-                let x = p.numeric(shape & 1 != 0, a);
-                let y = p.numeric(shape & 2 != 0, b);
+                let x = p.numeric(shape & 1 != 0, vec, a);
+                let y = p.numeric(shape & 2 != 0, vec, b);
                 p.b.binary(ARITH[k % ARITH.len()], x, y)
             }
             5 => {
@@ -279,34 +318,113 @@ pub fn program(u: &mut Unstructured<'_>, max_steps: usize) -> Result<ValidProgra
                 p.b.binary(op, x, y)
             }
             8 => {
-                let (x, y) = (p.pick(Type::Vec3, a), p.pick(Type::Vec3, b));
+                let (x, y) = (p.pick(vec, a), p.pick(vec, b));
                 p.b.binary(BinaryOp::Dot, x, y)
             }
             9 => {
-                let ty = TYPES[k % 3];
+                let ty = match k % 3 {
+                    0 => Type::Scalar,
+                    1 => Type::Bool,
+                    _ => vec,
+                };
                 let cond = p.pick(Type::Bool, c);
                 let (x, y) = (p.pick(ty, a), p.pick(ty, b));
                 p.b.select(cond, x, y)
             }
-            10 => {
-                if k & 1 == 0 {
-                    let x = p.pick(Type::Vec3, a);
-                    p.b.component(x, (k / 2 % 3) as u8)
-                } else {
+            10 => match k % 4 {
+                0 => {
+                    let x = p.pick(vec, a);
+                    p.b.component(x, (k / 4) as u16 % vec.width() as u16)
+                }
+                1 => {
                     let x = p.pick(Type::Scalar, a);
                     let y = p.pick(Type::Scalar, b);
                     let z = p.pick(Type::Scalar, c);
                     p.b.make_vec3(x, y, z)
                 }
-            }
-            _ => {
-                let x = |r: u16| SPECIAL[r as usize % SPECIAL.len()];
+                2 => {
+                    let x = p.pick(vec, a);
+                    let n = vec.width() as u16;
+                    let start = (k / 4) as u16 % n;
+                    let end = start + 1 + b % (n - start);
+                    p.b.op(Type::Vec(end - start), Op::Slice { arg: x, start, end })
+                }
+                _ => {
+                    let x = p.numeric(k & 4 != 0, vec, a);
+                    let y = p.numeric(k & 8 != 0, vec_of(b as usize), b);
+                    let width = p.b.ty(x).width() + p.b.ty(y).width();
+                    p.b.op(
+                        Type::vec(width).expect("a small width"),
+                        Op::Concat { parts: vec![x, y] },
+                    )
+                }
+            },
+            11 => {
+                let x = |r: usize| SPECIAL[r % SPECIAL.len()];
                 let value = match k % 3 {
-                    0 => Value::Scalar(x(a)),
+                    0 => Value::Scalar(x(a as usize)),
                     1 => Value::Bool(a % 2 == 0),
-                    _ => Value::Vec3([x(a), x(b), x(c)]),
+                    _ => Value::Vec(
+                        (0..vec.width())
+                            .map(|i| x(a as usize + i * b as usize))
+                            .collect(),
+                    ),
                 };
                 p.b.constant(value)
+            }
+            12 => {
+                let x = p.numeric(k & 1 != 0, vec, a);
+                p.b.unary(UnaryOp::Finite, x)
+            }
+            13 => {
+                let q = p.pick(Type::VEC4, a);
+                match k % 4 {
+                    0 => p.b.unary(UnaryOp::QuatConj, q),
+                    1 => {
+                        let r = p.pick(Type::VEC4, b);
+                        p.b.binary(BinaryOp::QuatMul, q, r)
+                    }
+                    2 => {
+                        let v = p.pick(Type::VEC3, b);
+                        p.b.binary(BinaryOp::QuatRotate, q, v)
+                    }
+                    _ => {
+                        let r = p.pick(Type::VEC4, b);
+                        p.b.binary(BinaryOp::QuatAngle, q, r)
+                    }
+                }
+            }
+            14 => {
+                let x = p.numeric(k & 1 != 0, vec, a);
+                let lo = p.numeric(k & 2 != 0, vec, b);
+                let hi = p.numeric(k & 4 != 0, vec, c);
+                let margin = p.pick(Type::Scalar, a ^ b);
+                let value_at_margin = p.pick(Type::Scalar, b ^ c);
+                let sigmoid = Sigmoid::ALL[(k / 8) % Sigmoid::ALL.len()];
+                let ty = [x, lo, hi]
+                    .into_iter()
+                    .map(|n| p.b.ty(n))
+                    .find(|t| t.is_vec())
+                    .unwrap_or(Type::Scalar);
+                p.b.op(
+                    ty,
+                    Op::Tolerance {
+                        sigmoid,
+                        x,
+                        lo,
+                        hi,
+                        margin,
+                        value_at_margin,
+                    },
+                )
+            }
+            _ => {
+                let norm = MjpcNorm::ALL[k % MjpcNorm::ALL.len()];
+                let arg = p.numeric(k & 8 != 0, vec, a);
+                let params = (0..norm.param_count())
+                    .map(|i| p.pick(Type::Scalar, b.wrapping_add(i as u16)))
+                    .collect();
+                p.b.op(Type::Scalar, Op::Norm { norm, arg, params })
             }
         };
         p.add(id);

@@ -61,7 +61,8 @@ pub fn byte(u: &mut Unstructured<'_>) -> Result<u8> {
 pub enum Data {
     Scalar(Vec<f64>),
     Bool(Vec<u8>),
-    Vec3(Vec<f64>),
+    /// A `vecN` column: N lanes per row.
+    Vec(u16, Vec<f64>),
 }
 
 impl Data {
@@ -69,7 +70,7 @@ impl Data {
         match self {
             Data::Scalar(v) => Column::Scalar(v),
             Data::Bool(v) => Column::Bool(v),
-            Data::Vec3(v) => Column::Vec3(v),
+            Data::Vec(w, v) => Column::Vec(*w, v),
         }
     }
 
@@ -78,7 +79,7 @@ impl Data {
         match self {
             Data::Scalar(v) => Data::Scalar(v[..n].to_vec()),
             Data::Bool(v) => Data::Bool(v[..n].to_vec()),
-            Data::Vec3(v) => Data::Vec3(v[..3 * n].to_vec()),
+            Data::Vec(w, v) => Data::Vec(*w, v[..*w as usize * n].to_vec()),
         }
     }
 }
@@ -107,7 +108,12 @@ pub fn case(
         data.push(match input.ty {
             Type::Scalar => Data::Scalar((0..n).map(|_| number(u)).collect::<Result<_>>()?),
             Type::Bool => Data::Bool((0..n).map(|_| byte(u)).collect::<Result<_>>()?),
-            Type::Vec3 => Data::Vec3((0..3 * n).map(|_| number(u)).collect::<Result<_>>()?),
+            Type::Vec(w) => Data::Vec(
+                w,
+                (0..w as usize * n)
+                    .map(|_| number(u))
+                    .collect::<Result<_>>()?,
+            ),
         });
     }
     let params = if u.arbitrary()? {

@@ -1,79 +1,162 @@
 //! The reference interpreter: evaluates a [`ValidProgram`] one transition
-//! at a time, node by node, with nalgebra for the vector lanes.
+//! at a time, node by node, each node's lanes (one for a scalar or bool,
+//! `N` for a `vecN`) in one flat buffer per row.
 //!
 //! It is deliberately simple: it is the oracle that the JIT must match bit
-//! for bit, and its semantics are those of [`rewardc_ir::ops`].
+//! for bit, and its semantics are those of [`rewardc_ir::ops`] (the
+//! compound operations run through [`ops::OneLane`]).
 
-use nalgebra::Vector3;
+use rewardc_ir::ops::{self, Libm, OneLane};
 use rewardc_ir::{
-    ops, Batch, BatchError, BinaryOp, Column, Evaluation, Node, NodeId, Op, Outputs, UnaryOp,
+    Batch, BatchError, BinaryOp, Column, Evaluation, Node, NodeId, Op, Outputs, Type, UnaryOp,
     ValidProgram, Value,
 };
 
-#[derive(Debug, Clone, Copy)]
-enum Val {
-    S(f64),
-    B(bool),
-    V(Vector3<f64>),
-}
-
-impl Val {
-    fn s(self) -> f64 {
-        match self {
-            Val::S(x) => x,
-            _ => unreachable!("validated IR: scalar expected"),
-        }
-    }
-    fn b(self) -> bool {
-        match self {
-            Val::B(x) => x,
-            _ => unreachable!("validated IR: bool expected"),
-        }
-    }
-    fn v(self) -> Vector3<f64> {
-        match self {
-            Val::V(x) => x,
-            _ => unreachable!("validated IR: vec3 expected"),
-        }
-    }
-    fn arr(self) -> [f64; 3] {
-        let v = self.v();
-        [v.x, v.y, v.z]
-    }
-    fn from_value(v: &Value) -> Val {
-        match *v {
-            Value::Scalar(x) => Val::S(x),
-            Value::Bool(b) => Val::B(b),
-            Value::Vec3(a) => Val::V(Vector3::from(a)),
-        }
-    }
-    fn to_value(self) -> Value {
-        match self {
-            Val::S(x) => Value::Scalar(x),
-            Val::B(b) => Value::Bool(b),
-            Val::V(v) => Value::Vec3([v.x, v.y, v.z]),
-        }
+/// A bool lane: 1.0 or 0.0.
+fn lane_of(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
     }
 }
 
-fn unary(op: UnaryOp, a: Val) -> Val {
-    let lanewise = |f: fn(f64) -> f64| match a {
-        Val::S(x) => Val::S(f(x)),
-        Val::V(v) => Val::V(v.map(f)),
-        Val::B(_) => unreachable!("validated IR: numeric operand expected"),
+/// Where each node's lanes start in a row's buffer, and the buffer's length.
+fn offsets(nodes: &[Node]) -> (Vec<usize>, usize) {
+    let mut offsets = Vec::with_capacity(nodes.len());
+    let mut len = 0;
+    for node in nodes {
+        offsets.push(len);
+        len += node.ty.width();
+    }
+    (offsets, len)
+}
+
+/// Evaluates node `i` of `nodes` into its lanes of `vals`, reading the
+/// lanes of its operands (which precede it) from the same buffer.
+/// `input(index, out)` and `param(index, out)` write an input's or a
+/// param's lanes.
+fn eval_node(
+    nodes: &[Node],
+    offsets: &[usize],
+    i: usize,
+    vals: &mut [f64],
+    input: &dyn Fn(usize, &mut [f64]),
+    param: &dyn Fn(usize, &mut [f64]),
+) {
+    let node = &nodes[i];
+    let (done, rest) = vals.split_at_mut(offsets[i]);
+    let out = &mut rest[..node.ty.width()];
+    let at = |id: NodeId| {
+        let id = id as usize;
+        &done[offsets[id]..offsets[id] + nodes[id].ty.width()]
     };
-    match op {
-        UnaryOp::Neg => lanewise(|x| -x),
-        UnaryOp::Not => Val::B(!a.b()),
-        UnaryOp::Abs => lanewise(f64::abs),
-        UnaryOp::Sqrt => lanewise(f64::sqrt),
-        UnaryOp::Exp => lanewise(ops::exp),
-        UnaryOp::Log => lanewise(ops::log),
-        UnaryOp::Tanh => lanewise(ops::tanh),
-        UnaryOp::Step => lanewise(ops::step),
-        UnaryOp::Norm => Val::S(ops::norm3(a.arr())),
-        UnaryOp::Norm1 => Val::S(ops::norm1_3(a.arr())),
-        UnaryOp::Sum => Val::S(ops::sum3(a.arr())),
+    // Lane `k` of an operand, a scalar broadcasting to every lane.
+    let lane = |v: &[f64], k: usize| if v.len() == 1 { v[0] } else { v[k] };
+    let l = &mut OneLane;
+    match &node.op {
+        Op::Const { value } => out.copy_from_slice(&value.lanes()),
+        Op::Input { index } => input(*index as usize, out),
+        Op::Param { index } => {
+            param(*index as usize, out);
+            if node.ty == Type::Bool {
+                // As a bool param is read: non-zero (NaN included) is true.
+                out[0] = lane_of(out[0] != 0.0);
+            }
+        }
+        Op::Unary { op, arg } => {
+            let a = at(*arg);
+            match op {
+                UnaryOp::Not => out[0] = lane_of(a[0] == 0.0),
+                UnaryOp::Norm => out[0] = ops::norm(l, a),
+                UnaryOp::Norm1 => out[0] = ops::norm1(l, a),
+                UnaryOp::Sum => out[0] = ops::sum(l, a),
+                UnaryOp::MaxOf => out[0] = ops::max_of(l, a),
+                UnaryOp::MinOf => out[0] = ops::min_of(l, a),
+                UnaryOp::Mean => out[0] = ops::mean(l, a),
+                UnaryOp::NormInf => out[0] = ops::norm_inf(l, a),
+                UnaryOp::Finite => out[0] = lane_of(ops::finite(l, a)),
+                UnaryOp::QuatConj => out.copy_from_slice(&ops::quat_conj(l, a)),
+                _ => {
+                    let f: fn(f64) -> f64 = match op {
+                        UnaryOp::Neg => |x| -x,
+                        UnaryOp::Abs => f64::abs,
+                        UnaryOp::Sqrt => f64::sqrt,
+                        UnaryOp::Step => ops::step,
+                        _ => {
+                            let f = ops::libm_of(*op).expect("a componentwise libm op");
+                            for (o, &x) in out.iter_mut().zip(a) {
+                                *o = f.eval(x, 0.0);
+                            }
+                            return;
+                        }
+                    };
+                    for (o, &x) in out.iter_mut().zip(a) {
+                        *o = f(x);
+                    }
+                }
+            }
+        }
+        Op::Binary { op, lhs, rhs } => {
+            let (a, b) = (at(*lhs), at(*rhs));
+            match op {
+                _ if op.is_arithmetic() => {
+                    let f = arith(*op);
+                    for (k, o) in out.iter_mut().enumerate() {
+                        *o = f(lane(a, k), lane(b, k));
+                    }
+                }
+                BinaryOp::Pow => out[0] = ops::pow(a[0], b[0]),
+                BinaryOp::And => out[0] = lane_of(a[0] != 0.0 && b[0] != 0.0),
+                BinaryOp::Or => out[0] = lane_of(a[0] != 0.0 || b[0] != 0.0),
+                BinaryOp::Dot => out[0] = ops::dot(l, a, b),
+                BinaryOp::QuatMul => out.copy_from_slice(&ops::quat_mul(l, a, b)),
+                BinaryOp::QuatRotate => out.copy_from_slice(&ops::quat_rotate(l, a, b)),
+                BinaryOp::QuatAngle => out[0] = ops::quat_angle(l, a, b),
+                _ => out[0] = lane_of(ops::compare(*op, a[0], b[0])),
+            }
+        }
+        Op::Select {
+            cond,
+            then,
+            otherwise,
+        } => {
+            let arm = if at(*cond)[0] != 0.0 { then } else { otherwise };
+            out.copy_from_slice(at(*arm));
+        }
+        Op::Component { arg, axis } => out[0] = at(*arg)[*axis as usize],
+        Op::MakeVec3 { x, y, z } => {
+            out.copy_from_slice(&[at(*x)[0], at(*y)[0], at(*z)[0]]);
+        }
+        Op::Slice { arg, start, end } => {
+            out.copy_from_slice(&at(*arg)[*start as usize..*end as usize]);
+        }
+        Op::Concat { parts } => {
+            let mut k = 0;
+            for &p in parts {
+                let v = at(p);
+                out[k..k + v.len()].copy_from_slice(v);
+                k += v.len();
+            }
+        }
+        Op::Tolerance {
+            sigmoid,
+            x,
+            lo,
+            hi,
+            margin,
+            value_at_margin,
+        } => {
+            let (x, lo, hi) = (at(*x), at(*lo), at(*hi));
+            let (m, v) = (at(*margin)[0], at(*value_at_margin)[0]);
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = ops::tolerance(l, *sigmoid, lane(x, k), lane(lo, k), lane(hi, k), m, v);
+            }
+        }
+        Op::Norm { norm, arg, params } => {
+            let p: Vec<f64> = params.iter().map(|&p| at(p)[0]).collect();
+            out[0] = ops::mjpc_norm(l, *norm, at(*arg), &p);
+        }
     }
 }
 
@@ -85,52 +168,8 @@ fn arith(op: BinaryOp) -> fn(f64, f64) -> f64 {
         BinaryOp::Div => |a, b| a / b,
         BinaryOp::Min => ops::min,
         BinaryOp::Max => ops::max,
+        BinaryOp::Atan2 => |y, x| Libm::Atan2.eval(y, x),
         _ => unreachable!("not lanewise: {op:?}"),
-    }
-}
-
-fn binary(op: BinaryOp, a: Val, b: Val) -> Val {
-    match op {
-        _ if op.is_arithmetic() => {
-            let f = arith(op);
-            match (a, b) {
-                (Val::S(x), Val::S(y)) => Val::S(f(x, y)),
-                (Val::V(x), Val::V(y)) => Val::V(x.zip_map(&y, f)),
-                (Val::V(x), Val::S(y)) => Val::V(x.map(|l| f(l, y))),
-                (Val::S(x), Val::V(y)) => Val::V(y.map(|l| f(x, l))),
-                _ => unreachable!("validated IR: numeric operands expected"),
-            }
-        }
-        BinaryOp::Pow => Val::S(ops::pow(a.s(), b.s())),
-        BinaryOp::And => Val::B(a.b() & b.b()),
-        BinaryOp::Or => Val::B(a.b() | b.b()),
-        BinaryOp::Dot => Val::S(ops::dot3(a.arr(), b.arr())),
-        _ => Val::B(ops::compare(op, a.s(), b.s())),
-    }
-}
-
-/// Evaluates node `op` given the values of earlier nodes.
-fn eval_op(op: &Op, vals: &[Val], input: impl Fn(usize) -> Val, params: &[Val]) -> Val {
-    let at = |id: u32| vals[id as usize];
-    match op {
-        Op::Const { value } => Val::from_value(value),
-        Op::Input { index } => input(*index as usize),
-        Op::Param { index } => params[*index as usize],
-        Op::Unary { op, arg } => unary(*op, at(*arg)),
-        Op::Binary { op, lhs, rhs } => binary(*op, at(*lhs), at(*rhs)),
-        Op::Select {
-            cond,
-            then,
-            otherwise,
-        } => {
-            if at(*cond).b() {
-                at(*then)
-            } else {
-                at(*otherwise)
-            }
-        }
-        Op::Component { arg, axis } => Val::S(at(*arg).v()[*axis as usize]),
-        Op::MakeVec3 { x, y, z } => Val::V(Vector3::new(at(*x).s(), at(*y).s(), at(*z).s())),
     }
 }
 
@@ -138,34 +177,56 @@ fn eval_op(op: &Op, vals: &[Val], input: impl Fn(usize) -> Val, params: &[Val]) 
 /// as built by the checker) given the values of the params. Returns `None`
 /// when the node reads an input or a param without a value.
 pub fn eval_constant(nodes: &[Node], params: &[Value], id: NodeId) -> Option<Value> {
-    let id = id as usize;
-    let mut needed = vec![false; id + 1];
-    needed[id] = true;
-    for i in (0..=id).rev() {
-        if needed[i] {
-            match nodes[i].op {
-                Op::Input { .. } => return None,
-                Op::Param { index } if index as usize >= params.len() => return None,
-                ref op => op
-                    .operands()
-                    .into_iter()
-                    .for_each(|o| needed[o as usize] = true),
+    eval_constant_with(nodes, &|k| params.get(k), id)
+}
+
+/// [`eval_constant`] with param `k`'s value given by `param(k)`. Its cost
+/// is that of the nodes `id` depends on, whatever the arena's size.
+pub fn eval_constant_with<'v>(
+    nodes: &[Node],
+    param: &dyn Fn(usize) -> Option<&'v Value>,
+    id: NodeId,
+) -> Option<Value> {
+    // The nodes `id` needs, renumbered into a small arena of their own.
+    let mut needed = std::collections::BTreeSet::new();
+    let mut stack = vec![id];
+    while let Some(i) = stack.pop() {
+        if !needed.insert(i) {
+            continue;
+        }
+        match nodes[i as usize].op {
+            Op::Input { .. } => return None,
+            Op::Param { index } if param(index as usize).is_none() => return None,
+            ref op => stack.extend(op.operands()),
+        }
+    }
+    let local: std::collections::HashMap<NodeId, NodeId> = needed
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| (i, k as NodeId))
+        .collect();
+    let arena: Vec<Node> = needed
+        .iter()
+        .map(|&i| {
+            let mut node = nodes[i as usize].clone();
+            for o in node.op.operands_mut() {
+                *o = local[o];
             }
-        }
+            node
+        })
+        .collect();
+    let (offsets, len) = offsets(&arena);
+    let mut vals = vec![0.0; len];
+    let param_lanes = |index: usize, out: &mut [f64]| {
+        out.copy_from_slice(&param(index).expect("checked above").lanes());
+    };
+    let input = |_: usize, _: &mut [f64]| unreachable!("constant nodes read no input");
+    for i in 0..arena.len() {
+        eval_node(&arena, &offsets, i, &mut vals, &input, &param_lanes);
     }
-    let params: Vec<Val> = params.iter().map(Val::from_value).collect();
-    let mut vals = vec![Val::S(0.0); id + 1];
-    for i in 0..=id {
-        if needed[i] {
-            vals[i] = eval_op(
-                &nodes[i].op,
-                &vals,
-                |_| unreachable!("constant nodes read no input"),
-                &params,
-            );
-        }
-    }
-    Some(vals[id].to_value())
+    let last = arena.last().expect("`id` itself");
+    let o = offsets[arena.len() - 1];
+    Value::from_lanes(last.ty, &vals[o..o + last.ty.width()])
 }
 
 /// The values of every param: each override where given, else its default
@@ -180,32 +241,15 @@ pub fn resolve_params(
     let mut values: Vec<Value> = Vec::with_capacity(p.params.len());
     for (i, param) in p.params.iter().enumerate() {
         let v = match overrides.iter().rev().find(|(k, _)| *k == i) {
-            Some((_, v)) => *v,
+            Some((_, v)) => v.clone(),
             // Validation guarantees a param's value reads only literals and earlier params.
-            None => eval_constant(&p.nodes, &values, param.value).unwrap_or(param.default),
+            None => eval_constant(&p.nodes, &values, param.value)
+                .unwrap_or_else(|| param.default.clone()),
         };
         values.push(v);
     }
     let flat = values.iter().flat_map(Value::lanes).collect();
     (values, flat)
-}
-
-fn read_params(program: &ValidProgram, flat: &[f64]) -> Vec<Val> {
-    let layout = program.layout();
-    program
-        .program()
-        .params
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let o = layout.param_offsets[i];
-            match p.ty {
-                rewardc_ir::Type::Scalar => Val::S(flat[o]),
-                rewardc_ir::Type::Bool => Val::B(flat[o] != 0.0),
-                rewardc_ir::Type::Vec3 => Val::V(Vector3::new(flat[o], flat[o + 1], flat[o + 2])),
-            }
-        })
-        .collect()
 }
 
 /// Evaluates every transition of `batch` into `out`, after checking that
@@ -218,30 +262,39 @@ pub fn evaluate_into(
 ) -> Result<(), BatchError> {
     program.check_call(params, batch, out)?;
     let p = program.program();
-    let live = &program.layout().live;
-    let params = read_params(program, params);
-    let mut vals = vec![Val::S(0.0); p.nodes.len()];
+    let layout = program.layout();
+    let live = &layout.live;
+    let (offsets, len) = offsets(&p.nodes);
+    let mut vals = vec![0.0; len];
+    let param = |index: usize, out: &mut [f64]| {
+        let o = layout.param_offsets[index];
+        out.copy_from_slice(&params[o..o + out.len()]);
+    };
+    let value = |id: NodeId, vals: &[f64]| vals[offsets[id as usize]];
     for row in 0..batch.n {
-        let input = |i: usize| match batch.columns[i] {
-            Column::Scalar(s) => Val::S(s[row]),
-            Column::Bool(s) => Val::B(s[row] != 0),
-            Column::Vec3(s) => Val::V(Vector3::new(s[3 * row], s[3 * row + 1], s[3 * row + 2])),
+        let input = |i: usize, out: &mut [f64]| match batch.columns[i] {
+            Column::Scalar(s) => out[0] = s[row],
+            Column::Bool(s) => out[0] = lane_of(s[row] != 0),
+            Column::Vec(w, s) => {
+                let w = w as usize;
+                out.copy_from_slice(&s[w * row..w * (row + 1)]);
+            }
         };
-        for (i, node) in p.nodes.iter().enumerate() {
-            if live[i] {
-                vals[i] = eval_op(&node.op, &vals, input, &params);
+        for (i, &needed) in live.iter().enumerate() {
+            if needed {
+                eval_node(&p.nodes, &offsets, i, &mut vals, &input, &param);
             }
         }
         // The total sums the terms in declaration order, starting from the first.
         let mut total = 0.0;
         for (k, term) in p.terms.iter().enumerate() {
-            let v = vals[term.value as usize].s();
+            let v = value(term.value, &vals);
             out.terms[k][row] = v;
             total = if k == 0 { v } else { total + v };
         }
         out.total[row] = total;
         if let (Some(s), Some(buf)) = (p.success, out.success.as_deref_mut()) {
-            buf[row] = u8::from(vals[s as usize].b());
+            buf[row] = u8::from(value(s, &vals) != 0.0);
         }
     }
     Ok(())

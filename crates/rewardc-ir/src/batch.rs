@@ -2,7 +2,7 @@
 //!
 //! Layout (the same one numpy arrays have, so Python passes them without
 //! copying): a scalar input is `[N]` f64, a bool input `[N]` bytes (non-zero
-//! is true), a vec3 input `[N, 3]` f64 row-major, i.e. `3 * N` values.
+//! is true), a `vecK` input `[N, K]` f64 row-major, i.e. `K * N` values.
 //! Outputs are `[N]` f64 for the total and each term, `[N]` bytes (0 or 1)
 //! for success.
 
@@ -12,7 +12,8 @@ use crate::{Type, ValidProgram};
 pub enum Column<'a> {
     Scalar(&'a [f64]),
     Bool(&'a [u8]),
-    Vec3(&'a [f64]),
+    /// A vector column of the given width: `[N, width]` row-major.
+    Vec(u16, &'a [f64]),
 }
 
 impl Column<'_> {
@@ -20,7 +21,7 @@ impl Column<'_> {
         match self {
             Column::Scalar(_) => Type::Scalar,
             Column::Bool(_) => Type::Bool,
-            Column::Vec3(_) => Type::Vec3,
+            Column::Vec(w, _) => Type::Vec(*w),
         }
     }
 
@@ -29,7 +30,7 @@ impl Column<'_> {
         match self {
             Column::Scalar(s) => s.len(),
             Column::Bool(s) => s.len(),
-            Column::Vec3(s) => s.len() / 3,
+            Column::Vec(w, s) => s.len() / (*w).max(1) as usize,
         }
     }
 
@@ -37,7 +38,7 @@ impl Column<'_> {
         match self {
             Column::Scalar(s) => s.len(),
             Column::Bool(s) => s.len(),
-            Column::Vec3(s) => s.len(),
+            Column::Vec(_, s) => s.len(),
         }
     }
 }

@@ -23,45 +23,102 @@ use serde::{Deserialize, Serialize};
 /// The IR format version; bumped on any incompatible change.
 pub const IR_VERSION: u32 = 1;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// The widest vector a program may hold.
+pub const MAX_WIDTH: usize = 1024;
+
+/// A value's type. `Vec(n)` is a vector of `n` f64 lanes, `1 <= n <=`
+/// [`MAX_WIDTH`] (checked by [`validate`]); `vec3` is `Vec(3)`. Serialized
+/// as `"scalar"`, `"bool"`, `"vec3"`, `"vec78"`, ...
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Type {
     Scalar,
     Bool,
-    Vec3,
+    Vec(u16),
 }
 
 impl Type {
+    pub const VEC3: Type = Type::Vec(3);
+    pub const VEC4: Type = Type::Vec(4);
+
     /// How many f64 (or bool) lanes one value occupies.
     pub fn width(self) -> usize {
         match self {
             Type::Scalar | Type::Bool => 1,
-            Type::Vec3 => 3,
+            Type::Vec(n) => n as usize,
         }
     }
 
-    pub fn name(self) -> &'static str {
-        match self {
-            Type::Scalar => "scalar",
-            Type::Bool => "bool",
-            Type::Vec3 => "vec3",
+    /// `vecN`, or `None` when `n` is not a valid width.
+    pub fn vec(n: usize) -> Option<Type> {
+        (1..=MAX_WIDTH).contains(&n).then_some(Type::Vec(n as u16))
+    }
+
+    pub fn is_vec(self) -> bool {
+        matches!(self, Type::Vec(_))
+    }
+
+    /// Scalar or vector: a type arithmetic applies to.
+    pub fn is_numeric(self) -> bool {
+        !matches!(self, Type::Bool)
+    }
+
+    pub fn name(self) -> String {
+        self.to_string()
+    }
+
+    /// The type's name as written in a program, parsed back.
+    pub fn parse(text: &str) -> Option<Type> {
+        match text {
+            "scalar" => Some(Type::Scalar),
+            "bool" => Some(Type::Bool),
+            _ => {
+                let digits = text.strip_prefix("vec")?;
+                if digits.is_empty()
+                    || !digits.bytes().all(|b| b.is_ascii_digit())
+                    || digits.starts_with('0')
+                {
+                    return None;
+                }
+                digits.parse::<u16>().ok().map(Type::Vec)
+            }
         }
     }
 }
 
 impl std::fmt::Display for Type {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
+        match self {
+            Type::Scalar => f.write_str("scalar"),
+            Type::Bool => f.write_str("bool"),
+            Type::Vec(n) => write!(f, "vec{n}"),
+        }
     }
 }
 
-/// A constant value. Non-finite numbers serialize as `"NaN"`, `"inf"`, `"-inf"`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+impl Serialize for Type {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> Deserialize<'de> for Type {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Type, D::Error> {
+        let text = String::deserialize(d)?;
+        Type::parse(&text).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "unknown type {text:?} (expected \"scalar\", \"bool\" or \"vecN\")"
+            ))
+        })
+    }
+}
+
+/// A constant value. Non-finite numbers serialize as `"NaN"`, `"inf"`,
+/// `"-inf"`; a vector as `{"vecN": [...]}` (so a vec3 reads as it always has).
+#[derive(Debug, Clone, PartialEq)]
 pub enum Value {
-    Scalar(#[serde(with = "num::f64_json")] f64),
+    Scalar(f64),
     Bool(bool),
-    Vec3(#[serde(with = "num::vec3_json")] [f64; 3]),
+    Vec(Vec<f64>),
 }
 
 impl Value {
@@ -69,17 +126,31 @@ impl Value {
         match self {
             Value::Scalar(_) => Type::Scalar,
             Value::Bool(_) => Type::Bool,
-            Value::Vec3(_) => Type::Vec3,
+            Value::Vec(v) => Type::Vec(u16::try_from(v.len()).unwrap_or(u16::MAX)),
         }
     }
 
     /// The value as lanes of f64 (bool as 0.0 / 1.0), as stored in a params array.
     pub fn lanes(&self) -> Vec<f64> {
-        match *self {
-            Value::Scalar(x) => vec![x],
-            Value::Bool(b) => vec![if b { 1.0 } else { 0.0 }],
-            Value::Vec3(v) => v.to_vec(),
+        match self {
+            Value::Scalar(x) => vec![*x],
+            Value::Bool(b) => vec![if *b { 1.0 } else { 0.0 }],
+            Value::Vec(v) => v.clone(),
         }
+    }
+
+    /// The value of type `ty` whose lanes are `lanes` (bool: non-zero is
+    /// true, NaN included), or `None` if the count does not fit.
+    pub fn from_lanes(ty: Type, lanes: &[f64]) -> Option<Value> {
+        if lanes.len() != ty.width() {
+            return None;
+        }
+        Some(match ty {
+            Type::Scalar => Value::Scalar(lanes[0]),
+            #[allow(clippy::float_cmp, reason = "a bool lane is true when it is not zero")]
+            Type::Bool => Value::Bool(lanes[0] != 0.0),
+            Type::Vec(_) => Value::Vec(lanes.to_vec()),
+        })
     }
 
     /// Bitwise equality (NaN equals NaN of the same bits; -0 differs from 0).
@@ -87,8 +158,8 @@ impl Value {
         match (self, other) {
             (Value::Scalar(a), Value::Scalar(b)) => a.to_bits() == b.to_bits(),
             (Value::Bool(a), Value::Bool(b)) => a == b,
-            (Value::Vec3(a), Value::Vec3(b)) => {
-                a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            (Value::Vec(a), Value::Vec(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
             }
             _ => false,
         }
@@ -100,7 +171,64 @@ impl std::fmt::Display for Value {
         match self {
             Value::Scalar(x) => write!(f, "{x}"),
             Value::Bool(b) => write!(f, "{b}"),
-            Value::Vec3([x, y, z]) => write!(f, "vec3({x}, {y}, {z})"),
+            Value::Vec(v) => {
+                write!(f, "vec{}(", v.len())?;
+                for (i, x) in v.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{x}")?;
+                }
+                f.write_str(")")
+            }
+        }
+    }
+}
+
+impl Serialize for Value {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(1))?;
+        match self {
+            Value::Scalar(x) => map.serialize_entry("scalar", &num::Json(*x))?,
+            Value::Bool(b) => map.serialize_entry("bool", b)?,
+            Value::Vec(v) => {
+                let lanes: Vec<num::Json> = v.iter().copied().map(num::Json).collect();
+                map.serialize_entry(&format!("vec{}", v.len()), &lanes)?
+            }
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Value {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Value, D::Error> {
+        use serde::de::Error;
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Payload {
+            Bool(bool),
+            One(num::Json),
+            Many(Vec<num::Json>),
+        }
+        let map = std::collections::BTreeMap::<String, Payload>::deserialize(d)?;
+        let mut entries = map.into_iter();
+        let (Some((key, payload)), None) = (entries.next(), entries.next()) else {
+            return Err(D::Error::custom(
+                "a value is one of {\"scalar\": x}, {\"bool\": b}, {\"vecN\": [...]}",
+            ));
+        };
+        match (Type::parse(&key), payload) {
+            (Some(Type::Scalar), Payload::One(x)) => Ok(Value::Scalar(x.0)),
+            (Some(Type::Bool), Payload::Bool(b)) => Ok(Value::Bool(b)),
+            (Some(Type::Vec(n)), Payload::Many(v)) if v.len() == n as usize => {
+                Ok(Value::Vec(v.into_iter().map(|x| x.0).collect()))
+            }
+            (Some(Type::Vec(n)), Payload::Many(v)) => Err(D::Error::custom(format!(
+                "a vec{n} value has {n} numbers, not {}",
+                v.len()
+            ))),
+            _ => Err(D::Error::custom(format!("malformed {key:?} value"))),
         }
     }
 }
@@ -146,8 +274,10 @@ impl std::fmt::Display for Source {
     }
 }
 
-/// A declared range `lo .. hi` (per component for vec3), both ends included.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// A declared range `lo .. hi`, both ends included: per component for a
+/// vector, whose bounds are either vectors of its width or scalars (the
+/// same bound for every component).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Range {
     pub lo: Value,
     pub hi: Value,
@@ -199,6 +329,9 @@ pub struct Term {
 /// An index into [`Program::nodes`].
 pub type NodeId = u32;
 
+/// One-operand operations. Componentwise ones keep the operand's type
+/// (scalar or any vector); reductions take a vector and give a scalar.
+/// Each is defined in [`ops`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum UnaryOp {
@@ -214,12 +347,65 @@ pub enum UnaryOp {
     Tanh,
     /// 1 if x > 0 else 0 (NaN gives 0).
     Step,
-    /// L2 norm of a vec3: `sqrt((x*x + y*y) + z*z)`.
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    /// `((x + pi) mod 2pi) - pi` with a floored modulo ([`ops::wrap_angle`]).
+    WrapAngle,
+    /// L2 norm: `sqrt(dot(v, v))`.
     Norm,
-    /// L1 norm of a vec3: `(|x| + |y|) + |z|`.
+    /// L1 norm: the sum of `|v_i|`, left to right.
     Norm1,
-    /// `(x + y) + z`.
+    /// `((v0 + v1) + v2) + ...`, left to right.
     Sum,
+    /// The largest component (NaN-propagating [`ops::max`], left to right).
+    MaxOf,
+    /// The smallest component (NaN-propagating [`ops::min`], left to right).
+    MinOf,
+    /// `sum(v) / N`.
+    Mean,
+    /// `max_of(abs(v))`.
+    NormInf,
+    /// Bool: every component of a scalar or vector is finite.
+    Finite,
+    /// Quaternion conjugate `(w, -x, -y, -z)` of a vec4.
+    QuatConj,
+}
+
+impl UnaryOp {
+    /// Whether the op maps each lane on its own (result type = operand type).
+    pub fn is_componentwise(self) -> bool {
+        use UnaryOp::*;
+        matches!(
+            self,
+            Neg | Abs
+                | Sqrt
+                | Exp
+                | Log
+                | Tanh
+                | Step
+                | Sin
+                | Cos
+                | Tan
+                | Asin
+                | Acos
+                | Atan
+                | Sinh
+                | Cosh
+                | WrapAngle
+        )
+    }
+
+    /// Whether the op takes a vector to a scalar.
+    pub fn is_reduction(self) -> bool {
+        use UnaryOp::*;
+        matches!(self, Norm | Norm1 | Sum | MaxOf | MinOf | Mean | NormInf)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -244,8 +430,16 @@ pub enum BinaryOp {
     Ne,
     And,
     Or,
-    /// `(ax*bx + ay*by) + az*bz`.
+    /// `(a0*b0 + a1*b1) + a2*b2 + ...`, left to right, of two vectors of one width.
     Dot,
+    /// `atan2(y, x)`, componentwise (`lhs` is `y`).
+    Atan2,
+    /// Hamilton product of two vec4 quaternions `(w, x, y, z)`.
+    QuatMul,
+    /// A vec3 rotated by a vec4 unit quaternion (`lhs` the quaternion).
+    QuatRotate,
+    /// The angle in `[0, pi]` of the rotation from quaternion `lhs` to `rhs`.
+    QuatAngle,
 }
 
 impl BinaryOp {
@@ -266,13 +460,104 @@ impl BinaryOp {
                 | BinaryOp::Div
                 | BinaryOp::Min
                 | BinaryOp::Max
+                | BinaryOp::Atan2
         )
     }
 }
 
+/// dm_control's `tolerance` sigmoids (`dm_control.utils.rewards`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sigmoid {
+    Gaussian,
+    Hyperbolic,
+    LongTail,
+    Reciprocal,
+    Cosine,
+    Linear,
+    Quadratic,
+    TanhSquared,
+}
+
+impl Sigmoid {
+    pub const ALL: [Sigmoid; 8] = [
+        Sigmoid::Gaussian,
+        Sigmoid::Hyperbolic,
+        Sigmoid::LongTail,
+        Sigmoid::Reciprocal,
+        Sigmoid::Cosine,
+        Sigmoid::Linear,
+        Sigmoid::Quadratic,
+        Sigmoid::TanhSquared,
+    ];
+
+    /// The name dm_control gives it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Sigmoid::Gaussian => "gaussian",
+            Sigmoid::Hyperbolic => "hyperbolic",
+            Sigmoid::LongTail => "long_tail",
+            Sigmoid::Reciprocal => "reciprocal",
+            Sigmoid::Cosine => "cosine",
+            Sigmoid::Linear => "linear",
+            Sigmoid::Quadratic => "quadratic",
+            Sigmoid::TanhSquared => "tanh_squared",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Sigmoid> {
+        Sigmoid::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Whether dm_control accepts `value_at_margin` for this sigmoid:
+    /// `0 <= v < 1` for cosine, linear and quadratic, `0 < v < 1` otherwise.
+    pub fn accepts_value_at_margin(self, v: f64) -> bool {
+        match self {
+            Sigmoid::Cosine | Sigmoid::Linear | Sigmoid::Quadratic => (0.0..1.0).contains(&v),
+            _ => v > 0.0 && v < 1.0,
+        }
+    }
+}
+
+/// MuJoCo MPC's norms (`Norm()` in mjpc's `norm.cc`), over a residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MjpcNorm {
+    Quadratic,
+    L22,
+    L2,
+    Cosh,
+    Power,
+    SmoothAbs,
+    SmoothAbs2,
+    Rectify,
+}
+
+impl MjpcNorm {
+    pub const ALL: [MjpcNorm; 8] = [
+        MjpcNorm::Quadratic,
+        MjpcNorm::L22,
+        MjpcNorm::L2,
+        MjpcNorm::Cosh,
+        MjpcNorm::Power,
+        MjpcNorm::SmoothAbs,
+        MjpcNorm::SmoothAbs2,
+        MjpcNorm::Rectify,
+    ];
+
+    /// How many scalar params (`p`, then `q`) it takes.
+    pub fn param_count(self) -> usize {
+        match self {
+            MjpcNorm::Quadratic => 0,
+            MjpcNorm::L22 | MjpcNorm::SmoothAbs2 => 2,
+            _ => 1,
+        }
+    }
+}
+
 /// One operation. Operand types follow from [`Node::ty`] of the operands;
-/// arithmetic ops and componentwise unary ops on a vec3 apply per lane, a
-/// scalar operand of a vec3 op applying to every lane.
+/// arithmetic ops and componentwise unary ops on a vector apply per lane, a
+/// scalar operand of a vector op applying to every lane.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Op {
@@ -300,24 +585,82 @@ pub enum Op {
         then: NodeId,
         otherwise: NodeId,
     },
-    /// `v.x` (0), `v.y` (1), `v.z` (2).
+    /// Component `axis` (0-based) of a vector: `v.x` is 0, `v[i]` is `i`.
     Component {
         arg: NodeId,
-        axis: u8,
+        axis: u16,
     },
     MakeVec3 {
         x: NodeId,
         y: NodeId,
         z: NodeId,
     },
+    /// Components `start .. end` (half-open) of a vector, as a `vec[end - start]`.
+    Slice {
+        arg: NodeId,
+        start: u16,
+        end: u16,
+    },
+    /// Scalars and vectors laid end to end as one vector.
+    Concat {
+        parts: Vec<NodeId>,
+    },
+    /// dm_control's `tolerance(x, bounds=(lo, hi), margin, sigmoid,
+    /// value_at_margin)`, componentwise over `x`, `lo`, `hi` (scalars
+    /// broadcast); `margin` and `value_at_margin` are scalars.
+    Tolerance {
+        sigmoid: Sigmoid,
+        x: NodeId,
+        lo: NodeId,
+        hi: NodeId,
+        margin: NodeId,
+        value_at_margin: NodeId,
+    },
+    /// An mjpc norm of `arg` (scalar or vector) with its scalar params.
+    Norm {
+        norm: MjpcNorm,
+        arg: NodeId,
+        params: Vec<NodeId>,
+    },
 }
 
 impl Op {
     /// The operand node ids, in order.
     pub fn operands(&self) -> Vec<NodeId> {
-        match *self {
+        match self {
             Op::Const { .. } | Op::Input { .. } | Op::Param { .. } => vec![],
-            Op::Unary { arg, .. } | Op::Component { arg, .. } => vec![arg],
+            Op::Unary { arg, .. } | Op::Component { arg, .. } | Op::Slice { arg, .. } => {
+                vec![*arg]
+            }
+            Op::Binary { lhs, rhs, .. } => vec![*lhs, *rhs],
+            Op::Select {
+                cond,
+                then,
+                otherwise,
+            } => vec![*cond, *then, *otherwise],
+            Op::MakeVec3 { x, y, z } => vec![*x, *y, *z],
+            Op::Concat { parts } => parts.clone(),
+            Op::Tolerance {
+                x,
+                lo,
+                hi,
+                margin,
+                value_at_margin,
+                ..
+            } => vec![*x, *lo, *hi, *margin, *value_at_margin],
+            Op::Norm { arg, params, .. } => std::iter::once(*arg)
+                .chain(params.iter().copied())
+                .collect(),
+        }
+    }
+
+    /// The operand node ids, in order, to rewrite them (e.g. when nodes are renumbered).
+    pub fn operands_mut(&mut self) -> Vec<&mut NodeId> {
+        match self {
+            Op::Const { .. } | Op::Input { .. } | Op::Param { .. } => vec![],
+            Op::Unary { arg, .. } | Op::Component { arg, .. } | Op::Slice { arg, .. } => {
+                vec![arg]
+            }
             Op::Binary { lhs, rhs, .. } => vec![lhs, rhs],
             Op::Select {
                 cond,
@@ -325,6 +668,16 @@ impl Op {
                 otherwise,
             } => vec![cond, then, otherwise],
             Op::MakeVec3 { x, y, z } => vec![x, y, z],
+            Op::Concat { parts } => parts.iter_mut().collect(),
+            Op::Tolerance {
+                x,
+                lo,
+                hi,
+                margin,
+                value_at_margin,
+                ..
+            } => vec![x, lo, hi, margin, value_at_margin],
+            Op::Norm { arg, params, .. } => std::iter::once(arg).chain(params.iter_mut()).collect(),
         }
     }
 }

@@ -31,23 +31,18 @@ fn from_repr<E: de::Error>(r: Repr) -> Result<f64, E> {
     }
 }
 
-pub mod f64_json {
-    use super::*;
-    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
-        to_repr(*x).serialize(s)
-    }
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        from_repr(Repr::deserialize(d)?)
+/// An f64 that (de)serializes as above.
+#[derive(Debug, Clone, Copy)]
+pub struct Json(pub f64);
+
+impl Serialize for Json {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        to_repr(self.0).serialize(s)
     }
 }
 
-pub mod vec3_json {
-    use super::*;
-    pub fn serialize<S: Serializer>(v: &[f64; 3], s: S) -> Result<S::Ok, S::Error> {
-        [to_repr(v[0]), to_repr(v[1]), to_repr(v[2])].serialize(s)
-    }
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
-        let [x, y, z] = <[Repr; 3]>::deserialize(d)?;
-        Ok([from_repr(x)?, from_repr(y)?, from_repr(z)?])
+impl<'de> Deserialize<'de> for Json {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Json, D::Error> {
+        from_repr(Repr::deserialize(d)?).map(Json)
     }
 }

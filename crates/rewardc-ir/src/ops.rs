@@ -53,44 +53,654 @@ pub fn step(x: f64) -> f64 {
     }
 }
 
+/// `((x + pi) mod 2pi) - pi` with the floored modulo of Python's and
+/// numpy's `%` (`fmod`, then shifted by `2pi` when its sign differs from
+/// `2pi`'s; a zero remainder is +0): Gymnasium's `angle_normalize`.
+#[inline]
+pub fn wrap_angle(x: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let m = (x + PI) % TAU;
+    let m = if m == 0.0 {
+        0.0
+    } else if m < 0.0 {
+        m + TAU
+    } else {
+        m
+    };
+    m - PI
+}
+
+/// The functions the backends share from one libm: the interpreter calls
+/// [`Libm::eval`], generated code calls [`Libm::address`] (the same Rust
+/// function with the C ABI), one call per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Libm {
+    Exp,
+    Log,
+    Tanh,
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Sinh,
+    Cosh,
+    Acosh,
+    Atanh,
+    WrapAngle,
+    Pow,
+    Atan2,
+}
+
+impl Libm {
+    pub const ALL: [Libm; 16] = [
+        Libm::Exp,
+        Libm::Log,
+        Libm::Tanh,
+        Libm::Sin,
+        Libm::Cos,
+        Libm::Tan,
+        Libm::Asin,
+        Libm::Acos,
+        Libm::Atan,
+        Libm::Sinh,
+        Libm::Cosh,
+        Libm::Acosh,
+        Libm::Atanh,
+        Libm::WrapAngle,
+        Libm::Pow,
+        Libm::Atan2,
+    ];
+
+    /// 1 or 2.
+    pub fn arity(self) -> usize {
+        match self {
+            Libm::Pow | Libm::Atan2 => 2,
+            _ => 1,
+        }
+    }
+
+    /// The function on one lane (`y` is ignored by one-argument functions).
+    #[inline]
+    pub fn eval(self, x: f64, y: f64) -> f64 {
+        match self {
+            Libm::Exp => x.exp(),
+            Libm::Log => x.ln(),
+            Libm::Tanh => x.tanh(),
+            Libm::Sin => x.sin(),
+            Libm::Cos => x.cos(),
+            Libm::Tan => x.tan(),
+            Libm::Asin => x.asin(),
+            Libm::Acos => x.acos(),
+            Libm::Atan => x.atan(),
+            Libm::Sinh => x.sinh(),
+            Libm::Cosh => x.cosh(),
+            Libm::Acosh => x.acosh(),
+            Libm::Atanh => x.atanh(),
+            Libm::WrapAngle => wrap_angle(x),
+            Libm::Pow => x.powf(y),
+            Libm::Atan2 => x.atan2(y),
+        }
+    }
+
+    /// The symbol generated code imports it under.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Libm::Exp => "rewardc_exp",
+            Libm::Log => "rewardc_log",
+            Libm::Tanh => "rewardc_tanh",
+            Libm::Sin => "rewardc_sin",
+            Libm::Cos => "rewardc_cos",
+            Libm::Tan => "rewardc_tan",
+            Libm::Asin => "rewardc_asin",
+            Libm::Acos => "rewardc_acos",
+            Libm::Atan => "rewardc_atan",
+            Libm::Sinh => "rewardc_sinh",
+            Libm::Cosh => "rewardc_cosh",
+            Libm::Acosh => "rewardc_acosh",
+            Libm::Atanh => "rewardc_atanh",
+            Libm::WrapAngle => "rewardc_wrap_angle",
+            Libm::Pow => "rewardc_pow",
+            Libm::Atan2 => "rewardc_atan2",
+        }
+    }
+
+    /// The address of its `extern "C"` entry point.
+    pub fn address(self) -> *const u8 {
+        use extern_c::*;
+        match self {
+            Libm::Exp => rewardc_exp as *const u8,
+            Libm::Log => rewardc_log as *const u8,
+            Libm::Tanh => rewardc_tanh as *const u8,
+            Libm::Sin => rewardc_sin as *const u8,
+            Libm::Cos => rewardc_cos as *const u8,
+            Libm::Tan => rewardc_tan as *const u8,
+            Libm::Asin => rewardc_asin as *const u8,
+            Libm::Acos => rewardc_acos as *const u8,
+            Libm::Atan => rewardc_atan as *const u8,
+            Libm::Sinh => rewardc_sinh as *const u8,
+            Libm::Cosh => rewardc_cosh as *const u8,
+            Libm::Acosh => rewardc_acosh as *const u8,
+            Libm::Atanh => rewardc_atanh as *const u8,
+            Libm::WrapAngle => rewardc_wrap_angle as *const u8,
+            Libm::Pow => rewardc_pow as *const u8,
+            Libm::Atan2 => rewardc_atan2 as *const u8,
+        }
+    }
+}
+
 #[inline]
 pub fn pow(a: f64, b: f64) -> f64 {
-    a.powf(b)
+    Libm::Pow.eval(a, b)
 }
 
 #[inline]
 pub fn exp(x: f64) -> f64 {
-    x.exp()
+    Libm::Exp.eval(x, 0.0)
 }
 
 #[inline]
 pub fn log(x: f64) -> f64 {
-    x.ln()
+    Libm::Log.eval(x, 0.0)
 }
 
 #[inline]
 pub fn tanh(x: f64) -> f64 {
-    x.tanh()
+    Libm::Tanh.eval(x, 0.0)
 }
 
-#[inline]
-pub fn sum3(v: [f64; 3]) -> f64 {
-    (v[0] + v[1]) + v[2]
+/// The libm function a componentwise unary op calls, if it is one.
+pub fn libm_of(op: crate::UnaryOp) -> Option<Libm> {
+    use crate::UnaryOp as U;
+    Some(match op {
+        U::Exp => Libm::Exp,
+        U::Log => Libm::Log,
+        U::Tanh => Libm::Tanh,
+        U::Sin => Libm::Sin,
+        U::Cos => Libm::Cos,
+        U::Tan => Libm::Tan,
+        U::Asin => Libm::Asin,
+        U::Acos => Libm::Acos,
+        U::Atan => Libm::Atan,
+        U::Sinh => Libm::Sinh,
+        U::Cosh => Libm::Cosh,
+        U::WrapAngle => Libm::WrapAngle,
+        _ => return None,
+    })
 }
 
-#[inline]
-pub fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (a[0] * b[0] + a[1] * b[1]) + a[2] * b[2]
+/// The lane operations the compound ops below are written in. The
+/// interpreter implements it on `f64` ([`OneLane`]); the JIT on registers
+/// holding two rows, emitting the same IEEE operation per lane. Each
+/// compound op is written once, here, as a sequence of these operations,
+/// so both backends compute it in the same order with the same roundings.
+pub trait Lanes {
+    /// A lane of f64.
+    type F: Copy;
+    /// A lane of bool.
+    type M: Copy;
+    fn constant(&mut self, x: f64) -> Self::F;
+    fn add(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    fn sub(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    fn mul(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    fn div(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    /// [`min`].
+    fn min(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    /// [`max`].
+    fn max(&mut self, a: Self::F, b: Self::F) -> Self::F;
+    fn neg(&mut self, a: Self::F) -> Self::F;
+    fn abs(&mut self, a: Self::F) -> Self::F;
+    fn sqrt(&mut self, a: Self::F) -> Self::F;
+    /// A comparison as [`compare`] does it.
+    fn compare(&mut self, op: crate::BinaryOp, a: Self::F, b: Self::F) -> Self::M;
+    fn and(&mut self, a: Self::M, b: Self::M) -> Self::M;
+    fn select(&mut self, c: Self::M, t: Self::F, o: Self::F) -> Self::F;
+    fn call(&mut self, f: Libm, x: Self::F, y: Self::F) -> Self::F;
 }
 
-#[inline]
-pub fn norm3(v: [f64; 3]) -> f64 {
-    dot3(v, v).sqrt()
+/// [`Lanes`] on plain f64: one row, the reference semantics.
+pub struct OneLane;
+
+impl Lanes for OneLane {
+    type F = f64;
+    type M = bool;
+    fn constant(&mut self, x: f64) -> f64 {
+        x
+    }
+    fn add(&mut self, a: f64, b: f64) -> f64 {
+        a + b
+    }
+    fn sub(&mut self, a: f64, b: f64) -> f64 {
+        a - b
+    }
+    fn mul(&mut self, a: f64, b: f64) -> f64 {
+        a * b
+    }
+    fn div(&mut self, a: f64, b: f64) -> f64 {
+        a / b
+    }
+    fn min(&mut self, a: f64, b: f64) -> f64 {
+        min(a, b)
+    }
+    fn max(&mut self, a: f64, b: f64) -> f64 {
+        max(a, b)
+    }
+    fn neg(&mut self, a: f64) -> f64 {
+        -a
+    }
+    fn abs(&mut self, a: f64) -> f64 {
+        a.abs()
+    }
+    fn sqrt(&mut self, a: f64) -> f64 {
+        a.sqrt()
+    }
+    fn compare(&mut self, op: crate::BinaryOp, a: f64, b: f64) -> bool {
+        compare(op, a, b)
+    }
+    fn and(&mut self, a: bool, b: bool) -> bool {
+        a & b
+    }
+    fn select(&mut self, c: bool, t: f64, o: f64) -> f64 {
+        if c {
+            t
+        } else {
+            o
+        }
+    }
+    fn call(&mut self, f: Libm, x: f64, y: f64) -> f64 {
+        f.eval(x, y)
+    }
 }
 
-#[inline]
-pub fn norm1_3(v: [f64; 3]) -> f64 {
-    (v[0].abs() + v[1].abs()) + v[2].abs()
+/// `((v0 + v1) + v2) + ...`.
+pub fn sum<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    v[1..].iter().fold(v[0], |acc, &x| l.add(acc, x))
+}
+
+/// `(a0*b0 + a1*b1) + a2*b2 + ...`: the products, then summed left to right.
+pub fn dot<L: Lanes>(l: &mut L, a: &[L::F], b: &[L::F]) -> L::F {
+    let products: Vec<L::F> = a.iter().zip(b).map(|(&x, &y)| l.mul(x, y)).collect();
+    sum(l, &products)
+}
+
+/// `sqrt(dot(v, v))`.
+pub fn norm<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    let d = dot(l, v, v);
+    l.sqrt(d)
+}
+
+/// `(|v0| + |v1|) + ...`.
+pub fn norm1<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    let abs: Vec<L::F> = v.iter().map(|&x| l.abs(x)).collect();
+    sum(l, &abs)
+}
+
+/// `max(max(v0, v1), v2) ...` with NaN-propagating [`max`].
+pub fn max_of<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    v[1..].iter().fold(v[0], |acc, &x| l.max(acc, x))
+}
+
+/// `min(min(v0, v1), v2) ...` with NaN-propagating [`min`].
+pub fn min_of<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    v[1..].iter().fold(v[0], |acc, &x| l.min(acc, x))
+}
+
+/// `sum(v) / N`.
+pub fn mean<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    let s = sum(l, v);
+    let n = l.constant(v.len() as f64);
+    l.div(s, n)
+}
+
+/// `max_of(abs(v))`.
+pub fn norm_inf<L: Lanes>(l: &mut L, v: &[L::F]) -> L::F {
+    let abs: Vec<L::F> = v.iter().map(|&x| l.abs(x)).collect();
+    max_of(l, &abs)
+}
+
+/// Whether every lane is finite: `x - x == 0` exactly when `x` is finite.
+pub fn finite<L: Lanes>(l: &mut L, v: &[L::F]) -> L::M {
+    let zero = l.constant(0.0);
+    let each: Vec<L::M> = v
+        .iter()
+        .map(|&x| {
+            let d = l.sub(x, x);
+            l.compare(crate::BinaryOp::Eq, d, zero)
+        })
+        .collect();
+    each[1..].iter().fold(each[0], |acc, &m| l.and(acc, m))
+}
+
+/// `(w, -x, -y, -z)`.
+pub fn quat_conj<L: Lanes>(l: &mut L, q: &[L::F]) -> [L::F; 4] {
+    [q[0], l.neg(q[1]), l.neg(q[2]), l.neg(q[3])]
+}
+
+/// `a0*b0 + s1*a1*b1 + s2*a2*b2 + s3*a3*b3` left to right, where a sign
+/// `s` of -1 subtracts the product.
+fn signed_sum4<L: Lanes>(l: &mut L, terms: [(bool, L::F, L::F); 4]) -> L::F {
+    let (_, a, b) = terms[0];
+    let mut acc = l.mul(a, b);
+    for &(minus, a, b) in &terms[1..] {
+        let p = l.mul(a, b);
+        acc = if minus { l.sub(acc, p) } else { l.add(acc, p) };
+    }
+    acc
+}
+
+/// The Hamilton product `p q` of quaternions `(w, x, y, z)`, as MuJoCo's
+/// `mju_mulQuat` writes it.
+pub fn quat_mul<L: Lanes>(l: &mut L, p: &[L::F], q: &[L::F]) -> [L::F; 4] {
+    let (p0, p1, p2, p3) = (p[0], p[1], p[2], p[3]);
+    let (q0, q1, q2, q3) = (q[0], q[1], q[2], q[3]);
+    [
+        signed_sum4(
+            l,
+            [
+                (false, p0, q0),
+                (true, p1, q1),
+                (true, p2, q2),
+                (true, p3, q3),
+            ],
+        ),
+        signed_sum4(
+            l,
+            [
+                (false, p0, q1),
+                (false, p1, q0),
+                (false, p2, q3),
+                (true, p3, q2),
+            ],
+        ),
+        signed_sum4(
+            l,
+            [
+                (false, p0, q2),
+                (true, p1, q3),
+                (false, p2, q0),
+                (false, p3, q1),
+            ],
+        ),
+        signed_sum4(
+            l,
+            [
+                (false, p0, q3),
+                (false, p1, q2),
+                (true, p2, q1),
+                (false, p3, q0),
+            ],
+        ),
+    ]
+}
+
+/// `a1*b2 - a2*b1` and its rotations: the cross product of 3-vectors.
+fn cross<L: Lanes>(l: &mut L, a: [L::F; 3], b: [L::F; 3]) -> [L::F; 3] {
+    let mut c = |i: usize, j: usize| {
+        let x = l.mul(a[i], b[j]);
+        let y = l.mul(a[j], b[i]);
+        l.sub(x, y)
+    };
+    [c(1, 2), c(2, 0), c(0, 1)]
+}
+
+/// `v` rotated by the unit quaternion `q = (w, u)`: with `t = w v + u x v`,
+/// the result is `v + 2 (u x t)` (each step rounded as written).
+pub fn quat_rotate<L: Lanes>(l: &mut L, q: &[L::F], v: &[L::F]) -> [L::F; 3] {
+    let u = [q[1], q[2], q[3]];
+    let v = [v[0], v[1], v[2]];
+    let uv = cross(l, u, v);
+    let t = [0, 1, 2].map(|k| {
+        let wv = l.mul(q[0], v[k]);
+        l.add(wv, uv[k])
+    });
+    let ut = cross(l, u, t);
+    let two = l.constant(2.0);
+    [0, 1, 2].map(|k| {
+        let d = l.mul(two, ut[k]);
+        l.add(v[k], d)
+    })
+}
+
+/// The angle of the rotation from `p` to `q`: with `r = conj(p) q`,
+/// `2 atan2(|r_xyz|, |r_w|)`, in `[0, pi]` and the same for `q` and `-q`.
+pub fn quat_angle<L: Lanes>(l: &mut L, p: &[L::F], q: &[L::F]) -> L::F {
+    let c = quat_conj(l, p);
+    let r = quat_mul(l, &c, q);
+    let n = norm(l, &r[1..]);
+    let w = l.abs(r[0]);
+    let a = l.call(Libm::Atan2, n, w);
+    let two = l.constant(2.0);
+    l.mul(two, a)
+}
+
+/// dm_control's `tolerance(x, bounds=(lo, hi), margin, sigmoid,
+/// value_at_margin)` on one lane: 1 inside the bounds; outside, 0 when
+/// `margin == 0`, else the sigmoid of the distance to the nearer bound in
+/// units of `margin`, scaled so that it is `value_at_margin` one margin away.
+pub fn tolerance<L: Lanes>(
+    l: &mut L,
+    sigmoid: crate::Sigmoid,
+    x: L::F,
+    lo: L::F,
+    hi: L::F,
+    margin: L::F,
+    value_at_margin: L::F,
+) -> L::F {
+    use crate::BinaryOp::{Eq, Le, Lt};
+    let ge_lo = l.compare(Le, lo, x);
+    let le_hi = l.compare(Le, x, hi);
+    let in_bounds = l.and(ge_lo, le_hi);
+    let below = l.compare(Lt, x, lo);
+    let under = l.sub(lo, x);
+    let over = l.sub(x, hi);
+    let d = l.select(below, under, over);
+    let d = l.div(d, margin);
+    let s = sigmoid_of(l, sigmoid, d, value_at_margin);
+    let zero = l.constant(0.0);
+    let one = l.constant(1.0);
+    let no_margin = l.compare(Eq, margin, zero);
+    let outside = l.select(no_margin, zero, s);
+    l.select(in_bounds, one, outside)
+}
+
+/// dm_control's `_sigmoids(x, value_at_1, sigmoid)`.
+fn sigmoid_of<L: Lanes>(l: &mut L, sigmoid: crate::Sigmoid, x: L::F, v: L::F) -> L::F {
+    use crate::Sigmoid as S;
+    let one = l.constant(1.0);
+    let zero = l.constant(0.0);
+    // `where(|scaled| < 1, inside, 0)`.
+    let bounded = |l: &mut L, scaled: L::F, inside: L::F| {
+        let a = l.abs(scaled);
+        let c = l.compare(crate::BinaryOp::Lt, a, one);
+        l.select(c, inside, zero)
+    };
+    match sigmoid {
+        S::Gaussian => {
+            // exp(-0.5 * (x * sqrt(-2 ln v))^2)
+            let ln = l.call(Libm::Log, v, zero);
+            let m2 = l.constant(-2.0);
+            let a = l.mul(m2, ln);
+            let scale = l.sqrt(a);
+            let t = l.mul(x, scale);
+            let t2 = l.mul(t, t);
+            let h = l.constant(-0.5);
+            let e = l.mul(h, t2);
+            l.call(Libm::Exp, e, zero)
+        }
+        S::Hyperbolic => {
+            // 1 / cosh(x * acosh(1 / v))
+            let r = l.div(one, v);
+            let scale = l.call(Libm::Acosh, r, zero);
+            let t = l.mul(x, scale);
+            let c = l.call(Libm::Cosh, t, zero);
+            l.div(one, c)
+        }
+        S::LongTail => {
+            // 1 / ((x * sqrt(1 / v - 1))^2 + 1)
+            let r = l.div(one, v);
+            let r = l.sub(r, one);
+            let scale = l.sqrt(r);
+            let t = l.mul(x, scale);
+            let t2 = l.mul(t, t);
+            let d = l.add(t2, one);
+            l.div(one, d)
+        }
+        S::Reciprocal => {
+            // 1 / (|x| * (1 / v - 1) + 1)
+            let r = l.div(one, v);
+            let scale = l.sub(r, one);
+            let a = l.abs(x);
+            let t = l.mul(a, scale);
+            let d = l.add(t, one);
+            l.div(one, d)
+        }
+        S::Cosine => {
+            // scale = acos(2v - 1) / pi; where(|x s| < 1, (1 + cos(pi x s)) / 2, 0)
+            let two = l.constant(2.0);
+            let pi = l.constant(std::f64::consts::PI);
+            let a = l.mul(two, v);
+            let a = l.sub(a, one);
+            let ac = l.call(Libm::Acos, a, zero);
+            let scale = l.div(ac, pi);
+            let scaled = l.mul(x, scale);
+            let arg = l.mul(pi, scaled);
+            let c = l.call(Libm::Cos, arg, zero);
+            let c1 = l.add(one, c);
+            let inside = l.div(c1, two);
+            bounded(l, scaled, inside)
+        }
+        S::Linear => {
+            // where(|x (1 - v)| < 1, 1 - x (1 - v), 0)
+            let scale = l.sub(one, v);
+            let scaled = l.mul(x, scale);
+            let inside = l.sub(one, scaled);
+            bounded(l, scaled, inside)
+        }
+        S::Quadratic => {
+            // where(|x sqrt(1 - v)| < 1, 1 - (x sqrt(1 - v))^2, 0)
+            let a = l.sub(one, v);
+            let scale = l.sqrt(a);
+            let scaled = l.mul(x, scale);
+            let sq = l.mul(scaled, scaled);
+            let inside = l.sub(one, sq);
+            bounded(l, scaled, inside)
+        }
+        S::TanhSquared => {
+            // 1 - tanh(x * atanh(sqrt(1 - v)))^2
+            let a = l.sub(one, v);
+            let r = l.sqrt(a);
+            let scale = l.call(Libm::Atanh, r, zero);
+            let t = l.mul(x, scale);
+            let th = l.call(Libm::Tanh, t, zero);
+            let sq = l.mul(th, th);
+            l.sub(one, sq)
+        }
+    }
+}
+
+/// `Norm()` of mjpc's `norm.cc` (the value, not its derivatives), over the
+/// lanes of `r` with params `p` (`params[0]`) and `q` (`params[1]`), as its
+/// code computes it: sums start from 0 and add left to right.
+///
+/// - quadratic: `0.5 * sum(r_i^2)`
+/// - l22: `(c^(q/2) + p^q)^(1/q) - p` with `c = sum(r_i^2)`
+/// - l2: `sqrt(sum(r_i^2) + p^2) - p`
+/// - cosh: `sum(p^2 (cosh(r_i / p) - 1))`
+/// - power: `sum(|r_i|^p)`
+/// - smooth_abs: `sum(sqrt(r_i^2 + p^2) - p)`
+/// - smooth_abs2: `sum((|r_i|^q + p^q)^(1/q) - p)`
+/// - rectify: for `p > 0`, `sum(r_i / p)` over the lanes with `r_i / p >= 4`
+///   and `log(1 + exp(r_i / p))` over the others (no factor `p`); for
+///   `p <= 0` (or NaN), `sum(max(r_i, 0))` (`r_i > 0 ? r_i : 0`).
+pub fn mjpc_norm<L: Lanes>(l: &mut L, norm: crate::MjpcNorm, r: &[L::F], params: &[L::F]) -> L::F {
+    use crate::BinaryOp::{Ge, Gt};
+    use crate::MjpcNorm as N;
+    let zero = l.constant(0.0);
+    let one = l.constant(1.0);
+    let p = params.first().copied().unwrap_or(zero);
+    let q = params.get(1).copied().unwrap_or(zero);
+    let squares = |l: &mut L| {
+        let mut c = zero;
+        for &x in r {
+            let x2 = l.mul(x, x);
+            c = l.add(c, x2);
+        }
+        c
+    };
+    let sum_of = |l: &mut L, f: &dyn Fn(&mut L, L::F) -> L::F| {
+        let mut y = zero;
+        for &x in r {
+            let t = f(l, x);
+            y = l.add(y, t);
+        }
+        y
+    };
+    match norm {
+        N::Quadratic => {
+            let c = squares(l);
+            let h = l.constant(0.5);
+            l.mul(c, h)
+        }
+        N::L22 => {
+            let c = squares(l);
+            let two = l.constant(2.0);
+            let q2 = l.div(q, two);
+            let cq = l.call(Libm::Pow, c, q2);
+            let pq = l.call(Libm::Pow, p, q);
+            let a = l.add(cq, pq);
+            let inv = l.div(one, q);
+            let s = l.call(Libm::Pow, a, inv);
+            l.sub(s, p)
+        }
+        N::L2 => {
+            let c = squares(l);
+            let p2 = l.mul(p, p);
+            let a = l.add(c, p2);
+            let s = l.sqrt(a);
+            l.sub(s, p)
+        }
+        N::Cosh => sum_of(l, &|l, x| {
+            let p2 = l.mul(p, p);
+            let t = l.div(x, p);
+            let c = l.call(Libm::Cosh, t, zero);
+            let c = l.sub(c, one);
+            l.mul(p2, c)
+        }),
+        N::Power => sum_of(l, &|l, x| {
+            let s = l.abs(x);
+            l.call(Libm::Pow, s, p)
+        }),
+        N::SmoothAbs => sum_of(l, &|l, x| {
+            let x2 = l.mul(x, x);
+            let p2 = l.mul(p, p);
+            let a = l.add(x2, p2);
+            let s = l.sqrt(a);
+            l.sub(s, p)
+        }),
+        N::SmoothAbs2 => sum_of(l, &|l, x| {
+            let a = l.abs(x);
+            let d = l.call(Libm::Pow, a, q);
+            let pq = l.call(Libm::Pow, p, q);
+            let e = l.add(d, pq);
+            let inv = l.div(one, q);
+            let s = l.call(Libm::Pow, e, inv);
+            l.sub(s, p)
+        }),
+        N::Rectify => sum_of(l, &|l, x| {
+            let t = l.div(x, p);
+            let four = l.constant(4.0);
+            let large = l.compare(Ge, t, four);
+            let e = l.call(Libm::Exp, t, zero);
+            let e1 = l.add(one, e);
+            let soft = l.call(Libm::Log, e1, zero);
+            let smooth = l.select(large, t, soft);
+            let pos = l.compare(Gt, x, zero);
+            let relu = l.select(pos, x, zero);
+            let p_pos = l.compare(Gt, p, zero);
+            l.select(p_pos, smooth, relu)
+        }),
+    }
 }
 
 /// Ordered comparisons: every comparison with NaN is false, `!=` included.
@@ -112,19 +722,36 @@ pub fn compare(op: crate::BinaryOp, a: f64, b: f64) -> bool {
     }
 }
 
-/// Entry points for generated code: the same functions with the C ABI.
+/// Entry points for generated code: the [`Libm`] functions with the C ABI.
 pub mod extern_c {
-    pub extern "C" fn rewardc_pow(a: f64, b: f64) -> f64 {
-        super::pow(a, b)
+    use super::Libm;
+
+    macro_rules! entry {
+        ($($name:ident => $f:ident),* $(,)?) => {
+            $(pub extern "C" fn $name(x: f64, y: f64) -> f64 {
+                Libm::$f.eval(x, y)
+            })*
+        };
     }
-    pub extern "C" fn rewardc_exp(x: f64) -> f64 {
-        super::exp(x)
-    }
-    pub extern "C" fn rewardc_log(x: f64) -> f64 {
-        super::log(x)
-    }
-    pub extern "C" fn rewardc_tanh(x: f64) -> f64 {
-        super::tanh(x)
+    // Every entry takes two arguments so one signature serves all; the
+    // one-argument functions ignore the second.
+    entry! {
+        rewardc_exp => Exp,
+        rewardc_log => Log,
+        rewardc_tanh => Tanh,
+        rewardc_sin => Sin,
+        rewardc_cos => Cos,
+        rewardc_tan => Tan,
+        rewardc_asin => Asin,
+        rewardc_acos => Acos,
+        rewardc_atan => Atan,
+        rewardc_sinh => Sinh,
+        rewardc_cosh => Cosh,
+        rewardc_acosh => Acosh,
+        rewardc_atanh => Atanh,
+        rewardc_wrap_angle => WrapAngle,
+        rewardc_pow => Pow,
+        rewardc_atan2 => Atan2,
     }
 }
 
@@ -156,5 +783,155 @@ mod tests {
             assert!(!compare(op, f64::NAN, 1.0));
         }
         assert!(compare(crate::BinaryOp::Ne, 1.0, 2.0));
+    }
+
+    /// Expected values from Gymnasium's `angle_normalize` formula in numpy:
+    /// `((x + np.pi) % (2 * np.pi)) - np.pi`.
+    #[test]
+    fn wrap_angle_is_numpys_floored_modulo() {
+        let cases = [
+            (-10.0, 2.5663706143591725),
+            (-3.5, 2.7831853071795862),
+            (1.0, 1.0),
+            (7.0, 0.7168146928204138),
+            (100.0, -0.5309649148733762),
+            (-1e-17, 0.0),
+            (std::f64::consts::PI, -std::f64::consts::PI),
+            (-std::f64::consts::PI, -std::f64::consts::PI),
+            (1e10, -0.5092313101815087),
+        ];
+        for (x, want) in cases {
+            assert_eq!(
+                wrap_angle(x).to_bits(),
+                f64::to_bits(want),
+                "wrap_angle({x})"
+            );
+        }
+        assert!(wrap_angle(f64::INFINITY).is_nan() && wrap_angle(f64::NAN).is_nan());
+    }
+
+    /// Expected values from `dm_control.utils.rewards.tolerance(x, (0, 1),
+    /// margin=0.5, sigmoid=..., value_at_margin=0.2)` (dm-control 1.0.53).
+    #[test]
+    fn tolerance_matches_dm_control() {
+        let xs = [-0.3, 1.25, 2.0, 0.5];
+        let want: [(crate::Sigmoid, [f64; 4]); 8] = [
+            (
+                crate::Sigmoid::Gaussian,
+                [
+                    0.5602357237932531,
+                    0.668740304976422,
+                    0.0016000000000000005,
+                    1.0,
+                ],
+            ),
+            (
+                crate::Sigmoid::Hyperbolic,
+                [
+                    0.4751027064491369,
+                    0.5773502691896258,
+                    0.02040816326530612,
+                    1.0,
+                ],
+            ),
+            (
+                crate::Sigmoid::LongTail,
+                [0.4098360655737705, 0.5, 0.058823529411764705, 1.0],
+            ),
+            (
+                crate::Sigmoid::Reciprocal,
+                [
+                    0.29411764705882354,
+                    0.3333333333333333,
+                    0.1111111111111111,
+                    1.0,
+                ],
+            ),
+            (
+                crate::Sigmoid::Cosine,
+                [0.6199281684836019, 0.723606797749979, 0.0, 1.0],
+            ),
+            (crate::Sigmoid::Linear, [0.52, 0.6, 0.0, 1.0]),
+            (
+                crate::Sigmoid::Quadratic,
+                [0.7120000000000001, 0.8, 0.0, 1.0],
+            ),
+            (
+                crate::Sigmoid::TanhSquared,
+                [
+                    0.5107994391259096,
+                    0.6180339887498949,
+                    0.012345679012345512,
+                    1.0,
+                ],
+            ),
+        ];
+        for (sigmoid, values) in want {
+            for (x, w) in xs.into_iter().zip(values) {
+                let got = tolerance(&mut OneLane, sigmoid, x, 0.0, 1.0, 0.5, 0.2);
+                assert!(
+                    (got - w).abs() <= 1e-15 * w.abs().max(1.0),
+                    "{sigmoid:?} at {x}: {got} != {w}"
+                );
+            }
+        }
+        // margin 0: an indicator of the bounds.
+        assert_eq!(
+            tolerance(
+                &mut OneLane,
+                crate::Sigmoid::Gaussian,
+                1.5,
+                0.0,
+                1.0,
+                0.0,
+                0.1
+            ),
+            0.0
+        );
+        assert_eq!(
+            tolerance(
+                &mut OneLane,
+                crate::Sigmoid::Gaussian,
+                1.0,
+                0.0,
+                1.0,
+                0.0,
+                0.1
+            ),
+            1.0
+        );
+    }
+
+    #[test]
+    fn quaternions() {
+        let l = &mut OneLane;
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        // 90 degrees about z maps x to y.
+        let q = [h, 0.0, 0.0, h];
+        let v = quat_rotate(l, &q, &[1.0, 0.0, 0.0]);
+        assert!((v[0]).abs() < 1e-15 && (v[1] - 1.0).abs() < 1e-15 && v[2].abs() < 1e-15);
+        let qq = quat_mul(l, &q, &q);
+        assert!((qq[0]).abs() < 1e-15 && (qq[3] - 1.0).abs() < 1e-15);
+        let one = [1.0, 0.0, 0.0, 0.0];
+        let a = quat_angle(l, &one, &q);
+        assert!((a - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        let minus: Vec<f64> = q.iter().map(|x| -x).collect();
+        assert_eq!(quat_angle(l, &one, &minus).to_bits(), a.to_bits());
+        assert_eq!(quat_conj(l, &q), [h, -0.0, -0.0, -h]);
+    }
+
+    /// mjpc's rectify: the code's `x / p` above 4 and `log(1 + exp(x / p))`
+    /// below, without the factor `p` its comment shows.
+    #[test]
+    fn mjpc_rectify_follows_the_code() {
+        let l = &mut OneLane;
+        let y = mjpc_norm(l, crate::MjpcNorm::Rectify, &[10.0, 0.5], &[2.0]);
+        assert_eq!(y, 5.0 + (1.0 + (0.25f64).exp()).ln());
+        let relu = mjpc_norm(l, crate::MjpcNorm::Rectify, &[-1.0, 3.0], &[0.0]);
+        assert_eq!(relu, 3.0);
+        let q = mjpc_norm(l, crate::MjpcNorm::Quadratic, &[3.0, 4.0], &[]);
+        assert_eq!(q, 12.5);
+        let l2 = mjpc_norm(l, crate::MjpcNorm::L2, &[3.0, 4.0], &[0.0]);
+        assert_eq!(l2, 5.0);
     }
 }

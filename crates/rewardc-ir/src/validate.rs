@@ -6,7 +6,7 @@
 //! param indices exist, params depend only on constants and earlier params,
 //! terms are scalar and success is bool.
 
-use crate::{BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value, IR_VERSION};
+use crate::{BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value, IR_VERSION, MAX_WIDTH};
 
 /// What the backends need besides the program itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,6 +49,22 @@ impl ValidProgram {
     }
 }
 
+/// The result type of a componentwise op over `types`: every vector among
+/// them of one width (the result's), scalars broadcast.
+fn broadcast(types: &[Type]) -> Option<Type> {
+    let mut out = Type::Scalar;
+    for &t in types {
+        match (out, t) {
+            (_, Type::Bool) => return None,
+            (_, Type::Scalar) => {}
+            (Type::Scalar, v) => out = v,
+            (a, b) if a == b => {}
+            _ => return None,
+        }
+    }
+    Some(out)
+}
+
 /// The type a node must have given its op and its operands' types, or why it is ill-formed.
 fn node_type(program: &Program, nodes: &[Node], node: &Node) -> Result<Type, String> {
     let ty = |id: NodeId| nodes[id as usize].ty;
@@ -72,29 +88,26 @@ fn node_type(program: &Program, nodes: &[Node], node: &Node) -> Result<Type, Str
             let a = ty(*arg);
             match (op, a) {
                 (UnaryOp::Not, Type::Bool) => Type::Bool,
-                (UnaryOp::Not, _) => return Err(format!("`not` of {a}")),
-                (UnaryOp::Norm | UnaryOp::Norm1 | UnaryOp::Sum, Type::Vec3) => Type::Scalar,
-                (UnaryOp::Norm | UnaryOp::Norm1 | UnaryOp::Sum, _) => {
-                    return Err(format!("{op:?} of {a}"))
-                }
-                (_, Type::Bool) => return Err(format!("{op:?} of bool")),
-                (_, t) => t,
+                (_, _) if op.is_componentwise() && a.is_numeric() => a,
+                (_, Type::Vec(_)) if op.is_reduction() => Type::Scalar,
+                (UnaryOp::Finite, t) if t.is_numeric() => Type::Bool,
+                (UnaryOp::QuatConj, Type::VEC4) => Type::VEC4,
+                _ => return Err(format!("{op:?} of {a}")),
             }
         }
         Op::Binary { op, lhs, rhs } => {
             let (a, b) = (ty(*lhs), ty(*rhs));
             match op {
-                _ if op.is_arithmetic() => match (a, b) {
-                    (Type::Scalar, Type::Scalar) => Type::Scalar,
-                    (Type::Vec3, Type::Vec3 | Type::Scalar) | (Type::Scalar, Type::Vec3) => {
-                        Type::Vec3
-                    }
-                    _ => return Err(format!("{op:?} of {a} and {b}")),
-                },
+                _ if op.is_arithmetic() => {
+                    broadcast(&[a, b]).ok_or_else(|| format!("{op:?} of {a} and {b}"))?
+                }
                 BinaryOp::Pow if (a, b) == (Type::Scalar, Type::Scalar) => Type::Scalar,
                 _ if op.is_comparison() && (a, b) == (Type::Scalar, Type::Scalar) => Type::Bool,
                 BinaryOp::And | BinaryOp::Or if (a, b) == (Type::Bool, Type::Bool) => Type::Bool,
-                BinaryOp::Dot if (a, b) == (Type::Vec3, Type::Vec3) => Type::Scalar,
+                BinaryOp::Dot if a.is_vec() && a == b => Type::Scalar,
+                BinaryOp::QuatMul if (a, b) == (Type::VEC4, Type::VEC4) => Type::VEC4,
+                BinaryOp::QuatRotate if (a, b) == (Type::VEC4, Type::VEC3) => Type::VEC3,
+                BinaryOp::QuatAngle if (a, b) == (Type::VEC4, Type::VEC4) => Type::Scalar,
                 _ => return Err(format!("{op:?} of {a} and {b}")),
             }
         }
@@ -114,7 +127,7 @@ fn node_type(program: &Program, nodes: &[Node], node: &Node) -> Result<Type, Str
             ty(*then)
         }
         Op::Component { arg, axis } => {
-            if ty(*arg) != Type::Vec3 || *axis > 2 {
+            if !ty(*arg).is_vec() || *axis as usize >= ty(*arg).width() {
                 return Err(format!("component {axis} of {}", ty(*arg)));
             }
             Type::Scalar
@@ -123,9 +136,65 @@ fn node_type(program: &Program, nodes: &[Node], node: &Node) -> Result<Type, Str
             if [ty(*x), ty(*y), ty(*z)] != [Type::Scalar; 3] {
                 return Err("vec3 of non-scalars".into());
             }
-            Type::Vec3
+            Type::VEC3
+        }
+        Op::Slice { arg, start, end } => {
+            let a = ty(*arg);
+            if !a.is_vec() || start >= end || *end as usize > a.width() {
+                return Err(format!("slice {start}:{end} of {a}"));
+            }
+            Type::Vec(end - start)
+        }
+        Op::Concat { parts } => {
+            let mut width = 0;
+            for &p in parts {
+                if !ty(p).is_numeric() {
+                    return Err(format!("concatenation of {}", ty(p)));
+                }
+                width += ty(p).width();
+            }
+            Type::vec(width).ok_or_else(|| format!("concatenation of width {width}"))?
+        }
+        Op::Tolerance {
+            x,
+            lo,
+            hi,
+            margin,
+            value_at_margin,
+            ..
+        } => {
+            let (m, v) = (ty(*margin), ty(*value_at_margin));
+            if (m, v) != (Type::Scalar, Type::Scalar) {
+                return Err(format!("tolerance with margin {m} and value_at_margin {v}"));
+            }
+            let t = [ty(*x), ty(*lo), ty(*hi)];
+            broadcast(&t).ok_or_else(|| format!("tolerance of {}, {} and {}", t[0], t[1], t[2]))?
+        }
+        Op::Norm { norm, arg, params } => {
+            if !ty(*arg).is_numeric()
+                || params.len() != norm.param_count()
+                || params.iter().any(|&p| ty(p) != Type::Scalar)
+            {
+                return Err(format!(
+                    "{norm:?} norm of {} with {} params",
+                    ty(*arg),
+                    params.len()
+                ));
+            }
+            Type::Scalar
         }
     })
+}
+
+/// Whether `t` is a type a program may hold (a vector's width in range).
+fn check_width(t: Type, what: &dyn Fn() -> String) -> Result<(), String> {
+    match t {
+        Type::Vec(n) if n == 0 || n as usize > MAX_WIDTH => Err(format!(
+            "{} has width {n}; vectors have 1 to {MAX_WIDTH} components",
+            what()
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Checks `program` and computes its [`Layout`]. The error says what is malformed.
@@ -145,6 +214,10 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
             return Err(format!(
                 "node {i} uses node {bad}, which does not precede it"
             ));
+        }
+        check_width(node.ty, &|| format!("node {i}"))?;
+        if let Op::Const { value } = &node.op {
+            check_width(value.ty(), &|| format!("the constant of node {i}"))?;
         }
         let want = node_type(&program, nodes, node).map_err(|e| format!("node {i}: {e}"))?;
         if want != node.ty {
@@ -169,6 +242,7 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
         if !names.insert(input.name.as_str()) {
             return Err(format!("name `{}` is declared twice", input.name));
         }
+        check_width(input.ty, &|| format!("input `{}`", input.name))?;
         if let Some(of) = input.prev_of {
             let ok = program
                 .inputs
@@ -182,7 +256,10 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
             }
         }
         if let Some(r) = &input.range {
-            if r.lo.ty() != input.ty || r.hi.ty() != input.ty {
+            // A vector's bounds may be scalars, the same for every component.
+            let fits =
+                |v: &Value| v.ty() == input.ty || (input.ty.is_vec() && v.ty() == Type::Scalar);
+            if !fits(&r.lo) || !fits(&r.hi) {
                 return Err(format!(
                     "range of input `{}` is not of its type",
                     input.name
@@ -196,6 +273,7 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
         if !names.insert(p.name.as_str()) {
             return Err(format!("name `{}` is declared twice", p.name));
         }
+        check_width(p.ty, &|| format!("param `{}`", p.name))?;
         let node = in_bounds(p.value, &format!("param `{}`", p.name))?;
         if node.ty != p.ty || p.default.ty() != p.ty {
             return Err(format!(

@@ -3,11 +3,12 @@
 //! Every value is computed for two transitions at once, in the lanes of
 //! `f64x2` registers: a scalar is one `f64x2`, a bool an `i64x2` mask (all
 //! ones is true; what vector comparisons produce and `bitselect` takes), a
-//! vec3 three `f64x2`, either one per axis ([`Val::Vec3`]) or, straight from
-//! memory, the six f64 of the two rows in their stored order
-//! ([`Val::Rows3`]). Lane-wise ops work on either form alike; only
-//! reductions, components and mixing with a per-axis operand rearrange a
-//! `Rows3`, so `abs(grip - goal)` costs no shuffle.
+//! `vecN` N `f64x2`, either one per component ([`Val::Vec`]) or, straight
+//! from memory, the 2N f64 of the two rows in their stored order
+//! ([`Val::Rows`]). Lane-wise ops work on either form alike; only
+//! reductions, components and mixing with a per-component operand
+//! rearrange a `Rows`, so `abs(grip - goal)` costs no shuffle, and a wide
+//! vector streams through the loop as N loads and N lane ops per op.
 //!
 //! Each lane op is the IEEE operation `rewardc_ir::ops` performs on one
 //! f64, so each lane gives the interpreter's result bit for bit:
@@ -19,10 +20,13 @@
 //!   no vector lowering on x86-64); `step` is `(x > 0) & 1.0`.
 //! - `if` is a `bitselect` on the condition's mask (an `and` when an arm is
 //!   +0.0 or false: all zero bits); both arms are computed, as in the IR.
-//! - `exp`, `log`, `tanh` and `^` call the [`ops::extern_c`] symbols, one
-//!   call per lane, so both backends share one libm.
-//! - Reductions associate as `ops` does; nothing emits `fma`, and cranelift
-//!   never fuses a multiply and an add by itself.
+//! - The libm functions (`exp`, `log`, `sin`, `atan2`, `^`, ...) call the
+//!   [`ops::extern_c`] symbols, one call per lane, so both backends share
+//!   one libm.
+//! - Reductions and the compound ops (quaternions, `tolerance`, the mjpc
+//!   norms) are the generic functions of `ops`, run on [`Lanes2`]: the
+//!   same sequence of lane operations the interpreter runs on f64. Nothing
+//!   emits `fma`, and cranelift never fuses a multiply and an add by itself.
 //!
 //! Nodes that read no input (constants, params, and whatever is computed
 //! from them only) are computed once, before the loop. The loop handles two
@@ -35,6 +39,7 @@
 //! [`ops::extern_c`]: rewardc_ir::ops::extern_c
 
 use std::collections::HashSet;
+use std::rc::Rc;
 
 use cranelift_codegen::ir::condcodes::{FloatCC, IntCC};
 use cranelift_codegen::ir::immediates::Ieee64;
@@ -44,45 +49,57 @@ use cranelift_codegen::ir::{
 };
 use cranelift_codegen::isa::TargetFrontendConfig;
 use cranelift_frontend::{FunctionBuilder, FunctionBuilderContext};
+use rewardc_ir::ops::{self, Lanes, Libm};
 use rewardc_ir::{BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram};
 
 const F64X2: ClifType = types::F64X2;
 const I64X2: ClifType = types::I64X2;
 
-/// The imported `rewardc_ir::ops::extern_c` functions, as seen from the kernel.
-#[derive(Clone, Copy)]
-pub(crate) struct Libm {
-    pub pow: FuncRef,
-    pub exp: FuncRef,
-    pub log: FuncRef,
-    pub tanh: FuncRef,
+/// The imported `rewardc_ir::ops::extern_c` functions, as seen from the
+/// kernel: one per [`Libm::ALL`] entry, in that order.
+pub(crate) struct LibmRefs(pub Vec<FuncRef>);
+
+impl LibmRefs {
+    fn get(&self, f: Libm) -> FuncRef {
+        let i = Libm::ALL.iter().position(|&g| g == f).expect("listed");
+        self.0[i]
+    }
 }
 
 /// One node's value for the rows at hand.
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 enum Val {
     /// `f64x2`.
     Scalar(Value),
     /// `i64x2` mask.
     Bool(Value),
-    /// One `f64x2` per axis: `[x0 x1]`, `[y0 y1]`, `[z0 z1]`.
-    Vec3([Value; 3]),
-    /// Rows `i`, `i + 1` as stored: `[x0 y0]`, `[z0 x1]`, `[y1 z1]`. Only
-    /// for [`Rows::Pair`].
-    Rows3([Value; 3]),
+    /// One `f64x2` per component: `[c0 c1]` of component c of both rows.
+    Vec(Vec<Value>),
+    /// Rows `i`, `i + 1` as stored: the 2N f64 `row_i ++ row_i+1` in N
+    /// `f64x2` (for a vec3: `[x0 y0]`, `[z0 x1]`, `[y1 z1]`). Only for
+    /// [`Rows::Pair`].
+    Rows(Vec<Value>),
 }
 
 impl Val {
-    fn scalar(self) -> Value {
+    fn scalar(&self) -> Value {
         match self {
-            Val::Scalar(v) => v,
+            Val::Scalar(v) => *v,
             _ => unreachable!("validated IR: scalar expected"),
         }
     }
-    fn mask(self) -> Value {
+    fn mask(&self) -> Value {
         match self {
-            Val::Bool(v) => v,
+            Val::Bool(v) => *v,
             _ => unreachable!("validated IR: bool expected"),
+        }
+    }
+    /// The vector width, or `None` for a scalar.
+    fn width(&self) -> Option<usize> {
+        match self {
+            Val::Vec(v) | Val::Rows(v) => Some(v.len()),
+            Val::Scalar(_) => None,
+            Val::Bool(_) => unreachable!("validated IR: number expected"),
         }
     }
 }
@@ -112,7 +129,7 @@ pub(crate) fn build_kernel(
     func: &mut Function,
     fctx: &mut FunctionBuilderContext,
     config: TargetFrontendConfig,
-    declare_libm: impl FnOnce(&mut Function) -> Libm,
+    declare_libm: impl FnOnce(&mut Function) -> LibmRefs,
 ) {
     let ptr = config.pointer_type();
     let libm = declare_libm(func);
@@ -149,7 +166,7 @@ pub(crate) fn build_kernel(
         b,
         libm,
         program: p,
-        uniform: uniform_nodes(p),
+        uniform: uniform_nodes(p).into(),
         inputs,
         params: Vec::with_capacity(p.params.len()),
         sign_mask,
@@ -165,13 +182,13 @@ pub(crate) fn build_kernel(
         };
         let v = match param.ty {
             Type::Scalar => Val::Scalar(lane(&mut e, 0)),
+            Type::Vec(n) => Val::Vec((0..n as usize).map(|k| lane(&mut e, k)).collect()),
             // As the interpreter reads it: `x != 0.0` (unordered, NaN is true).
             Type::Bool => {
                 let x = lane(&mut e, 0);
                 let zero = e.f64_splat(0.0);
                 Val::Bool(e.b.ins().fcmp(FloatCC::NotEqual, x, zero))
             }
-            Type::Vec3 => Val::Vec3([lane(&mut e, 0), lane(&mut e, 1), lane(&mut e, 2)]),
         };
         e.params.push(v);
     }
@@ -180,7 +197,8 @@ pub(crate) fn build_kernel(
     let mut invariant: Vec<Option<Val>> = vec![None; p.nodes.len()];
     for (i, &live) in layout.live.iter().enumerate() {
         if live && e.uniform[i] {
-            invariant[i] = Some(e.node(i as NodeId, &invariant, Rows::Uniform));
+            let v = e.node(i as NodeId, &invariant, Rows::Uniform);
+            invariant[i] = Some(v);
         }
     }
 
@@ -245,15 +263,19 @@ fn lanes_const(b: &mut FunctionBuilder, bits: u64) -> Value {
 /// shuffle picks.
 type Pick = [u8; 2];
 
-/// `[x0 x1]` from `[x0 y0]`, `[z0 x1]`, and likewise for y and z:
-/// (first operand, second operand, lanes) per axis of a [`Val::Rows3`].
-const AXIS_OF_ROWS: [(usize, usize, Pick); 3] = [(0, 1, [0, 3]), (0, 2, [1, 2]), (1, 2, [0, 3])];
+/// Where f64 number `k` of a two-row block of width `n` (`row_i ++
+/// row_i+1`) sits: (register, lane).
+fn stored_at(k: usize) -> (usize, u8) {
+    (k / 2, (k % 2) as u8)
+}
 
 struct Emitter<'f> {
     b: FunctionBuilder<'f>,
-    libm: Libm,
+    libm: LibmRefs,
     program: &'f Program,
-    uniform: Vec<bool>,
+    /// Whether each node is loop-invariant (shared so that operand lookups
+    /// need not borrow the emitter).
+    uniform: Rc<[bool]>,
     /// Each input column's base pointer.
     inputs: Vec<Value>,
     /// Each param's value (splatted).
@@ -264,6 +286,60 @@ struct Emitter<'f> {
     abs_mask: Value,
     /// Values known to be all zero bits (+0.0 or false in every lane).
     zeros: HashSet<Value>,
+}
+
+/// [`Lanes`] on `f64x2` registers holding `rows`: what runs the generic
+/// compound ops of [`ops`] in generated code.
+struct Lanes2<'e, 'f> {
+    e: &'e mut Emitter<'f>,
+    rows: Rows,
+}
+
+impl Lanes for Lanes2<'_, '_> {
+    type F = Value;
+    type M = Value;
+    fn constant(&mut self, x: f64) -> Value {
+        self.e.f64_splat(x)
+    }
+    fn add(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fadd(a, b)
+    }
+    fn sub(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fsub(a, b)
+    }
+    fn mul(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fmul(a, b)
+    }
+    fn div(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fdiv(a, b)
+    }
+    fn min(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fmin(a, b)
+    }
+    fn max(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().fmax(a, b)
+    }
+    fn neg(&mut self, a: Value) -> Value {
+        self.e.fneg(a)
+    }
+    fn abs(&mut self, a: Value) -> Value {
+        self.e.fabs(a)
+    }
+    fn sqrt(&mut self, a: Value) -> Value {
+        self.e.b.ins().sqrt(a)
+    }
+    fn compare(&mut self, op: BinaryOp, a: Value, b: Value) -> Value {
+        self.e.compare(op, a, b)
+    }
+    fn and(&mut self, a: Value, b: Value) -> Value {
+        self.e.b.ins().band(a, b)
+    }
+    fn select(&mut self, c: Value, t: Value, o: Value) -> Value {
+        self.e.select(c, t, o)
+    }
+    fn call(&mut self, f: Libm, x: Value, y: Value) -> Value {
+        self.e.call(f, x, y, self.rows)
+    }
 }
 
 impl Emitter<'_> {
@@ -310,106 +386,198 @@ impl Emitter<'_> {
                 }
             }
         }
-        vals[root as usize].expect("just computed")
+        vals[root as usize].clone().expect("just computed")
     }
 
     /// Node `id`, whose operands are in `vals`.
     fn node(&mut self, id: NodeId, vals: &[Option<Val>], rows: Rows) -> Val {
-        let node = &self.program.nodes[id as usize];
-        let at = |id: u32| vals[id as usize].expect("operands precede their users");
+        let program = self.program;
+        let node = &program.nodes[id as usize];
+        let uniform = Rc::clone(&self.uniform);
+        let at = |id: u32| -> (Val, bool) {
+            let v = vals[id as usize]
+                .clone()
+                .expect("operands precede their users");
+            (v, uniform[id as usize])
+        };
         match &node.op {
-            Op::Const { value } => match *value {
-                rewardc_ir::Value::Scalar(x) => Val::Scalar(self.f64_splat(x)),
-                rewardc_ir::Value::Bool(t) => Val::Bool(self.mask_splat(t)),
-                rewardc_ir::Value::Vec3(v) => Val::Vec3(v.map(|x| self.f64_splat(x))),
+            Op::Const { value } => match value {
+                rewardc_ir::Value::Scalar(x) => Val::Scalar(self.f64_splat(*x)),
+                rewardc_ir::Value::Bool(t) => Val::Bool(self.mask_splat(*t)),
+                rewardc_ir::Value::Vec(v) => {
+                    Val::Vec(v.iter().map(|&x| self.f64_splat(x)).collect())
+                }
             },
             Op::Input { index } => self.input(*index as usize, node.ty, rows),
-            Op::Param { index } => self.params[*index as usize],
+            Op::Param { index } => self.params[*index as usize].clone(),
             Op::Unary { op, arg } => self.unary(*op, at(*arg), rows),
-            Op::Binary { op, lhs, rhs } => {
-                let a = (at(*lhs), self.uniform[*lhs as usize]);
-                let b = (at(*rhs), self.uniform[*rhs as usize]);
-                self.binary(*op, a, b, rows)
-            }
+            Op::Binary { op, lhs, rhs } => self.binary(*op, at(*lhs), at(*rhs), rows),
             Op::Select {
                 cond,
                 then,
                 otherwise,
             } => {
-                let c = at(*cond).mask();
+                let (c, c_uniform) = at(*cond);
+                let c = c.mask();
                 match (at(*then), at(*otherwise)) {
-                    (Val::Scalar(t), Val::Scalar(o)) => Val::Scalar(self.select(c, t, o)),
-                    (Val::Bool(t), Val::Bool(o)) => Val::Bool(self.select(c, t, o)),
+                    ((Val::Scalar(t), _), (Val::Scalar(o), _)) => Val::Scalar(self.select(c, t, o)),
+                    ((Val::Bool(t), _), (Val::Bool(o), _)) => Val::Bool(self.select(c, t, o)),
                     (t, o) => {
-                        let t = (t, self.uniform[*then as usize]);
-                        let o = (o, self.uniform[*otherwise as usize]);
-                        let rows3 = self.use_rows3(&[t, o]);
-                        let c = if rows3 && !self.uniform[*cond as usize] {
-                            self.spread_rows(c)
+                        let n = t.0.width().expect("a vector");
+                        let rows_form = self.use_rows(&[&t, &o]);
+                        let c = if rows_form && !c_uniform {
+                            self.spread(c, n)
                         } else {
-                            [c; 3]
+                            vec![c; n]
                         };
-                        let (t, o) = (self.lanes(t, rows3), self.lanes(o, rows3));
-                        let v = [0, 1, 2].map(|k| self.select(c[k], t[k], o[k]));
-                        self.vec3(v, rows3)
+                        let (t, o) = (self.lanes(&t, n, rows_form), self.lanes(&o, n, rows_form));
+                        let v = (0..n).map(|k| self.select(c[k], t[k], o[k])).collect();
+                        vector(v, rows_form)
                     }
                 }
             }
-            Op::Component { arg, axis } => Val::Scalar(match at(*arg) {
-                Val::Vec3(v) => v[*axis as usize],
-                Val::Rows3(r) => {
-                    let (a, b, pick) = AXIS_OF_ROWS[*axis as usize];
-                    self.shuffle(F64X2, r[a], r[b], pick)
+            Op::Component { arg, axis } => {
+                let (a, _) = at(*arg);
+                Val::Scalar(self.component(&a, *axis as usize))
+            }
+            Op::MakeVec3 { x, y, z } => Val::Vec(vec![
+                at(*x).0.scalar(),
+                at(*y).0.scalar(),
+                at(*z).0.scalar(),
+            ]),
+            Op::Slice { arg, start, end } => {
+                let (a, _) = at(*arg);
+                Val::Vec(
+                    (*start as usize..*end as usize)
+                        .map(|k| self.component(&a, k))
+                        .collect(),
+                )
+            }
+            Op::Concat { parts } => {
+                let mut out = Vec::new();
+                for &p in parts {
+                    match at(p).0 {
+                        Val::Scalar(s) => out.push(s),
+                        v => out.extend(self.components(&v)),
+                    }
                 }
-                _ => unreachable!("validated IR: vec3 expected"),
-            }),
-            Op::MakeVec3 { x, y, z } => {
-                Val::Vec3([at(*x).scalar(), at(*y).scalar(), at(*z).scalar()])
+                Val::Vec(out)
+            }
+            Op::Tolerance {
+                sigmoid,
+                x,
+                lo,
+                hi,
+                margin,
+                value_at_margin,
+            } => {
+                let sigmoid = *sigmoid;
+                let operands = [at(*x), at(*lo), at(*hi), at(*margin), at(*value_at_margin)];
+                self.lanewise(&operands, rows, &mut |l, v| {
+                    ops::tolerance(l, sigmoid, v[0], v[1], v[2], v[3], v[4])
+                })
+            }
+            Op::Norm { norm, arg, params } => {
+                let r = match at(*arg).0 {
+                    Val::Scalar(s) => vec![s],
+                    v => self.components(&v),
+                };
+                let p: Vec<Value> = params.iter().map(|&p| at(p).0.scalar()).collect();
+                let mut l = Lanes2 { e: self, rows };
+                Val::Scalar(ops::mjpc_norm(&mut l, *norm, &r, &p))
             }
         }
     }
 
-    fn unary(&mut self, op: UnaryOp, a: Val, rows: Rows) -> Val {
-        let lanewise = |e: &mut Self, f: &dyn Fn(&mut Self, Value) -> Value| match a {
-            Val::Scalar(x) => Val::Scalar(f(e, x)),
-            Val::Vec3(v) => Val::Vec3(v.map(|x| f(e, x))),
-            Val::Rows3(v) => Val::Rows3(v.map(|x| f(e, x))),
-            Val::Bool(_) => unreachable!("validated IR: numeric operand expected"),
+    /// `f` applied lane by lane over `operands` (value, loop-invariant),
+    /// scalars broadcast: a scalar if all are scalars, else a vector of
+    /// their width, in stored-rows form where [`Emitter::use_rows`] says.
+    fn lanewise(
+        &mut self,
+        operands: &[(Val, bool)],
+        rows: Rows,
+        f: &mut dyn FnMut(&mut Lanes2, &[Value]) -> Value,
+    ) -> Val {
+        let width = operands.iter().find_map(|(v, _)| v.width());
+        let Some(n) = width else {
+            let v: Vec<Value> = operands.iter().map(|(v, _)| v.scalar()).collect();
+            return Val::Scalar(f(&mut Lanes2 { e: self, rows }, &v));
         };
+        let refs: Vec<&(Val, bool)> = operands.iter().collect();
+        let rows_form = self.use_rows(&refs);
+        let lanes: Vec<Vec<Value>> = operands
+            .iter()
+            .map(|o| self.lanes(o, n, rows_form))
+            .collect();
+        let mut l = Lanes2 { e: self, rows };
+        let out = (0..n)
+            .map(|k| {
+                let args: Vec<Value> = lanes.iter().map(|o| o[k]).collect();
+                f(&mut l, &args)
+            })
+            .collect();
+        vector(out, rows_form)
+    }
+
+    fn unary(&mut self, op: UnaryOp, a: (Val, bool), rows: Rows) -> Val {
+        if op.is_componentwise() {
+            let f: &mut dyn FnMut(&mut Lanes2, &[Value]) -> Value = match op {
+                UnaryOp::Neg => &mut |l, x| l.e.fneg(x[0]),
+                UnaryOp::Abs => &mut |l, x| l.e.fabs(x[0]),
+                UnaryOp::Sqrt => &mut |l, x| l.e.b.ins().sqrt(x[0]),
+                UnaryOp::Step => &mut |l, x| {
+                    // (x > 0) as a mask, anded with the bits of 1.0: 1.0 or +0.0.
+                    let zero = l.e.f64_splat(0.0);
+                    let one = l.e.f64_splat(1.0);
+                    let gt = l.e.b.ins().fcmp(FloatCC::GreaterThan, x[0], zero);
+                    let gt = l.e.as_f64x2(gt);
+                    l.e.b.ins().band(gt, one)
+                },
+                _ => {
+                    let f = ops::libm_of(op).expect("a componentwise libm op");
+                    return self.lanewise(&[a], rows, &mut |l, x| l.call(f, x[0], x[0]));
+                }
+            };
+            return self.lanewise(&[a], rows, f);
+        }
         match op {
-            UnaryOp::Neg => lanewise(self, &|e, x| e.fneg(x)),
-            UnaryOp::Abs => lanewise(self, &|e, x| e.fabs(x)),
-            UnaryOp::Sqrt => lanewise(self, &|e, x| e.b.ins().sqrt(x)),
-            UnaryOp::Exp => lanewise(self, &|e, x| e.call1(e.libm.exp, x, rows)),
-            UnaryOp::Log => lanewise(self, &|e, x| e.call1(e.libm.log, x, rows)),
-            UnaryOp::Tanh => lanewise(self, &|e, x| e.call1(e.libm.tanh, x, rows)),
-            UnaryOp::Step => lanewise(self, &|e, x| {
-                // (x > 0) as a mask, anded with the bits of 1.0: 1.0 or +0.0.
-                let zero = e.f64_splat(0.0);
-                let one = e.f64_splat(1.0);
-                let gt = e.b.ins().fcmp(FloatCC::GreaterThan, x, zero);
-                let gt = e.as_f64x2(gt);
-                e.b.ins().band(gt, one)
-            }),
-            UnaryOp::Not => Val::Bool(self.b.ins().bnot(a.mask())),
+            UnaryOp::Not => Val::Bool(self.b.ins().bnot(a.0.mask())),
             UnaryOp::Norm => {
-                // Square lane-wise in whatever form `a` is, then sum per row.
-                let rows3 = matches!(a, Val::Rows3(_));
-                let v = self.lanes((a, false), rows3);
-                let sq = v.map(|l| self.b.ins().fmul(l, l));
-                let d = self.sum3(sq, rows3);
-                Val::Scalar(self.b.ins().sqrt(d))
+                // Square lane-wise in whatever form `a` is, then sum per component.
+                let sq = self.lanewise(&[a], rows, &mut |l, x| l.mul(x[0], x[0]));
+                let c = self.components(&sq);
+                let mut l = Lanes2 { e: self, rows };
+                let d = ops::sum(&mut l, &c);
+                Val::Scalar(l.sqrt(d))
             }
-            UnaryOp::Norm1 => {
-                let rows3 = matches!(a, Val::Rows3(_));
-                let v = self.lanes((a, false), rows3);
-                let abs = v.map(|l| self.fabs(l));
-                Val::Scalar(self.sum3(abs, rows3))
+            UnaryOp::Norm1 | UnaryOp::NormInf => {
+                let abs = self.lanewise(&[a], rows, &mut |l, x| l.abs(x[0]));
+                let c = self.components(&abs);
+                let mut l = Lanes2 { e: self, rows };
+                Val::Scalar(if op == UnaryOp::Norm1 {
+                    ops::sum(&mut l, &c)
+                } else {
+                    ops::max_of(&mut l, &c)
+                })
             }
-            UnaryOp::Sum => {
-                let rows3 = matches!(a, Val::Rows3(_));
-                let v = self.lanes((a, false), rows3);
-                Val::Scalar(self.sum3(v, rows3))
+            UnaryOp::Finite => {
+                let c = match a.0 {
+                    Val::Scalar(s) => vec![s],
+                    v => self.components(&v),
+                };
+                Val::Bool(ops::finite(&mut Lanes2 { e: self, rows }, &c))
+            }
+            _ => {
+                let c = self.components(&a.0);
+                let mut l = Lanes2 { e: self, rows };
+                match op {
+                    UnaryOp::Sum => Val::Scalar(ops::sum(&mut l, &c)),
+                    UnaryOp::MaxOf => Val::Scalar(ops::max_of(&mut l, &c)),
+                    UnaryOp::MinOf => Val::Scalar(ops::min_of(&mut l, &c)),
+                    UnaryOp::Mean => Val::Scalar(ops::mean(&mut l, &c)),
+                    UnaryOp::QuatConj => Val::Vec(ops::quat_conj(&mut l, &c).to_vec()),
+                    _ => unreachable!("handled above: {op:?}"),
+                }
             }
         }
     }
@@ -417,122 +585,139 @@ impl Emitter<'_> {
     /// `a op b`; each operand comes with whether it is loop-invariant.
     fn binary(&mut self, op: BinaryOp, a: (Val, bool), b: (Val, bool), rows: Rows) -> Val {
         if op.is_arithmetic() {
-            let f = |e: &mut Self, x: Value, y: Value| -> Value {
-                let ins = e.b.ins();
+            return self.lanewise(&[a, b], rows, &mut |l, v| {
+                let (x, y) = (v[0], v[1]);
                 match op {
-                    BinaryOp::Add => ins.fadd(x, y),
-                    BinaryOp::Sub => ins.fsub(x, y),
-                    BinaryOp::Mul => ins.fmul(x, y),
-                    BinaryOp::Div => ins.fdiv(x, y),
-                    BinaryOp::Min => ins.fmin(x, y),
-                    BinaryOp::Max => ins.fmax(x, y),
+                    BinaryOp::Add => l.add(x, y),
+                    BinaryOp::Sub => l.sub(x, y),
+                    BinaryOp::Mul => l.mul(x, y),
+                    BinaryOp::Div => l.div(x, y),
+                    BinaryOp::Min => l.min(x, y),
+                    BinaryOp::Max => l.max(x, y),
+                    BinaryOp::Atan2 => l.call(Libm::Atan2, x, y),
                     _ => unreachable!("not lanewise: {op:?}"),
                 }
-            };
-            if let (Val::Scalar(x), Val::Scalar(y)) = (a.0, b.0) {
-                return Val::Scalar(f(self, x, y));
-            }
-            let rows3 = self.use_rows3(&[a, b]);
-            let (x, y) = (self.lanes(a, rows3), self.lanes(b, rows3));
-            let v = [0, 1, 2].map(|k| f(self, x[k], y[k]));
-            return self.vec3(v, rows3);
+            });
         }
         match op {
             BinaryOp::Pow => {
                 let (x, y) = (a.0.scalar(), b.0.scalar());
-                Val::Scalar(self.call2(self.libm.pow, x, y, rows))
+                Val::Scalar(self.call(Libm::Pow, x, y, rows))
             }
             BinaryOp::And => Val::Bool(self.b.ins().band(a.0.mask(), b.0.mask())),
             BinaryOp::Or => Val::Bool(self.b.ins().bor(a.0.mask(), b.0.mask())),
             BinaryOp::Dot => {
-                // `(ax*bx + ay*by) + az*bz`, as `ops::dot3`.
-                let rows3 = self.use_rows3(&[a, b]);
-                let (x, y) = (self.lanes(a, rows3), self.lanes(b, rows3));
-                let products = [0, 1, 2].map(|k| self.b.ins().fmul(x[k], y[k]));
-                Val::Scalar(self.sum3(products, rows3))
+                // The products lane-wise in whatever form the operands are,
+                // then summed per component, as `ops::dot`.
+                let products = self.lanewise(&[a, b], rows, &mut |l, v| l.mul(v[0], v[1]));
+                let c = self.components(&products);
+                Val::Scalar(ops::sum(&mut Lanes2 { e: self, rows }, &c))
             }
-            _ => {
-                let (x, y) = (a.0.scalar(), b.0.scalar());
-                let cc = match op {
-                    BinaryOp::Lt => FloatCC::LessThan,
-                    BinaryOp::Le => FloatCC::LessThanOrEqual,
-                    BinaryOp::Gt => FloatCC::GreaterThan,
-                    BinaryOp::Ge => FloatCC::GreaterThanOrEqual,
-                    BinaryOp::Eq => FloatCC::Equal,
-                    BinaryOp::Ne => {
-                        // Ordered not-equal, as `ops::compare`: `x < y || x > y`.
-                        let lt = self.b.ins().fcmp(FloatCC::LessThan, x, y);
-                        let gt = self.b.ins().fcmp(FloatCC::GreaterThan, x, y);
-                        return Val::Bool(self.b.ins().bor(lt, gt));
-                    }
-                    _ => unreachable!("not a comparison: {op:?}"),
-                };
-                Val::Bool(self.b.ins().fcmp(cc, x, y))
+            BinaryOp::QuatMul | BinaryOp::QuatRotate | BinaryOp::QuatAngle => {
+                let (p, q) = (self.components(&a.0), self.components(&b.0));
+                let mut l = Lanes2 { e: self, rows };
+                match op {
+                    BinaryOp::QuatMul => Val::Vec(ops::quat_mul(&mut l, &p, &q).to_vec()),
+                    BinaryOp::QuatRotate => Val::Vec(ops::quat_rotate(&mut l, &p, &q).to_vec()),
+                    _ => Val::Scalar(ops::quat_angle(&mut l, &p, &q)),
+                }
             }
+            _ => Val::Bool(self.compare(op, a.0.scalar(), b.0.scalar())),
         }
     }
 
-    /// Whether a lane-wise op over `operands` (value, loop-invariant) should
-    /// work on stored rows: when one is a [`Val::Rows3`] and every other
-    /// vec3 is one too or loop-invariant (rearranged once, outside the loop).
-    /// Scalars never prevent it.
-    fn use_rows3(&self, operands: &[(Val, bool)]) -> bool {
-        operands.iter().any(|(v, _)| matches!(v, Val::Rows3(_)))
-            && operands
-                .iter()
-                .all(|(v, uniform)| !matches!(v, Val::Vec3(_)) || *uniform)
+    /// A comparison as a mask, as `ops::compare` (ordered: false with NaN).
+    fn compare(&mut self, op: BinaryOp, x: Value, y: Value) -> Value {
+        let cc = match op {
+            BinaryOp::Lt => FloatCC::LessThan,
+            BinaryOp::Le => FloatCC::LessThanOrEqual,
+            BinaryOp::Gt => FloatCC::GreaterThan,
+            BinaryOp::Ge => FloatCC::GreaterThanOrEqual,
+            BinaryOp::Eq => FloatCC::Equal,
+            BinaryOp::Ne => {
+                // Ordered not-equal, as `ops::compare`: `x < y || x > y`.
+                let lt = self.b.ins().fcmp(FloatCC::LessThan, x, y);
+                let gt = self.b.ins().fcmp(FloatCC::GreaterThan, x, y);
+                return self.b.ins().bor(lt, gt);
+            }
+            _ => unreachable!("not a comparison: {op:?}"),
+        };
+        self.b.ins().fcmp(cc, x, y)
     }
 
-    /// The three `f64x2` of a scalar or vec3 operand, per axis or as stored
-    /// rows (`rows3`, see [`Emitter::use_rows3`]).
-    fn lanes(&mut self, (v, uniform): (Val, bool), rows3: bool) -> [Value; 3] {
-        match (v, rows3) {
-            (Val::Vec3(v), false) | (Val::Rows3(v), true) => v,
-            (Val::Rows3(r), false) => {
-                AXIS_OF_ROWS.map(|(a, b, pick)| self.shuffle(F64X2, r[a], r[b], pick))
-            }
-            // `[x0 y0]`, `[z0 x1]`, `[y1 z1]` from the axes.
-            (Val::Vec3([x, y, z]), true) => [
-                self.shuffle(F64X2, x, y, [0, 2]),
-                self.shuffle(F64X2, z, x, [0, 3]),
-                self.shuffle(F64X2, y, z, [1, 3]),
-            ],
-            (Val::Scalar(s), false) => [s; 3],
+    /// Whether a lane-wise op over `operands` (value, loop-invariant) should
+    /// work on stored rows: when one is a [`Val::Rows`] and every other
+    /// vector is one too or loop-invariant (rearranged once, outside the
+    /// loop). Scalars never prevent it.
+    fn use_rows(&self, operands: &[&(Val, bool)]) -> bool {
+        operands.iter().any(|(v, _)| matches!(v, Val::Rows(_)))
+            && operands
+                .iter()
+                .all(|(v, uniform)| !matches!(v, Val::Vec(_)) || *uniform)
+    }
+
+    /// The `n` registers of an operand of a width-`n` lane-wise op, per
+    /// component or as stored rows (`rows_form`, see [`Emitter::use_rows`]).
+    fn lanes(&mut self, (v, uniform): &(Val, bool), n: usize, rows_form: bool) -> Vec<Value> {
+        match (v, rows_form) {
+            (Val::Vec(v), false) | (Val::Rows(v), true) => v.clone(),
+            (Val::Rows(_), false) => self.components(v),
+            (Val::Vec(c), true) => (0..n)
+                .map(|j| {
+                    // Register j holds numbers 2j and 2j + 1 of the block:
+                    // (row, component) = (k / n, k % n).
+                    let (k0, k1) = (2 * j, 2 * j + 1);
+                    let (a, b) = (c[k0 % n], c[k1 % n]);
+                    self.shuffle(F64X2, a, b, [(k0 / n) as u8, 2 + (k1 / n) as u8])
+                })
+                .collect(),
+            (Val::Scalar(s), false) => vec![*s; n],
             // A loop-invariant scalar has equal lanes: it is already spread.
-            (Val::Scalar(s), true) if uniform => [s; 3],
-            (Val::Scalar(s), true) => self.spread_rows(s),
+            (Val::Scalar(s), true) if *uniform => vec![*s; n],
+            (Val::Scalar(s), true) => self.spread(*s, n),
             (Val::Bool(_), _) => unreachable!("validated IR: numeric operand expected"),
         }
     }
 
-    /// A per-row value `[s0 s1]` spread over stored rows: `[s0 s0]`,
-    /// `[s0 s1]`, `[s1 s1]`. Works for scalars and masks alike.
-    fn spread_rows(&mut self, s: Value) -> [Value; 3] {
+    /// A per-row value `[s0 s1]` (scalar or mask) spread over the stored
+    /// rows of a width-`n` vector: register j gets the value of the rows of
+    /// numbers 2j and 2j + 1.
+    fn spread(&mut self, s: Value, n: usize) -> Vec<Value> {
         let ty = self.b.func.dfg.value_type(s);
-        [
-            self.shuffle(ty, s, s, [0, 0]),
-            s,
-            self.shuffle(ty, s, s, [1, 1]),
-        ]
+        let mut firsts = None;
+        let mut seconds = None;
+        (0..n)
+            .map(|j| match ((2 * j) / n, (2 * j + 1) / n) {
+                (0, 0) => *firsts.get_or_insert_with(|| self.shuffle(ty, s, s, [0, 0])),
+                (1, 1) => *seconds.get_or_insert_with(|| self.shuffle(ty, s, s, [1, 1])),
+                _ => s,
+            })
+            .collect()
     }
 
-    fn vec3(&self, v: [Value; 3], rows3: bool) -> Val {
-        if rows3 {
-            Val::Rows3(v)
-        } else {
-            Val::Vec3(v)
+    /// Component `k` of a vector, both rows in one register.
+    fn component(&mut self, v: &Val, k: usize) -> Value {
+        match v {
+            Val::Vec(c) => c[k],
+            Val::Rows(r) => {
+                let n = r.len();
+                let (a, la) = stored_at(k);
+                let (b, lb) = stored_at(n + k);
+                if a == b {
+                    // Width 1: the register is the component.
+                    r[a]
+                } else {
+                    self.shuffle(F64X2, r[a], r[b], [la, 2 + lb])
+                }
+            }
+            _ => unreachable!("validated IR: vector expected"),
         }
     }
 
-    /// `(x + y) + z` per row, as `ops::sum3`, of lanes per axis or as stored rows.
-    fn sum3(&mut self, v: [Value; 3], rows3: bool) -> Value {
-        let [x, y, z] = if rows3 {
-            AXIS_OF_ROWS.map(|(a, b, pick)| self.shuffle(F64X2, v[a], v[b], pick))
-        } else {
-            v
-        };
-        let xy = self.b.ins().fadd(x, y);
-        self.b.ins().fadd(xy, z)
+    /// Every component of a vector, one register each.
+    fn components(&mut self, v: &Val) -> Vec<Value> {
+        let n = v.width().expect("a vector");
+        (0..n).map(|k| self.component(v, k)).collect()
     }
 
     /// `-x`: flips the sign bit, as `f64::neg` does (NaN included). As an
@@ -601,25 +786,20 @@ impl Emitter<'_> {
         self.b.ins().bitcast(ty, le, bytes)
     }
 
-    /// `f` applied to each lane of `x` (once if the lanes are equal).
-    fn call1(&mut self, f: FuncRef, x: Value, rows: Rows) -> Value {
-        self.per_lane(rows, |e, lane| {
+    /// `f(x, y)` for each lane (once if the lanes are equal); one-argument
+    /// functions ignore `y`.
+    fn call(&mut self, f: Libm, x: Value, y: Value, rows: Rows) -> Value {
+        let func = self.libm.get(f);
+        let lane = |e: &mut Self, lane: u8| {
             let a = e.b.ins().extractlane(x, lane);
-            let call = e.b.ins().call(f, &[a]);
+            let b = if f.arity() == 2 {
+                e.b.ins().extractlane(y, lane)
+            } else {
+                a
+            };
+            let call = e.b.ins().call(func, &[a, b]);
             e.b.inst_results(call)[0]
-        })
-    }
-
-    fn call2(&mut self, f: FuncRef, x: Value, y: Value, rows: Rows) -> Value {
-        self.per_lane(rows, |e, lane| {
-            let a = e.b.ins().extractlane(x, lane);
-            let b = e.b.ins().extractlane(y, lane);
-            let call = e.b.ins().call(f, &[a, b]);
-            e.b.inst_results(call)[0]
-        })
-    }
-
-    fn per_lane(&mut self, rows: Rows, mut lane: impl FnMut(&mut Self, u8) -> Value) -> Value {
+        };
         let r0 = lane(self, 0);
         if rows.lanes_equal() {
             return self.b.ins().splat(F64X2, r0);
@@ -651,17 +831,27 @@ impl Emitter<'_> {
                 let x = self.b.ins().load(types::F64, flags, addr, 0);
                 Val::Scalar(self.b.ins().splat(F64X2, x))
             }
-            (Type::Vec3, Rows::Pair(i)) => {
-                // Rows i, i+1 are six consecutive f64.
-                let addr = self.row_addr(base, i, 24);
-                Val::Rows3([0, 16, 32].map(|off| self.b.ins().load(F64X2, flags, addr, off)))
+            (Type::Vec(n), Rows::Pair(i)) => {
+                // Rows i, i+1 are 2n consecutive f64: n registers.
+                let n = n as usize;
+                let addr = self.row_addr(base, i, 8 * n as i64);
+                Val::Rows(
+                    (0..n)
+                        .map(|j| self.b.ins().load(F64X2, flags, addr, offset(j, 16)))
+                        .collect(),
+                )
             }
-            (Type::Vec3, Rows::Single(i)) => {
-                let addr = self.row_addr(base, i, 24);
-                Val::Vec3([0, 8, 16].map(|off| {
-                    let x = self.b.ins().load(types::F64, flags, addr, off);
-                    self.b.ins().splat(F64X2, x)
-                }))
+            (Type::Vec(n), Rows::Single(i)) => {
+                let n = n as usize;
+                let addr = self.row_addr(base, i, 8 * n as i64);
+                Val::Vec(
+                    (0..n)
+                        .map(|k| {
+                            let x = self.b.ins().load(types::F64, flags, addr, offset(k, 8));
+                            self.b.ins().splat(F64X2, x)
+                        })
+                        .collect(),
+                )
             }
             (Type::Bool, Rows::Pair(i)) => {
                 let addr = self.row_addr(base, i, 1);
@@ -718,5 +908,14 @@ impl Emitter<'_> {
             }
             Rows::Uniform => unreachable!("outputs are stored per row"),
         }
+    }
+}
+
+/// A vector in stored-rows or per-component form.
+fn vector(v: Vec<Value>, rows_form: bool) -> Val {
+    if rows_form {
+        Val::Rows(v)
+    } else {
+        Val::Vec(v)
     }
 }

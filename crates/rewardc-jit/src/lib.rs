@@ -20,8 +20,8 @@
 //! ```
 //!
 //! Columns use the layout of [`rewardc_ir::batch`]: a scalar input is `[n]`
-//! f64, a bool input `[n]` bytes (non-zero is true), a vec3 input `[n, 3]`
-//! f64 row-major; the total and the terms are `[n]` f64, success `[n]`
+//! f64, a bool input `[n]` bytes (non-zero is true), a `vecK` input
+//! `[n, K]` f64 row-major; the total and the terms are `[n]` f64, success `[n]`
 //! bytes written as 0 or 1. A bool param is true when its f64 is `!= 0.0`
 //! (as the interpreter reads it: NaN is true). The kernel reads and writes
 //! nothing else (with `n = 0` it touches no column), keeps no pointer after
@@ -31,8 +31,8 @@
 //! # How it computes
 //!
 //! Two rows per loop iteration, in `f64x2` lanes; each lane op is the IEEE
-//! operation `rewardc_ir::ops` specifies; `exp`, `log`, `tanh` and `^` call
-//! the [`rewardc_ir::ops::extern_c`] symbols; `if` is a branch-free select;
+//! operation `rewardc_ir::ops` specifies; the libm functions (`exp`, `sin`,
+//! `atan2`, `^`, ...) call the [`rewardc_ir::ops::extern_c`] symbols; `if` is a branch-free select;
 //! nodes that read no input are computed once before the loop. The details
 //! and the reasons are in `codegen.rs`.
 //!
@@ -58,7 +58,7 @@ use cranelift_frontend::FunctionBuilderContext;
 use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, Linkage, Module};
 use rewardc_diagnostics::{Code, Diagnostic};
-use rewardc_ir::ops::extern_c;
+use rewardc_ir::ops::Libm;
 use rewardc_ir::{Batch, BatchError, Column, Evaluation, Outputs, ValidProgram};
 
 /// A compiled reward: native code for one [`ValidProgram`].
@@ -112,8 +112,8 @@ fn compile_with(
     let isa = host_isa().map_err(|e| fail("this machine is not supported", &e))?;
 
     let mut builder = JITBuilder::with_isa(isa, default_libcall_names());
-    for (name, addr) in libm_symbols() {
-        builder.symbol(name, addr);
+    for f in Libm::ALL {
+        builder.symbol(f.symbol(), f.address());
     }
     let mut memory = JitMemory::new(JITModule::new(builder));
     let module = memory.module();
@@ -121,21 +121,17 @@ fn compile_with(
     let ptr = module.target_config().pointer_type();
     let mut sig = module.make_signature();
     sig.params = vec![AbiParam::new(ptr); 4];
-    let mut unary = module.make_signature();
-    unary.params.push(AbiParam::new(types::F64));
-    unary.returns.push(AbiParam::new(types::F64));
-    let mut binary = unary.clone();
-    binary.params.push(AbiParam::new(types::F64));
-
-    let declare = |module: &mut JITModule, name: &str, sig| {
-        module
-            .declare_function(name, Linkage::Import, sig)
-            .map_err(|e| fail("cannot declare a math function", &e))
-    };
-    let pow = declare(module, "rewardc_pow", &binary)?;
-    let exp = declare(module, "rewardc_exp", &unary)?;
-    let log = declare(module, "rewardc_log", &unary)?;
-    let tanh = declare(module, "rewardc_tanh", &unary)?;
+    // Every libm entry point takes (x, y) and returns f64 (see `ops::extern_c`).
+    let mut binary = module.make_signature();
+    binary.params = vec![AbiParam::new(types::F64); 2];
+    binary.returns.push(AbiParam::new(types::F64));
+    let mut libm = Vec::with_capacity(Libm::ALL.len());
+    for f in Libm::ALL {
+        let id = module
+            .declare_function(f.symbol(), Linkage::Import, &binary)
+            .map_err(|e| fail("cannot declare a math function", &e))?;
+        libm.push(id);
+    }
     let kernel = module
         .declare_function("rewardc_kernel", Linkage::Local, &sig)
         .map_err(|e| fail("cannot declare the kernel", &e))?;
@@ -146,12 +142,11 @@ fn compile_with(
     let mut fctx = FunctionBuilderContext::new();
     let config = module.target_config();
     codegen::build_kernel(program, &mut ctx.func, &mut fctx, config, |func| {
-        codegen::Libm {
-            pow: module.declare_func_in_func(pow, func),
-            exp: module.declare_func_in_func(exp, func),
-            log: module.declare_func_in_func(log, func),
-            tanh: module.declare_func_in_func(tanh, func),
-        }
+        codegen::LibmRefs(
+            libm.iter()
+                .map(|&id| module.declare_func_in_func(id, func))
+                .collect(),
+        )
     });
     ctx.set_disasm(disasm);
     module
@@ -189,7 +184,7 @@ impl Kernel {
     ) -> Result<(), BatchError> {
         self.program.check_call(params, batch, out)?;
         let inputs = batch.columns.iter().map(|c| match c {
-            Column::Scalar(s) | Column::Vec3(s) => s.as_ptr().cast::<u8>(),
+            Column::Scalar(s) | Column::Vec(_, s) => s.as_ptr().cast::<u8>(),
             Column::Bool(s) => s.as_ptr(),
         });
         let outputs = std::iter::once(out.total.as_mut_ptr().cast::<u8>())
@@ -270,16 +265,6 @@ fn with_table<T: Copy, R>(items: impl Iterator<Item = T>, fill: T, f: impl FnOnc
     } else {
         f(&spill)
     }
-}
-
-/// The `rewardc_ir::ops::extern_c` functions the kernels import.
-fn libm_symbols() -> [(&'static str, *const u8); 4] {
-    [
-        ("rewardc_pow", extern_c::rewardc_pow as *const u8),
-        ("rewardc_exp", extern_c::rewardc_exp as *const u8),
-        ("rewardc_log", extern_c::rewardc_log as *const u8),
-        ("rewardc_tanh", extern_c::rewardc_tanh as *const u8),
-    ]
 }
 
 /// The host's ISA with our flags, built once per process.

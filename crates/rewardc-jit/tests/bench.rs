@@ -61,13 +61,13 @@ fn axes_priority_throughput() {
             let v = (0..3 * n)
                 .map(|k| ((k as f64 + seed) * 0.37).sin())
                 .collect();
-            Data::Vec3(v)
+            Data::Vec(3, v)
         };
         let data = [col(0.0), col(1.0), col(2.0)];
         let columns: Vec<&[f64]> = data
             .iter()
             .map(|d| match d {
-                Data::Vec3(v) => v.as_slice(),
+                Data::Vec(_, v) => v.as_slice(),
                 _ => unreachable!(),
             })
             .collect();

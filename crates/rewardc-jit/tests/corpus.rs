@@ -93,7 +93,8 @@ fn columns(program: &ValidProgram, n: usize, seed: u64) -> Vec<Data> {
                     EDGES[(r >> 8) as usize % EDGES.len()]
                 } else {
                     let u = (r >> 11) as f64 / (1u64 << 53) as f64;
-                    let (a, b) = (lo[lane], hi[lane]);
+                    // A vector's range may have scalar bounds, one for every lane.
+                    let (a, b) = (lo[lane.min(lo.len() - 1)], hi[lane.min(hi.len() - 1)]);
                     if a.is_finite() && b.is_finite() {
                         a + (b - a) * u
                     } else {
@@ -103,7 +104,10 @@ fn columns(program: &ValidProgram, n: usize, seed: u64) -> Vec<Data> {
             };
             match input.ty {
                 Type::Scalar => Data::Scalar((0..n).map(|_| value(0)).collect()),
-                Type::Vec3 => Data::Vec3((0..3 * n).map(|k| value(k % 3)).collect()),
+                Type::Vec(w) => {
+                    let w = w as usize;
+                    Data::Vec(w as u16, (0..w * n).map(|k| value(k % w)).collect())
+                }
                 Type::Bool => {
                     Data::Bool((0..n).map(|_| [0, 1, 255][next() as usize % 3]).collect())
                 }

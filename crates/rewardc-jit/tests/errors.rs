@@ -30,7 +30,7 @@ fn both_reject(
 }
 
 fn vec3s(n: usize) -> Vec<Data> {
-    (0..3).map(|_| Data::Vec3(vec![0.5; 3 * n])).collect()
+    (0..3).map(|_| Data::Vec(3, vec![0.5; 3 * n])).collect()
 }
 
 #[test]
@@ -71,7 +71,7 @@ fn wrong_inputs() {
         matches!(
             e,
             BatchError::InputType {
-                expected: Type::Vec3,
+                expected: Type::VEC3,
                 got: Type::Scalar,
                 ..
             }
@@ -81,7 +81,7 @@ fn wrong_inputs() {
 
     let mut short = batch(4, &data);
     let few = vec![0.0; 11];
-    short.columns[2] = Column::Vec3(&few);
+    short.columns[2] = Column::Vec(3, &few);
     let e = both_reject(&params, &short, 4, Evaluation::outputs);
     assert!(
         matches!(

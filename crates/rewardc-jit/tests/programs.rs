@@ -68,7 +68,8 @@ fn axes_priority_matches_the_interpreter() {
     let params = program.default_params();
     for n in [0usize, 1, 2, 3, 7, 8, 33, 256] {
         let vec3 = |seed: f64| {
-            Data::Vec3(
+            Data::Vec(
+                3,
                 (0..3 * n)
                     .map(|k| ((k as f64 + seed) * 0.37).sin())
                     .collect(),
@@ -77,7 +78,8 @@ fn axes_priority_matches_the_interpreter() {
         assert_same(&program, &params, n, &[vec3(0.0), vec3(1.0), vec3(2.0)]);
         // Edge values in every lane position of the stored rows.
         let edges = |skip: usize| {
-            Data::Vec3(
+            Data::Vec(
+                3,
                 (0..3 * n)
                     .map(|k| EDGES[(k * 7 + skip) % EDGES.len()])
                     .collect(),
@@ -93,9 +95,9 @@ fn axes_priority_values() {
     let params = program.default_params();
     // At the goal: success, sparse 0, axes -0 (a negated +0 sum); the total
     // is 0 + -0 = +0. Off the goal by (0.1, 0.2, 0.3): 10*0.1 + 5*0.2 + 0.3.
-    let grip = Data::Vec3(vec![1.0, 2.0, 3.0, 1.1, 2.2, 3.3]);
-    let achieved = Data::Vec3(vec![1.0, 2.0, 3.0, 0.0, 0.0, 0.0]);
-    let goal = Data::Vec3(vec![1.0, 2.0, 3.0, 1.0, 2.0, 3.0]);
+    let grip = Data::Vec(3, vec![1.0, 2.0, 3.0, 1.1, 2.2, 3.3]);
+    let achieved = Data::Vec(3, vec![1.0, 2.0, 3.0, 0.0, 0.0, 0.0]);
+    let goal = Data::Vec(3, vec![1.0, 2.0, 3.0, 1.0, 2.0, 3.0]);
     let ev = assert_same(&program, &params, 2, &[grip, achieved, goal]);
     assert_eq!(ev.success, Some(vec![1, 0]));
     assert_eq!(bits(&ev.terms[0]), bits(&[0.0, -1.0]));
@@ -111,7 +113,7 @@ fn params_change_without_recompiling() {
     let program = axes_priority();
     let kernel = rewardc_jit::compile(&program).unwrap();
     let n = 9;
-    let col = |s: f64| Data::Vec3((0..3 * n).map(|k| (k as f64 * s).cos()).collect());
+    let col = |s: f64| Data::Vec(3, (0..3 * n).map(|k| (k as f64 * s).cos()).collect());
     let data = [col(0.3), col(0.5), col(0.7)];
     let batch = batch(n, &data);
     for params in [
@@ -160,10 +162,10 @@ fn vec3_min_max_and_broadcasting() {
     // clamp(v, lo, hi) = min(max(v, lo), hi) on stored rows, against
     // loop-invariant vec3 and per-row scalar bounds.
     let mut b = Builder::new("clamp");
-    let v = b.input("v", Type::Vec3);
+    let v = b.input("v", Type::VEC3);
     let s = b.input("s", Type::Scalar);
-    let lo = b.param("lo", Value::Vec3([-0.0, 0.0, f64::NAN]));
-    let hi = b.constant(Value::Vec3([0.0, -0.0, 1.0]));
+    let lo = b.param("lo", Value::Vec(vec![-0.0, 0.0, f64::NAN]));
+    let hi = b.constant(Value::Vec(vec![0.0, -0.0, 1.0]));
     let clamped = b.binary(BinaryOp::Max, v, lo);
     let clamped = b.binary(BinaryOp::Min, clamped, hi);
     let sum = b.unary(UnaryOp::Sum, clamped);
@@ -178,7 +180,10 @@ fn vec3_min_max_and_broadcasting() {
     }
     let program = b.finish();
     for n in [1usize, 2, 5, 19] {
-        let v = Data::Vec3((0..3 * n).map(|k| EDGES[(k * 5) % EDGES.len()]).collect());
+        let v = Data::Vec(
+            3,
+            (0..3 * n).map(|k| EDGES[(k * 5) % EDGES.len()]).collect(),
+        );
         let s = Data::Scalar((0..n).map(|k| EDGES[(k * 3 + 1) % EDGES.len()]).collect());
         assert_same(&program, &program.default_params(), n, &[v, s]);
     }
@@ -282,7 +287,7 @@ fn transcendentals_on_loop_invariant_and_vec3_values() {
     // exp of a param is computed once, before the loop; log of a vec3 input
     // per lane of the stored rows; tanh of a per-row scalar spread over them.
     let mut b = Builder::new("invariant");
-    let v = b.input("v", Type::Vec3);
+    let v = b.input("v", Type::VEC3);
     let s = b.input("s", Type::Scalar);
     let k = b.param("k", Value::Scalar(0.5));
     let ek = b.unary(UnaryOp::Exp, k);
@@ -296,7 +301,8 @@ fn transcendentals_on_loop_invariant_and_vec3_values() {
     b.term("uniform", pk);
     let program = b.finish();
     for n in [0usize, 1, 4, 7] {
-        let v = Data::Vec3(
+        let v = Data::Vec(
+            3,
             (0..3 * n)
                 .map(|k| EDGES[(k * 11 + 2) % EDGES.len()])
                 .collect(),
@@ -353,9 +359,9 @@ fn bool_inputs_and_params() {
 fn constant_programs_and_selects_of_every_type() {
     let mut b = Builder::new("constant");
     let c = b.constant(Value::Bool(false));
-    let u = b.constant(Value::Vec3([1.0, -0.0, f64::NAN]));
-    let w = b.constant(Value::Vec3([f64::INFINITY, 2.0, 3.0]));
-    let v = b.input("v", Type::Vec3);
+    let u = b.constant(Value::Vec(vec![1.0, -0.0, f64::NAN]));
+    let w = b.constant(Value::Vec(vec![f64::INFINITY, 2.0, 3.0]));
+    let v = b.input("v", Type::VEC3);
     let cond = b.input("c", Type::Bool);
     let picked = b.select(c, u, w); // loop-invariant
     let s = b.unary(UnaryOp::Sum, picked);
@@ -374,7 +380,8 @@ fn constant_programs_and_selects_of_every_type() {
     b.success(inner);
     let program = b.finish();
     for n in [0usize, 1, 2, 3, 6, 11] {
-        let v = Data::Vec3(
+        let v = Data::Vec(
+            3,
             (0..3 * n)
                 .map(|k| EDGES[(k * 13 + 4) % EDGES.len()])
                 .collect(),
@@ -388,7 +395,12 @@ fn constant_programs_and_selects_of_every_type() {
 fn a_million_rows() {
     let program = axes_priority();
     let n = 1_000_001; // odd: the last row goes through the tail
-    let col = |s: f64| Data::Vec3((0..3 * n).map(|k| ((k as f64) * s).sin() * 0.1).collect());
+    let col = |s: f64| {
+        Data::Vec(
+            3,
+            (0..3 * n).map(|k| ((k as f64) * s).sin() * 0.1).collect(),
+        )
+    };
     let ev = assert_same(
         &program,
         &program.default_params(),
@@ -410,7 +422,8 @@ fn one_kernel_from_many_threads() {
                 for round in 0..20 {
                     let n = 50 + t * 7 + round;
                     let col = |s: f64| {
-                        Data::Vec3(
+                        Data::Vec(
+                            3,
                             (0..3 * n)
                                 .map(|k| (k as f64 * s + t as f64).sin())
                                 .collect(),
@@ -438,9 +451,9 @@ fn kernels_outlive_nothing_they_need() {
     }
     assert_eq!(keep.program(), &program);
     let data = [
-        Data::Vec3(vec![0.0; 9]),
-        Data::Vec3(vec![0.0; 9]),
-        Data::Vec3(vec![1.0; 9]),
+        Data::Vec(3, vec![0.0; 9]),
+        Data::Vec(3, vec![0.0; 9]),
+        Data::Vec(3, vec![1.0; 9]),
     ];
     let ev = keep
         .evaluate(&program.default_params(), &batch(3, &data))

@@ -1,5 +1,5 @@
 //! Param values between Rust and Python: a scalar is a `float`, a bool a
-//! `bool`, a vec3 a `tuple` of three floats.
+//! `bool`, a `vecN` a `tuple` of N floats.
 
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyFloat, PyInt, PyTuple};
@@ -7,15 +7,15 @@ use rewardc::ir::Value;
 use rewardc::{Code, Diagnostic};
 
 pub fn value_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match *value {
-        Value::Scalar(x) => PyFloat::new(py, x).into_any(),
-        Value::Bool(b) => PyBool::new(py, b).to_owned().into_any(),
-        Value::Vec3(v) => PyTuple::new(py, v)?.into_any(),
+    Ok(match value {
+        Value::Scalar(x) => PyFloat::new(py, *x).into_any(),
+        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
+        Value::Vec(v) => PyTuple::new(py, v)?.into_any(),
     })
 }
 
 /// Reads a param value: `bool` is a bool, a real number a scalar, a
-/// sequence of three real numbers a vec3. Whether it fits the param's
+/// sequence of N real numbers (a tuple, a list, an array) a `vecN`. Whether it fits the param's
 /// declared type is for `rewardc::check_override` to say.
 pub fn value_from_py(name: &str, obj: &Bound<'_, PyAny>) -> Result<Value, Diagnostic> {
     if let Ok(b) = obj.cast::<PyBool>() {
@@ -28,8 +28,12 @@ pub fn value_from_py(name: &str, obj: &Bound<'_, PyAny>) -> Result<Value, Diagno
             .map(Value::Scalar)
             .map_err(|_| not_a_value(name, "an integer out of range"));
     }
-    if let Ok(v) = obj.extract::<[f64; 3]>() {
-        return Ok(Value::Vec3(v));
+    if !obj.is_instance_of::<pyo3::types::PyString>() {
+        if let Ok(v) = obj.extract::<Vec<f64>>() {
+            if !v.is_empty() {
+                return Ok(Value::Vec(v));
+            }
+        }
     }
     let ty = obj
         .get_type()
@@ -44,5 +48,5 @@ fn not_a_value(name: &str, got: &str) -> Diagnostic {
         Code::InvalidParamOverride,
         format!("invalid value for param `{name}`: got {got}"),
     )
-    .help("give a number, `True` or `False`, or three numbers for a vec3")
+    .help("give a number, `True` or `False`, or N numbers for a vecN")
 }

@@ -74,7 +74,7 @@ enum Held<'py> {
 impl Held<'_> {
     fn column(&self, ty: Type) -> Result<Column<'_>, numpy::AsSliceError> {
         Ok(match (self, ty) {
-            (Held::F64(a), Type::Vec3) => Column::Vec3(a.as_slice()?),
+            (Held::F64(a), Type::Vec(w)) => Column::Vec(w, a.as_slice()?),
             (Held::F64(a), _) => Column::Scalar(a.as_slice()?),
             (Held::U8(a), _) => Column::Bool(a.as_slice()?),
         })
@@ -106,10 +106,10 @@ fn typed<'py>(input: &rewardc::ir::Input, obj: &Bound<'py, PyAny>) -> PyResult<T
     }
 }
 
-/// The shape of the column of `input` with `n` rows: `[n, 3]` for a vec3, else `[n]`.
+/// The shape of the column of `input` with `n` rows: `[n, N]` for a `vecN`, else `[n]`.
 fn shape_of(input: &rewardc::ir::Input, n: usize) -> Vec<usize> {
-    if input.ty == Type::Vec3 {
-        vec![n, 3]
+    if let Type::Vec(w) = input.ty {
+        vec![n, w as usize]
     } else {
         vec![n]
     }
@@ -253,10 +253,10 @@ impl Scratch {
             .iter()
             .zip(typed)
             .zip(ranges)
-            .map(|((i, t), r)| match t {
-                Typed::F64(_) if i.ty == Type::Vec3 => Column::Vec3(&self.f64s[r]),
-                Typed::F64(_) => Column::Scalar(&self.f64s[r]),
-                Typed::U8(_) => Column::Bool(&self.bytes[r]),
+            .map(|((i, t), r)| match (t, i.ty) {
+                (Typed::F64(_), Type::Vec(w)) => Column::Vec(w, &self.f64s[r]),
+                (Typed::F64(_), _) => Column::Scalar(&self.f64s[r]),
+                (Typed::U8(_), _) => Column::Bool(&self.bytes[r]),
             })
             .collect()
     }
@@ -340,10 +340,7 @@ impl NativeReward {
 
     /// `(name, type, value)` per param, in declaration order, with the current values.
     #[getter]
-    fn params<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<Vec<(String, &'static str, Bound<'py, PyAny>)>> {
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, String, Bound<'py, PyAny>)>> {
         self.program()
             .params
             .iter()

@@ -7,7 +7,8 @@ use serde_json::{Map, Value as Json};
 pub enum Owned {
     Scalar(Vec<f64>),
     Bool(Vec<u8>),
-    Vec3(Vec<f64>),
+    /// A `vecN` column: `[rows, N]` row-major.
+    Vec(u16, Vec<f64>),
 }
 
 pub struct OwnedBatch {
@@ -23,7 +24,7 @@ impl OwnedBatch {
             .map(|c| match c {
                 Owned::Scalar(v) => Column::Scalar(v),
                 Owned::Bool(v) => Column::Bool(v),
-                Owned::Vec3(v) => Column::Vec3(v),
+                Owned::Vec(w, v) => Column::Vec(*w, v),
             })
             .collect();
         Batch { n: self.n, columns }
@@ -103,18 +104,25 @@ pub fn parse(program: &Program, text: &str) -> Result<OwnedBatch, String> {
                     })
                     .collect::<Result<_, _>>()?,
             ),
-            Type::Vec3 => {
-                let mut lanes = Vec::with_capacity(rows.len() * 3);
+            Type::Vec(w) => {
+                let width = w as usize;
+                let (row, of_numbers) = if width == 3 {
+                    ("[x, y, z]".to_string(), "[x, y, z] of numbers".to_string())
+                } else {
+                    let row = format!("a list of {width} numbers");
+                    (row.clone(), row)
+                };
+                let mut lanes = Vec::with_capacity(rows.len() * width);
                 for (i, r) in rows.iter().enumerate() {
-                    let xyz = r
+                    let parts = r
                         .as_array()
-                        .filter(|a| a.len() == 3)
-                        .ok_or_else(|| bad(i, "[x, y, z]", r))?;
-                    for c in xyz {
-                        lanes.push(number(c).ok_or_else(|| bad(i, "[x, y, z] of numbers", r))?);
+                        .filter(|a| a.len() == width)
+                        .ok_or_else(|| bad(i, &row, r))?;
+                    for c in parts {
+                        lanes.push(number(c).ok_or_else(|| bad(i, &of_numbers, r))?);
                     }
                 }
-                Owned::Vec3(lanes)
+                Owned::Vec(w, lanes)
             }
         });
     }

@@ -30,21 +30,45 @@ pub fn parse_param_value(ty: Type, text: &str) -> Result<Value, String> {
             "false" => Ok(Value::Bool(false)),
             other => Err(format!("`{other}` is not `true` or `false`")),
         },
-        Type::Vec3 => {
-            let parts: Vec<&str> = text
-                .trim()
-                .trim_start_matches("vec3(")
-                .trim_end_matches(')')
-                .split(',')
-                .collect();
-            if parts.len() != 3 {
-                return Err(format!("`{text}` is not three numbers `x,y,z`"));
+        Type::Vec(n) => {
+            let n = n as usize;
+            let constructor = format!("vec{n}(");
+            let inner = text.trim();
+            let inner = inner
+                .strip_prefix(constructor.as_str())
+                .and_then(|t| t.strip_suffix(')'))
+                .unwrap_or(inner);
+            let parts: Vec<&str> = inner.split(',').collect();
+            if parts.len() != n {
+                return Err(if n == 3 {
+                    format!("`{text}` is not three numbers `x,y,z`")
+                } else {
+                    format!(
+                        "`{text}` is not {n} comma-separated numbers (it has {})",
+                        parts.len()
+                    )
+                });
             }
-            Ok(Value::Vec3([
-                num(parts[0])?,
-                num(parts[1])?,
-                num(parts[2])?,
-            ]))
+            Ok(Value::Vec(
+                parts.into_iter().map(num).collect::<Result<_, _>>()?,
+            ))
+        }
+    }
+}
+
+/// How to write a value of type `ty` on the command line.
+fn value_help(ty: Type) -> String {
+    match ty {
+        Type::Scalar => "give a number, e.g. `0.05`".into(),
+        Type::Bool => "give `true` or `false`".into(),
+        Type::VEC3 => "give three numbers, e.g. `10,5,1`".into(),
+        Type::Vec(n) => {
+            let example: Vec<String> = (1..=n.min(4)).rev().map(|k| k.to_string()).collect();
+            let more = if n > 4 { ",..." } else { "" };
+            format!(
+                "give {n} comma-separated numbers, e.g. `{}{more}`",
+                example.join(",")
+            )
         }
     }
 }
@@ -91,11 +115,7 @@ pub fn check_override(
                 value.ty()
             ),
         )
-        .help(match want {
-            Type::Scalar => "give a number, e.g. `0.05`",
-            Type::Bool => "give `true` or `false`",
-            Type::Vec3 => "give three numbers, e.g. `10,5,1`",
-        }));
+        .help(value_help(want)));
     }
     Ok((index, value))
 }
@@ -118,11 +138,7 @@ pub fn parse_override(program: &Program, text: &str) -> Result<(usize, Value), P
             Code::InvalidParamOverride,
             format!("invalid value for param `{name}`: {e}"),
         )
-        .help(match p.ty {
-            Type::Scalar => "give a number, e.g. `0.05`",
-            Type::Bool => "give `true` or `false`",
-            Type::Vec3 => "give three numbers, e.g. `10,5,1`",
-        })
+        .help(value_help(p.ty))
     })?;
     check_override(program, name, value)
 }

@@ -119,7 +119,7 @@ impl Reward {
     pub fn with_params(&self, overrides: &[(String, Value)]) -> Result<Reward, Diagnostic> {
         let mut all = self.overrides.clone();
         for (name, value) in overrides {
-            all.push(check_override(self.program.program(), name, *value)?);
+            all.push(check_override(self.program.program(), name, value.clone())?);
         }
         Ok(self.with_resolved(all))
     }

@@ -126,7 +126,7 @@ fn wrong_batches_are_errors() {
     assert!(reward
         .evaluate(&Batch {
             n: 1,
-            columns: vec![Column::Vec3(&lanes)]
+            columns: vec![Column::Vec(3, &lanes)]
         })
         .is_err());
     assert!(reward
@@ -145,7 +145,7 @@ fn wrong_batches_are_errors() {
         reward
             .evaluate(&Batch {
                 n: 0,
-                columns: vec![Column::Vec3(&[])]
+                columns: vec![Column::Vec(3, &[])]
             })
             .unwrap()
             .total
@@ -215,7 +215,7 @@ proptest! {
             let p = reward.program().program();
             let (v, x) = ([0.5, -1.0, f64::NAN], [2.0]);
             let columns = p.inputs.iter().map(|i| match i.ty {
-                rewardc::ir::Type::Vec3 => Column::Vec3(&v),
+                rewardc::ir::Type::Vec(w) => Column::Vec(w, &v),
                 rewardc::ir::Type::Scalar => Column::Scalar(&x),
                 rewardc::ir::Type::Bool => Column::Bool(&[1]),
             }).collect();

@@ -184,7 +184,10 @@ fn per_axis(cx: &Context<'_>, mut id: u32, sig_mag: f64) -> Option<String> {
     else {
         return None;
     };
-    let lanes = cx.ranges.node(arg).lanes();
+    let lanes = cx.ranges.node(arg).intervals();
+    if lanes.len() != 3 {
+        return None;
+    }
     let mags: Vec<f64> = lanes.iter().map(Interval::magnitude).collect();
     let (axis, &top) = mags.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     let axis = ["x", "y", "z"][axis];

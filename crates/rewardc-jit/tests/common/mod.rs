@@ -12,11 +12,11 @@ use rewardc_ir::{BinaryOp, Evaluation, Type, UnaryOp, ValidProgram, Value};
 /// checker lowers it. Inputs: grip, achieved, goal (all vec3).
 pub fn axes_priority() -> ValidProgram {
     let mut b = Builder::new("axes_priority");
-    let grip = b.input("grip", Type::Vec3);
-    let achieved = b.input("achieved", Type::Vec3);
-    let goal = b.input("goal", Type::Vec3);
+    let grip = b.input("grip", Type::VEC3);
+    let achieved = b.input("achieved", Type::VEC3);
+    let goal = b.input("goal", Type::VEC3);
     let threshold = b.param("threshold", Value::Scalar(0.05));
-    let weights = b.param("weights", Value::Vec3([10.0, 5.0, 1.0]));
+    let weights = b.param("weights", Value::Vec(vec![10.0, 5.0, 1.0]));
     let diff = b.binary(BinaryOp::Sub, achieved, goal);
     let d = b.unary(UnaryOp::Norm, diff);
     let success = b.binary(BinaryOp::Lt, d, threshold);

@@ -140,7 +140,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
             .map(|(i, input)| match input.ty {
                 Type::Scalar => Column::Scalar(&data[i]),
                 Type::Bool => Column::Bool(&bools[i]),
-                Type::Vec3 => Column::Vec3(&data[i]),
+                Type::Vec(w) => Column::Vec(w, &data[i]),
             })
             .collect();
         let batch = Batch { n, columns };

@@ -135,7 +135,7 @@ fn bounds(i: &Interval) -> Json {
 fn abstract_json(v: &AbstractValue) -> Json {
     match v {
         AbstractValue::Scalar(i) => bounds(i),
-        AbstractValue::Vec3(l) => Json::Array(l.iter().map(bounds).collect()),
+        AbstractValue::Vec(l) => Json::Array(l.iter().map(bounds).collect()),
         AbstractValue::Bool(b) => {
             let mut values = Vec::new();
             if b.can_be_false {
@@ -152,7 +152,15 @@ fn abstract_json(v: &AbstractValue) -> Json {
 fn human(v: &AbstractValue) -> String {
     match v {
         AbstractValue::Scalar(i) => i.to_string(),
-        AbstractValue::Vec3(l) => format!("x {}, y {}, z {}", l[0], l[1], l[2]),
+        AbstractValue::Vec(l) if l.len() == 3 => format!("x {}, y {}, z {}", l[0], l[1], l[2]),
+        AbstractValue::Vec(l) => {
+            let lanes: Vec<String> = l
+                .iter()
+                .enumerate()
+                .map(|(k, i)| format!("[{k}] {i}"))
+                .collect();
+            lanes.join(", ")
+        }
         AbstractValue::Bool(b) => match b.constant() {
             Some(c) => format!("always {c}"),
             None => "true or false".into(),
