@@ -16,9 +16,10 @@ even episodes and the action space's float32 in odd ones: an environment that
 squares a float32 action computes its control cost in float32 (its relative
 error is about 1e-7), one that gets float64 computes in float64.
 
-Measured on these runs (relative to the terms' magnitudes): with float64
-actions every environment but Pendulum matches to the last bit or within
-3e-16; with float32 actions the MuJoCo control costs differ by up to 1.1e-7;
+Measured on these runs (relative to the terms' magnitudes): the Fetch tasks
+and BitFlippingEnv match exactly (and are held to that); with float64
+actions every other environment but Pendulum matches to the last bit or
+within 3e-16; with float32 actions the MuJoCo control costs differ by up to 1.1e-7;
 Pendulum differs by up to 1.1e-7 with either, because its reward reads the
 angle it only reports as float32 cos/sin. Two facts the observation alone
 cannot give, and where the oracles get them: the forward rewards'
@@ -159,17 +160,22 @@ def ant(s: Step) -> Terms:
     }
 
 
+def _goal_distance(s: Step) -> float:
+    # Fetch's `goal_distance`: `norm(a - b, axis=-1)` (three squares added left to right).
+    return float(np.linalg.norm(s.obs["achieved_goal"] - s.obs["desired_goal"], axis=-1))
+
+
 def fetch_sparse(s: Step) -> Terms:
-    d = _norm(s.obs["achieved_goal"] - s.obs["desired_goal"])
+    d = _goal_distance(s)
     return {"sparse": -1.0 if d > 0.05 else 0.0}
 
 
 def fetch_dense(s: Step) -> Terms:
-    return {"dense": -_norm(s.obs["achieved_goal"] - s.obs["desired_goal"])}
+    return {"dense": -_goal_distance(s)}
 
 
 def fetch_success(s: Step) -> bool:
-    return _norm(s.obs["achieved_goal"] - s.obs["desired_goal"]) < 0.05
+    return _goal_distance(s) < 0.05
 
 
 def bit_flipping_success(s: Step) -> bool:
@@ -206,10 +212,11 @@ CASES = [
     Case("Hopper-v5", hopper, two_valued=("survive",)),
     Case("HalfCheetah-v5", half_cheetah),
     Case("Ant-v5", ant, two_valued=("survive",)),
+    # The goal-conditioned rewards are exact: no float32 and the same operations in the same order.
     *(
-        Case(env_id, fetch_dense, success=fetch_success)
+        Case(env_id, fetch_dense, success=fetch_success, rtol=0, rtol32=0)
         if "Dense" in env_id
-        else Case(env_id, fetch_sparse, success=fetch_success, two_valued=("sparse",))
+        else Case(env_id, fetch_sparse, success=fetch_success, two_valued=("sparse",), rtol=0, rtol32=0)
         for env_id in FETCH
     ),
     Case(
@@ -217,6 +224,8 @@ CASES = [
         bit_flipping,
         success=bit_flipping_success,
         two_valued=("sparse",),
+        rtol=0,
+        rtol32=0,
         policy=_flip_towards_goal,
         family="sb3",
     ),
