@@ -183,13 +183,22 @@ fn lint_pages_are_generated_from_doc_comments() {
         let (page, section) = page(*lint);
         // `rewardc explain` prints the page compiled into the registry.
         if !bless && info.explanation != page {
-            stale.push(format!("crates/rewardc-diagnostics/errors/{}.md (as compiled in)", info.code));
+            stale.push(format!(
+                "crates/rewardc-diagnostics/errors/{}.md (as compiled in)",
+                info.code
+            ));
         }
-        let path = root().join(format!("crates/rewardc-diagnostics/errors/{}.md", info.code));
+        let path = root().join(format!(
+            "crates/rewardc-diagnostics/errors/{}.md",
+            info.code
+        ));
         if bless {
             std::fs::write(&path, &page).unwrap();
         } else if std::fs::read_to_string(&path).ok().as_deref() != Some(page.as_str()) {
-            stale.push(format!("crates/rewardc-diagnostics/errors/{}.md", info.code));
+            stale.push(format!(
+                "crates/rewardc-diagnostics/errors/{}.md",
+                info.code
+            ));
         }
         table.push_str(&format!(
             "| [{}](../crates/rewardc-diagnostics/errors/{}.md) | `{}` | {} | {} |\n",
