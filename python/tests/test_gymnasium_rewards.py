@@ -16,8 +16,9 @@ even episodes and the action space's float32 in odd ones: an environment that
 squares a float32 action computes its control cost in float32 (its relative
 error is about 1e-7), one that gets float64 computes in float64.
 
-Measured on these runs (relative to the terms' magnitudes): the Fetch tasks
-and BitFlippingEnv match exactly (and are held to that); with float64
+Measured on these runs (relative to the terms' magnitudes): the Fetch tasks,
+BitFlippingEnv, MountainCarContinuous and InvertedPendulum match exactly (and
+are held to that); with float64
 actions every other environment but Pendulum matches to the last bit or
 within 3e-16; with float32 actions the MuJoCo control costs differ by up to 1.1e-7;
 Pendulum differs by up to 1.1e-7 with either, because its reward reads the
@@ -204,8 +205,8 @@ FETCH = [f"Fetch{task}{dense}-v4" for task in ("Reach", "Push", "Slide", "PickAn
 
 CASES = [
     Case("Pendulum-v1", pendulum, rtol=1e-6, rtol32=1e-6),
-    Case("MountainCarContinuous-v0", mountain_car, two_valued=("goal",), policy=_pump),
-    Case("InvertedPendulum-v5", inverted_pendulum, two_valued=("survive",)),
+    Case("MountainCarContinuous-v0", mountain_car, two_valued=("goal",), rtol=0, rtol32=0, policy=_pump),
+    Case("InvertedPendulum-v5", inverted_pendulum, two_valued=("survive",), rtol=0, rtol32=0),
     Case("Reacher-v5", reacher),
     Case("Pusher-v5", pusher),
     Case("Swimmer-v5", swimmer),
