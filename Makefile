@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python bench fmt-check clean fuzz
+.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python package-check bench fmt-check clean fuzz
 
 all: build
 
@@ -70,7 +70,16 @@ lint-python: $(VENV)/.installed
 	$(VENV)/bin/ruff format --check
 	$(VENV)/bin/mypy --strict python/rewardc
 
-test: lint test-rust test-python
+# Every crate meant for crates.io (all but rewardc-py and rewardc-fuzzgen,
+# which are `publish = false`) packages with the files it compiles in; the
+# two that embed files (the grammar, the error pages) are also built from
+# their packages. Building every package took 20 minutes on a shared 2-core
+# machine (drop `--no-verify` to do it).
+package-check:
+	$(CARGO) package --workspace --exclude rewardc-py --exclude rewardc-fuzzgen --no-verify --allow-dirty --quiet
+	$(CARGO) package -p rewardc-diagnostics -p rewardc-syntax --allow-dirty --quiet
+
+test: lint test-rust test-python package-check
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000

@@ -9,6 +9,7 @@
 //! [`Reward`] runtime that the command line and the Python binding share.
 
 pub mod batch_json;
+#[cfg(feature = "cli")]
 pub mod cli;
 mod params;
 mod reward;

@@ -1,0 +1,119 @@
+"""The wheel a user installs: built by ``maturin build --release``, installed
+with pip into a throwaway venv that holds nothing else but numpy, and used
+there through ``import rewardc`` and the ``rewardc`` command.
+
+Everything is installed offline (``--no-index``) from a directory holding the
+wheel and a numpy wheel downloaded beforehand, so the venv cannot pick up
+anything from the development environment.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import struct
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+MAX_EXTENSION_BYTES = 10 * 1024 * 1024
+
+pytestmark = pytest.mark.slow
+
+
+def elf_sections(data: bytes) -> set[str]:
+    """The section names of a 64-bit little-endian ELF file."""
+    assert data[:4] == b"\x7fELF" and data[4] == 2 and data[5] == 1, "not a 64-bit little-endian ELF file"
+    shoff = struct.unpack_from("<Q", data, 0x28)[0]
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", data, 0x3A)
+    names_offset = struct.unpack_from("<Q", data, shoff + shstrndx * shentsize + 0x18)[0]
+    sections = set()
+    for i in range(shnum):
+        name = struct.unpack_from("<I", data, shoff + i * shentsize)[0]
+        end = data.index(b"\0", names_offset + name)
+        sections.add(data[names_offset + name : end].decode())
+    return sections
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("wheels")
+    maturin = shutil.which("maturin", path=str(Path(sys.executable).parent))
+    assert maturin is not None, "maturin is not installed in the test environment"
+    subprocess.run([maturin, "build", "--release", "--quiet", "-o", str(out)], cwd=ROOT, check=True)
+    wheels = list(out.glob("rewardc-*.whl"))
+    assert len(wheels) == 1, wheels
+    return wheels[0]
+
+
+def test_the_wheel_is_abi3_and_stripped(wheel: Path) -> None:
+    assert "-cp311-abi3-" in wheel.name, wheel.name
+    with zipfile.ZipFile(wheel) as z:
+        [extension] = [n for n in z.namelist() if n.startswith("rewardc/_native") and n.endswith(".so")]
+        info = z.getinfo(extension)
+        assert info.file_size <= MAX_EXTENSION_BYTES, f"{extension} is {info.file_size} bytes"
+        sections = elf_sections(z.read(extension))
+        metadata = next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))
+        meta = z.read(metadata).decode()
+    assert not {s for s in sections if s.startswith(".debug")}, sorted(sections)
+    assert ".symtab" not in sections
+    # The training stack is an extra; the base install needs numpy only.
+    assert "Provides-Extra: train" in meta
+    requires = [line for line in meta.splitlines() if line.startswith("Requires-Dist:")]
+    base = [r for r in requires if "extra ==" not in r]
+    assert base and all(r.startswith("Requires-Dist: numpy") for r in base), requires
+    train = " ".join(r for r in requires if "extra == 'train'" in r or 'extra == "train"' in r)
+    for package in ("stable-baselines3", "torch"):
+        assert package in train, requires
+
+
+def test_a_fresh_venv_with_numpy_and_the_wheel(wheel: Path, tmp_path: Path) -> None:
+    links = tmp_path / "links"
+    links.mkdir()
+    shutil.copy(wheel, links)
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run([*pip, "download", "--no-deps", "-d", str(links), f"numpy=={np.__version__}"], check=True)
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    python, rewardc = venv / "bin" / "python", venv / "bin" / "rewardc"
+    offline = ["install", "--no-index", "--find-links", str(links)]
+    subprocess.run(
+        [str(python), "-m", "pip", "--disable-pip-version-check", "-q", *offline, str(links / wheel.name)], check=True
+    )
+    installed = subprocess.run([str(python), "-m", "pip", "list", "--format", "json"], capture_output=True, check=True)
+    names = {p["name"].lower() for p in json.loads(installed.stdout)}
+    assert names - {"pip", "setuptools", "wheel"} == {"rewardc", "numpy"}, names
+
+    # The library, away from the repository (so the source tree cannot be imported).
+    script = (
+        "import rewardc, numpy as np\n"
+        "r = rewardc.loads('reward r\\ninput x: scalar\\nterm t = 2 * x\\n')\n"
+        "out = r.evaluate(x=np.array([1.0, 2.5]))\n"
+        "print(rewardc.__file__, out.total.tolist())\n"
+    )
+    run = subprocess.run([str(python), "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True)
+    assert str(venv) in run.stdout and "[2.0, 5.0]" in run.stdout, run.stdout
+
+    # The command line.
+    check = subprocess.run(
+        [str(rewardc), "check", str(ROOT / "rewards/paper/vanilla.reward")], capture_output=True, text=True
+    )
+    assert check.returncode == 0 and check.stdout.startswith("ok"), check.stdout + check.stderr
+    bad = tmp_path / "bad.reward"
+    bad.write_text("reward r\ninput x: scalar\nterm t = y\n")
+    check = subprocess.run([str(rewardc), "check", str(bad)], capture_output=True, text=True)
+    assert check.returncode == 1 and "E0003" in check.stdout, check.stdout + check.stderr
+    batch = ["--inputs", str(ROOT / "examples/goal_batch.json")]
+    evaluated = subprocess.run(
+        [str(rewardc), "eval", str(ROOT / "rewards/paper/vanilla.reward"), *batch],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result = json.loads(evaluated.stdout)
+    assert "total" in result and len(result["total"]) > 0, result
