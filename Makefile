@@ -23,10 +23,11 @@ build:
 	$(CARGO) build --release -p rewardc
 
 # The pinned environment (torch from PyPI brings its CUDA libraries: ~6 GB, ~2 min).
-$(VENV)/.installed: python/requirements.txt python/requirements-ray.txt
+$(VENV)/.installed: python/requirements.txt python/requirements-ray.txt python/requirements-nodeps.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements.txt
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-ray.txt -c python/requirements.txt
+	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps -r python/requirements-nodeps.txt
 	touch $@
 
 # The extension module, built in release mode into the venv.

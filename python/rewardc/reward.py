@@ -2,7 +2,7 @@
 
 The compiled code lives in the native extension (``rewardc._native``); this
 module turns array-likes into the exact arrays the kernel reads (float64
-C-contiguous, ``(N,)`` per scalar, ``(N, 3)`` per vec3, uint8 per bool) and
+C-contiguous, ``(N,)`` per scalar, ``(N, K)`` per vecK, uint8 per bool) and
 names the input whenever something does not fit. The extension checks the
 arrays again, so nothing passed here can reach a kernel with buffers that
 do not fit.
@@ -33,7 +33,7 @@ from rewardc._native import CompileError, NativeReward
 
 __all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
 
-#: A param value: a number (scalar), a bool, or three numbers (vec3).
+#: A param value: a number (scalar), a bool, or N numbers (vecN).
 ParamValue: TypeAlias = float | bool | tuple[float, float, float]
 
 
@@ -121,12 +121,17 @@ class _Spec:
         )
 
 
-_SHAPES = {"scalar": "(N,) or ()", "bool": "(N,) or ()", "vec3": "(N, 3) or (3,)"}
+def _width(type_: str) -> int | None:
+    """The width of a vector type (``"vec78"`` is 78), None for scalar and bool."""
+    return int(type_[3:]) if type_.startswith("vec") else None
+
+
+def _shapes(type_: str) -> str:
+    w = _width(type_)
+    return "(N,) or ()" if w is None else f"(N, {w}) or ({w},)"
 
 
 _F64 = np.dtype(np.float64)
-# The shape of one row beyond the batch axis; bool never takes the fast path.
-_ROW = {"vec3": (3,), "scalar": (), "bool": None}
 
 
 def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
@@ -137,8 +142,9 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
         and value.dtype == _F64
         and value.flags.c_contiguous
         and value.flags.aligned
-        and value.shape[1:] == _ROW[inp.type]
-        and value.ndim == (2 if inp.type == "vec3" else 1)
+        and inp.type != "bool"
+        and value.shape[1:] == (() if _width(inp.type) is None else (_width(inp.type),))
+        and value.ndim == (1 if _width(inp.type) is None else 2)
     ):
         return value, value.shape[0]
     if isinstance(value, np.ma.MaskedArray):
@@ -157,19 +163,20 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
         what = "booleans" if kind == "b" else f"an array of {a.dtype}"
         raise ValueError(f"input `{inp.name}` is {inp.type}: expected numbers, got {what}")
     shape = a.shape
-    if inp.type == "vec3":
-        if shape == (3,):
+    width = _width(inp.type)
+    if width is not None:
+        if shape == (width,):
             rows = None
-        elif len(shape) == 2 and shape[1] == 3:
+        elif len(shape) == 2 and shape[1] == width:
             rows = shape[0]
         else:
-            raise ValueError(f"input `{inp.name}` is vec3: expected shape {_SHAPES['vec3']}, got {shape}")
+            raise ValueError(f"input `{inp.name}` is {inp.type}: expected shape {_shapes(inp.type)}, got {shape}")
     elif shape == ():
         rows = None
     elif len(shape) == 1:
         rows = shape[0]
     else:
-        raise ValueError(f"input `{inp.name}` is {inp.type}: expected shape {_SHAPES[inp.type]}, got {shape}")
+        raise ValueError(f"input `{inp.name}` is {inp.type}: expected shape {_shapes(inp.type)}, got {shape}")
     if inp.type == "bool":
         a = np.ascontiguousarray(a).view(np.uint8)
     else:
@@ -177,7 +184,7 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
         if not a.flags.aligned:  # e.g. np.frombuffer at an odd offset: the kernel reads whole f64s
             a = a.copy()
     if rows is None:
-        a = a.reshape((1, 3) if inp.type == "vec3" else (1,))
+        a = a.reshape((1,) if width is None else (1, width))
     return a, rows
 
 

@@ -289,6 +289,13 @@ pub fn analyze_with(program: &ValidProgram, params: ParamValues<'_>) -> Ranges {
             Op::Input { index } => input_range(p, *index as usize),
             Op::Param { index } => param(*index as usize),
             Op::Unary { op, arg } => unary(*op, at(*arg)),
+            // `x * x` is `|x| * |x|` exactly (the sign of a product is the
+            // xor of the signs): a square is never negative.
+            Op::Binary {
+                op: BinaryOp::Mul,
+                lhs,
+                rhs,
+            } if lhs == rhs => at(*lhs).map(|i| i.abs().mul(i.abs())),
             Op::Binary { op, lhs, rhs } => binary(*op, at(*lhs), at(*rhs)),
             Op::Select {
                 cond,

@@ -356,7 +356,9 @@ fn index_exprs(file: &ast::File) -> HashMap<(usize, usize), Vec<&ast::Expr>> {
         map.entry((e.span.start, e.span.end)).or_default().push(e);
         match &e.kind {
             K::Number { .. } | K::Bool(_) | K::Name(_) | K::Success => {}
-            K::Unary { arg, .. } | K::Component { arg, .. } => stack.push(arg),
+            K::Unary { arg, .. } | K::Component { arg, .. } | K::Index { arg, .. } => {
+                stack.push(arg)
+            }
             K::Binary { lhs, rhs, .. } => stack.extend([&**lhs, &**rhs]),
             K::If {
                 cond,

@@ -578,7 +578,9 @@ impl Interval {
                 if self.is_empty() || y.is_empty() {
                     return Interval::nothing(nan);
                 }
-                if self.is_point() && y.is_point() {
+                // The sign of a zero matters (`atan2(-0, -1)` is -pi,
+                // `atan2(0, -1)` pi) and an interval does not know it.
+                if self.is_point() && y.is_point() && self.lo != 0.0 && y.lo != 0.0 {
                     return Interval::point(self.lo.atan2(y.lo)).with_nan(nan);
                 }
                 Interval::new(down(-PI, LIBM_ULPS), up(PI, LIBM_ULPS)).with_nan(nan)

@@ -15,6 +15,7 @@ use rewardc_ir::{
     validate, Batch, BinaryOp, Column, Input, Node, NodeId, Op, Param, Program, Range, Term, Type,
     UnaryOp, ValidProgram, Value, IR_VERSION,
 };
+use rewardc_ir::{MjpcNorm, Sigmoid};
 use std::path::Path;
 
 /// splitmix64: a small deterministic generator driven by proptest's seed.
@@ -181,7 +182,7 @@ fn random_program(rng: &mut Rng) -> Program {
             }
         };
         let ty_of = |id: NodeId| p.nodes[id as usize].ty;
-        let made: Option<(Type, Op)> = match rng.below(8) {
+        let made: Option<(Type, Op)> = match rng.below(9) {
             0 | 1 => num(rng).map(|a| {
                 let op = rng.pick(&[
                     UnaryOp::Neg,
@@ -191,6 +192,15 @@ fn random_program(rng: &mut Rng) -> Program {
                     UnaryOp::Log,
                     UnaryOp::Tanh,
                     UnaryOp::Step,
+                    UnaryOp::Sin,
+                    UnaryOp::Cos,
+                    UnaryOp::Tan,
+                    UnaryOp::Asin,
+                    UnaryOp::Acos,
+                    UnaryOp::Atan,
+                    UnaryOp::Sinh,
+                    UnaryOp::Cosh,
+                    UnaryOp::WrapAngle,
                 ]);
                 (ty_of(a), Op::Unary { op, arg: a })
             }),
@@ -202,6 +212,7 @@ fn random_program(rng: &mut Rng) -> Program {
                     BinaryOp::Div,
                     BinaryOp::Min,
                     BinaryOp::Max,
+                    BinaryOp::Atan2,
                 ]);
                 let b = if rng.chance(0.5) { num(rng)? } else { a };
                 let ty = if ty_of(a) == Type::VEC3 || ty_of(b) == Type::VEC3 {
@@ -237,7 +248,26 @@ fn random_program(rng: &mut Rng) -> Program {
             }
             5 if !v.is_empty() => {
                 let a = rng.pick(&v);
-                match rng.below(5) {
+                match rng.below(9) {
+                    5..=7 => Some((
+                        Type::Scalar,
+                        Op::Unary {
+                            op: rng.pick(&[
+                                UnaryOp::MaxOf,
+                                UnaryOp::MinOf,
+                                UnaryOp::Mean,
+                                UnaryOp::NormInf,
+                            ]),
+                            arg: a,
+                        },
+                    )),
+                    8 => Some((
+                        Type::Bool,
+                        Op::Unary {
+                            op: UnaryOp::Finite,
+                            arg: a,
+                        },
+                    )),
                     0 => Some((
                         Type::Scalar,
                         Op::Unary {
@@ -310,6 +340,40 @@ fn random_program(rng: &mut Rng) -> Program {
                             ))
                         }
                     }
+                }
+            }
+            // dm_control's tolerance and the mjpc norms: compound ops whose
+            // bounds come from running them on intervals.
+            8 if !s.is_empty() => {
+                let pool = if v.is_empty() || rng.chance(0.5) {
+                    &s
+                } else {
+                    &v
+                };
+                let x = rng.pick(pool);
+                if rng.chance(0.5) {
+                    Some((
+                        ty_of(x),
+                        Op::Tolerance {
+                            sigmoid: rng.pick(&Sigmoid::ALL),
+                            x,
+                            lo: rng.pick(&s),
+                            hi: rng.pick(&s),
+                            margin: rng.pick(&s),
+                            value_at_margin: rng.pick(&s),
+                        },
+                    ))
+                } else {
+                    let norm = rng.pick(&MjpcNorm::ALL);
+                    let params = (0..norm.param_count()).map(|_| rng.pick(&s)).collect();
+                    Some((
+                        Type::Scalar,
+                        Op::Norm {
+                            norm,
+                            arg: x,
+                            params,
+                        },
+                    ))
                 }
             }
             7 if !s.is_empty() => Some((
@@ -434,7 +498,9 @@ fn sample(rng: &mut Rng, program: &Program, index: usize) -> Vec<f64> {
                 (rng.unit() - 0.5) * 10.0
             };
         };
-        let (lo, hi) = (r.lo.lanes()[k], r.hi.lanes()[k]);
+        // A vector's bounds may be scalars, the same for every component.
+        let at = |v: Vec<f64>| v[k.min(v.len() - 1)];
+        let (lo, hi) = (at(r.lo.lanes()), at(r.hi.lanes()));
         let x = match rng.below(6) {
             0 => lo,
             1 => hi,

@@ -352,6 +352,19 @@ impl<'f> Lowerer<'f> {
         if KEYWORDS.contains(&name.name.as_str()) {
             return Err(self.error(reserved(name)));
         }
+        if predeclared(&name.name).is_some() {
+            let d = Diagnostic::new(
+                Code::Redefinition,
+                format!("the name `{}` is declared more than once", name.name),
+            )
+            .primary(name.span, format!("`{}` redeclared here", name.name))
+            .note(format!(
+                "`{}` is a constant declared before the file's first line",
+                name.name
+            ))
+            .help("rename it");
+            return Err(self.error(d));
+        }
         if let Some(prev) = self.scope.get(&name.name) {
             let d = Diagnostic::new(
                 Code::Redefinition,
@@ -431,7 +444,7 @@ impl<'f> Lowerer<'f> {
                         return Ok(v);
                     }
                     let help = match v.ty {
-                        Type::VEC3 => {
+                        Type::Vec(_) => {
                             "reduce it to a scalar, e.g. with `sum(...)`, `norm(...)` or `.x`"
                         }
                         _ => "turn it into a number, e.g. `if COND then 1 else 0`",
@@ -525,16 +538,22 @@ impl<'f> Lowerer<'f> {
     ) -> Result<(), ErrorGuaranteed> {
         // Errors that leave the input usable (a bad source or range).
         let mut status = Ok(());
-        let t = match ty.name.as_str() {
-            "scalar" => Ok(Type::Scalar),
-            "bool" => Ok(Type::Bool),
-            "vec3" => Ok(Type::VEC3),
-            other => {
+        let t = match parse_type(&ty.name) {
+            Ok(t) => Ok(t),
+            Err(width) => {
+                let other = ty.name.as_str();
                 let mut d = Diagnostic::new(Code::TypeMismatch, format!("unknown type `{other}`"))
-                    .primary(ty.span, "not a type")
-                    .note("the types are `scalar`, `bool` and `vec3`");
-                if let Some(s) = suggest(other, ["scalar", "bool", "vec3"]) {
-                    d = d.help(format!("did you mean `{s}`?"));
+                    .primary(ty.span, "not a type");
+                if let Some(n) = width {
+                    d = d.note(format!(
+                        "a vector has 1 to {} components, not {n}",
+                        ir::MAX_WIDTH
+                    ));
+                } else {
+                    d = d.note("the types are `scalar`, `bool` and `vecN` (`vec3`, `vec[N]`) for N from 1 to 1024");
+                    if let Some(s) = suggest(other, ["scalar", "bool", "vec3"]) {
+                        d = d.help(format!("did you mean `{s}`?"));
+                    }
                 }
                 Err(self.error(d))
             }
@@ -567,7 +586,10 @@ impl<'f> Lowerer<'f> {
                             .primary(span, "range of a bool")
                             .help("remove the `in LO .. HI` clause"),
                         ));
-                    } else if a.ty != t || b.ty != t {
+                    } else if [a.ty, b.ty]
+                        .iter()
+                        .any(|&bt| bt != t && !(t.is_vec() && bt == Type::Scalar))
+                    {
                         let (bad, bad_span) = if a.ty != t {
                             (a.ty, lo.span)
                         } else {
@@ -576,10 +598,10 @@ impl<'f> Lowerer<'f> {
                         status = Err(self.error(
                             Diagnostic::new(
                                 Code::InvalidRange,
-                                format!("the range of {t} input `{}` must have {t} bounds, but one is {bad}", name.name),
+                                format!("the range of {t} input `{}` must have {t}{} bounds, but one is {bad}", name.name, if t.is_vec() { " or scalar" } else { "" }),
                             )
                             .primary(bad_span, format!("this is {bad}"))
-                            .help(if t == Type::VEC3 { "write `vec3(x0, y0, z0) .. vec3(x1, y1, z1)`" } else { "write `LO .. HI` with numbers" }),
+                            .help(if t.is_vec() { format!("write `LO .. HI` with numbers (the same for every component) or {t} values") } else { "write `LO .. HI` with numbers".to_string() }),
                         ));
                     } else {
                         bounds = Some((a, b, span));
@@ -954,6 +976,15 @@ impl<'f> Lowerer<'f> {
             )),
             K::Name(name) => {
                 let Some(b) = self.scope.get(&name.name).copied() else {
+                    if let Some(x) = predeclared(&name.name) {
+                        return Ok(self.emit(
+                            Type::Scalar,
+                            Op::Const {
+                                value: Value::Scalar(x),
+                            },
+                            e.span,
+                        ));
+                    }
                     return Err(self.unknown_name(name));
                 };
                 if self.potential.is_some() {
@@ -1004,7 +1035,7 @@ impl<'f> Lowerer<'f> {
             K::Unary { op, arg } => {
                 let a = self.expr(arg, ctx)?;
                 match (op, a.ty) {
-                    (ast::UnaryOp::Neg, Type::Scalar | Type::VEC3) => Ok(self.emit(
+                    (ast::UnaryOp::Neg, Type::Scalar | Type::Vec(_)) => Ok(self.emit(
                         a.ty,
                         Op::Unary {
                             op: UnaryOp::Neg,
@@ -1101,15 +1132,30 @@ impl<'f> Lowerer<'f> {
                 axis_span,
             } => {
                 let a = self.expr(arg, ctx)?;
-                if a.ty != Type::VEC3 {
-                    let c = ["x", "y", "z"][*axis as usize];
+                let c = ["x", "y", "z"][*axis as usize];
+                if !a.ty.is_vec() {
                     return Err(self.error(
                         Diagnostic::new(
                             Code::TypeMismatch,
-                            format!("`.{c}` takes a vec3, but its operand is {}", a.ty),
+                            format!("`.{c}` takes a vector, but its operand is {}", a.ty),
                         )
                         .primary(arg.span, format!("this is {}", a.ty))
                         .secondary(*axis_span, "component access"),
+                    ));
+                }
+                if *axis as usize >= a.ty.width() {
+                    return Err(self.error(
+                        Diagnostic::new(
+                            Code::IndexOutOfRange,
+                            format!(
+                                "`.{c}` is component {axis}, but its operand is {} (components 0 to {})",
+                                a.ty,
+                                a.ty.width() - 1
+                            ),
+                        )
+                        .primary(*axis_span, format!("component {axis}"))
+                        .secondary(arg.span, format!("this is {}", a.ty))
+                        .help("index the components that exist, e.g. `v[0]`"),
                     ));
                 }
                 Ok(self.emit(
@@ -1121,7 +1167,86 @@ impl<'f> Lowerer<'f> {
                     e.span,
                 ))
             }
+            K::Index {
+                arg,
+                start,
+                end,
+                index_span,
+            } => {
+                let a = self.expr(arg, ctx)?;
+                self.index(e.span, (a, arg.span), *start, *end, *index_span)
+            }
             K::Call { func, args } => self.call(e, func, args, ctx),
+        }
+    }
+
+    /// `v[i]` (`end` is `None`) or `v[start:end]`.
+    fn index(
+        &mut self,
+        span: Span,
+        (a, arg_span): (Typed, Span),
+        start: u64,
+        end: Option<u64>,
+        index_span: Span,
+    ) -> Lowered {
+        let written = match end {
+            Some(end) => format!("[{start}:{end}]"),
+            None => format!("[{start}]"),
+        };
+        if !a.ty.is_vec() {
+            return Err(self.error(
+                Diagnostic::new(
+                    Code::TypeMismatch,
+                    format!("`{written}` takes a vector, but its operand is {}", a.ty),
+                )
+                .primary(arg_span, format!("this is {}", a.ty))
+                .secondary(index_span, "indexing"),
+            ));
+        }
+        let width = a.ty.width() as u64;
+        let out_of_range = |what: String, help: String| {
+            Diagnostic::new(Code::IndexOutOfRange, what)
+                .primary(index_span, "out of range")
+                .secondary(arg_span, format!("this is {}", a.ty))
+                .help(help)
+        };
+        match end {
+            None if start >= width => Err(self.error(out_of_range(
+                format!(
+                    "index {start} is out of range for {} (indices 0 to {})",
+                    a.ty,
+                    width - 1
+                ),
+                format!("use an index below {width}"),
+            ))),
+            None => Ok(self.emit(
+                Type::Scalar,
+                Op::Component {
+                    arg: a.node,
+                    axis: start as u16,
+                },
+                span,
+            )),
+            Some(end) if end <= start => Err(self.error(out_of_range(
+                format!("the slice `{written}` is empty: it ends at or before its start"),
+                "write `[a:b]` with a < b; `[a:b]` holds components a to b - 1".into(),
+            ))),
+            Some(end) if end > width => Err(self.error(out_of_range(
+                format!(
+                    "the slice `{written}` is out of range for {}: it ends at {end}, past its width {width}",
+                    a.ty
+                ),
+                format!("end the slice at {width} or before"),
+            ))),
+            Some(end) => Ok(self.emit(
+                Type::Vec((end - start) as u16),
+                Op::Slice {
+                    arg: a.node,
+                    start: start as u16,
+                    end: end as u16,
+                },
+                span,
+            )),
         }
     }
 
@@ -1172,13 +1297,22 @@ impl<'f> Lowerer<'f> {
         let (ir_op, ty) = match op {
             A::Add | A::Sub | A::Mul | A::Div => {
                 let ty = match (a.ty, b.ty) {
-                    (Type::Scalar, Type::Scalar) => Type::Scalar,
-                    (Type::VEC3, Type::VEC3)
-                    | (Type::VEC3, Type::Scalar)
-                    | (Type::Scalar, Type::VEC3) => Type::VEC3,
-                    _ => {
-                        let d = mismatch("scalar or vec3", "arithmetic takes numbers; turn a bool into one with `if COND then 1 else 0`");
+                    (Type::Bool, _) | (_, Type::Bool) => {
+                        let d = mismatch("scalar or vector", "arithmetic takes numbers; turn a bool into one with `if COND then 1 else 0`");
                         return Err(self.error(d));
+                    }
+                    (Type::Scalar, t) | (t, Type::Scalar) => t,
+                    (x, y) if x == y => x,
+                    (x, y) => {
+                        return Err(self.error(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!("`{sym}` takes two vectors of one width, but the operands are {x} and {y}"),
+                            )
+                            .primary(b_span, format!("this is {y}"))
+                            .secondary(a_span, format!("this is {x}"))
+                            .help("slice one to the other's width, e.g. `v[0:3]`, or build one with `vec(...)`"),
+                        ));
                     }
                 };
                 let o = match op {
@@ -1247,7 +1381,8 @@ impl<'f> Lowerer<'f> {
         args: &[ast::Expr],
         ctx: Context<'_>,
     ) -> Lowered {
-        let Some(builtin) = builtins::lookup(&func.name) else {
+        let (entries, width) = builtins::lookup(&func.name);
+        if entries.is_empty() {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,
                 format!("unknown function `{}`", func.name),
@@ -1270,16 +1405,30 @@ impl<'f> Lowerer<'f> {
                 let _ = self.expr(a, ctx);
             }
             return Err(reported);
-        };
-        let values: Vec<Lowered> = args.iter().map(|a| self.expr(a, ctx)).collect();
-        let arity = builtin.arity();
-        if args.len() != arity {
-            let s = if arity == 1 { "" } else { "s" };
+        }
+        let Some(builtin) = entries.iter().copied().find(|b| b.accepts(args.len())) else {
+            for a in args {
+                let _ = self.expr(a, ctx);
+            }
+            let counts = match entries.as_slice() {
+                [b] if b.arity() == usize::MAX => format!("at least {}", b.required()),
+                [b] if b.required() < b.arity() => format!("{} to {}", b.required(), b.arity()),
+                [b] => b.arity().to_string(),
+                many => {
+                    let n: Vec<String> = many.iter().map(|b| b.arity().to_string()).collect();
+                    n.join(" or ")
+                }
+            };
+            let s = if counts == "1" { "" } else { "s" };
+            let calls: Vec<String> = entries
+                .iter()
+                .map(|b| format!("`{}`", b.signature))
+                .collect();
             return Err(self.error(
                 Diagnostic::new(
                     Code::ArgumentCount,
                     format!(
-                        "`{}` takes {arity} argument{s}, but {} {} given",
+                        "`{}` takes {counts} argument{s}, but {} {} given",
                         func.name,
                         args.len(),
                         if args.len() == 1 { "was" } else { "were" }
@@ -1293,10 +1442,19 @@ impl<'f> Lowerer<'f> {
                         if args.len() == 1 { "" } else { "s" }
                     ),
                 )
-                .help(format!("call it as `{}`", builtin.signature)),
+                .help(format!("call it as {}", calls.join(" or "))),
             ));
+        };
+        if builtin.shape == Shape::Tolerance {
+            return self.tolerance(e, args, ctx);
         }
+        let values: Vec<Lowered> = args.iter().map(|a| self.expr(a, ctx)).collect();
         let values: Vec<Typed> = values.into_iter().collect::<Result<_, _>>()?;
+        let calls: Vec<String> = entries
+            .iter()
+            .map(|b| format!("`{}`", b.signature))
+            .collect();
+        let calls = calls.join(" or ");
         let bad = |me: &mut Self, i: usize, want: &str| {
             me.error(
                 Diagnostic::new(
@@ -1309,30 +1467,121 @@ impl<'f> Lowerer<'f> {
                     ),
                 )
                 .primary(args[i].span, format!("this is {}", values[i].ty))
-                .help(format!("call it as `{}`", builtin.signature)),
+                .help(format!("call it as {calls}")),
             )
         };
-        match builtin.shape {
-            Shape::Componentwise => {
+        // Two vector arguments of different widths.
+        let widths = |me: &mut Self| -> Result<Type, ErrorGuaranteed> {
+            let mut wide: Option<(usize, Type)> = None;
+            for (i, v) in values.iter().enumerate() {
+                if !v.ty.is_vec() {
+                    continue;
+                }
+                match wide {
+                    None => wide = Some((i, v.ty)),
+                    Some((_, t)) if t == v.ty => {}
+                    Some((j, t)) => {
+                        return Err(me.error(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!(
+                                    "`{}` takes vectors of one width, but argument {} is {t} and argument {} is {}",
+                                    func.name,
+                                    j + 1,
+                                    i + 1,
+                                    v.ty
+                                ),
+                            )
+                            .primary(args[i].span, format!("this is {}", v.ty))
+                            .secondary(args[j].span, format!("this is {t}"))
+                            .help("slice one to the other's width, e.g. `v[0:3]`"),
+                        ))
+                    }
+                }
+            }
+            Ok(wide.map_or(Type::Scalar, |(_, t)| t))
+        };
+        let ty = match builtin.shape {
+            Shape::Componentwise | Shape::Norm => {
                 if let Some(i) = values.iter().position(|v| v.ty == Type::Bool) {
-                    return Err(bad(self, i, "scalar or vec3 arguments"));
+                    return Err(bad(self, i, "scalar or vector arguments"));
+                }
+                if builtin.shape == Shape::Norm {
+                    if let Some(i) = values.iter().skip(1).position(|v| v.ty != Type::Scalar) {
+                        return Err(bad(self, i + 1, "a residual and scalar params"));
+                    }
+                    Type::Scalar
+                } else {
+                    widths(self)?
                 }
             }
             Shape::Reduce => {
-                if let Some(i) = values.iter().position(|v| v.ty != Type::VEC3) {
-                    return Err(bad(self, i, "vec3 arguments"));
+                if let Some(i) = values.iter().position(|v| !v.ty.is_vec()) {
+                    return Err(bad(self, i, "vector arguments"));
+                }
+                widths(self)?;
+                Type::Scalar
+            }
+            Shape::Predicate => {
+                if values[0].ty == Type::Bool {
+                    return Err(bad(self, 0, "a scalar or vector argument"));
+                }
+                Type::Bool
+            }
+            Shape::Quaternion => {
+                let want: Vec<Type> = builtin
+                    .params()
+                    .iter()
+                    .map(|p| if *p == "v" { Type::VEC3 } else { Type::VEC4 })
+                    .collect();
+                if let Some(i) = (0..values.len()).find(|&i| values[i].ty != want[i]) {
+                    let w = want[i];
+                    return Err(bad(self, i, &format!("{w} for `{}`", builtin.params()[i])));
+                }
+                match builtin.lowering {
+                    Lowering::Binary(BinaryOp::QuatAngle) => Type::Scalar,
+                    Lowering::Binary(BinaryOp::QuatRotate) => Type::VEC3,
+                    _ => Type::VEC4,
                 }
             }
             Shape::Construct => {
-                if let Some(i) = values.iter().position(|v| v.ty != Type::Scalar) {
-                    return Err(bad(self, i, "scalar arguments"));
+                if let Some(i) = values.iter().position(|v| v.ty == Type::Bool) {
+                    return Err(bad(self, i, "scalar or vector arguments"));
+                }
+                let total: usize = values.iter().map(|v| v.ty.width()).sum();
+                if let Some(n) = width {
+                    if total != n {
+                        return Err(self.error(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!(
+                                    "`{}` builds a vector of width {n}, but its arguments have {total} components",
+                                    func.name
+                                ),
+                            )
+                            .primary(e.span, format!("{total} components"))
+                            .help(format!("give {n} components, or write `vec(...)` for a vector of any width")),
+                        ));
+                    }
+                }
+                match Type::vec(total) {
+                    Some(t) => t,
+                    None => {
+                        return Err(self.error(
+                            Diagnostic::new(
+                                Code::TypeMismatch,
+                                format!(
+                                    "`{}` builds a vector of {total} components, but a vector has 1 to {}",
+                                    func.name,
+                                    ir::MAX_WIDTH
+                                ),
+                            )
+                            .primary(e.span, format!("{total} components")),
+                        ));
+                    }
                 }
             }
-        }
-        let wide = if values.iter().any(|v| v.ty == Type::VEC3) {
-            Type::VEC3
-        } else {
-            Type::Scalar
+            Shape::Tolerance => unreachable!("handled above"),
         };
         let v = |i: usize| values[i].node;
         let span = e.span;
@@ -1342,42 +1591,261 @@ impl<'f> Lowerer<'f> {
         let bin = |me: &mut Self, op: BinaryOp, ty: Type, lhs: NodeId, rhs: NodeId| {
             me.emit(ty, Op::Binary { op, lhs, rhs }, span)
         };
-        let ty = match builtin.shape {
-            Shape::Componentwise => wide,
-            Shape::Reduce => Type::Scalar,
-            Shape::Construct => Type::VEC3,
-        };
         Ok(match builtin.lowering {
             Lowering::Unary(op) => unary(self, op, ty, v(0)),
             Lowering::Binary(op) => bin(self, op, ty, v(0), v(1)),
             Lowering::OfDifference(op) => {
-                let diff = bin(self, BinaryOp::Sub, Type::VEC3, v(0), v(1));
+                let diff = bin(self, BinaryOp::Sub, values[0].ty, v(0), v(1));
                 unary(self, op, ty, diff.node)
             }
             Lowering::Clamp => {
-                let lower = bin(
-                    self,
-                    BinaryOp::Max,
-                    if values[0].ty == Type::VEC3 || values[1].ty == Type::VEC3 {
-                        Type::VEC3
-                    } else {
-                        Type::Scalar
-                    },
-                    v(0),
-                    v(1),
-                );
+                let lower_ty = if values[0].ty.is_vec() {
+                    values[0].ty
+                } else {
+                    values[1].ty
+                };
+                let lower = bin(self, BinaryOp::Max, lower_ty, v(0), v(1));
                 bin(self, BinaryOp::Min, ty, lower.node, v(2))
             }
-            Lowering::MakeVec3 => self.emit(
+            Lowering::Concat if ty == Type::VEC3 && values.iter().all(|v| v.ty == Type::Scalar) => {
+                // As `vec3(x, y, z)` always lowered.
+                self.emit(
+                    ty,
+                    Op::MakeVec3 {
+                        x: v(0),
+                        y: v(1),
+                        z: v(2),
+                    },
+                    span,
+                )
+            }
+            Lowering::Concat => self.emit(
                 ty,
-                Op::MakeVec3 {
-                    x: v(0),
-                    y: v(1),
-                    z: v(2),
+                Op::Concat {
+                    parts: values.iter().map(|v| v.node).collect(),
                 },
                 span,
             ),
+            Lowering::Norm(norm) => self.emit(
+                ty,
+                Op::Norm {
+                    norm,
+                    arg: v(0),
+                    params: values[1..].iter().map(|v| v.node).collect(),
+                },
+                span,
+            ),
+            Lowering::Tolerance => unreachable!("handled above"),
         })
+    }
+
+    /// `tolerance(x, lo, hi, margin = 0, sigmoid = gaussian,
+    /// value_at_margin = 0.1)`: `sigmoid` is a bare word, `margin` and
+    /// `value_at_margin` are constant, and the domains dm_control rejects
+    /// at run time are errors here.
+    fn tolerance(&mut self, e: &ast::Expr, args: &[ast::Expr], ctx: Context<'_>) -> Lowered {
+        let span = e.span;
+        let mut values: Vec<Lowered> = args[..3].iter().map(|a| self.expr(a, ctx)).collect();
+        let margin = match args.get(3) {
+            Some(a) => self.expr(
+                a,
+                Context::Constant {
+                    what: "the margin of `tolerance`",
+                },
+            ),
+            None => Ok(self.emit(
+                Type::Scalar,
+                Op::Const {
+                    value: Value::Scalar(0.0),
+                },
+                span,
+            )),
+        };
+        let sigmoid = match args.get(4) {
+            None => Ok(ir::Sigmoid::Gaussian),
+            Some(a) => match &a.kind {
+                ast::ExprKind::Name(n) if ir::Sigmoid::from_name(&n.name).is_some() => {
+                    Ok(ir::Sigmoid::from_name(&n.name).expect("just matched"))
+                }
+                _ => {
+                    let names: Vec<String> = ir::Sigmoid::ALL
+                        .iter()
+                        .map(|s| format!("`{}`", s.name()))
+                        .collect();
+                    Err(self.error(
+                        Diagnostic::new(
+                            Code::InvalidTolerance,
+                            "the sigmoid of `tolerance` must be one of its eight names",
+                        )
+                        .primary(a.span, "not a sigmoid name")
+                        .note(format!("the sigmoids are {}", names.join(", ")))
+                        .help("write the name bare, e.g. `tolerance(x, 0, 1, 0.5, long_tail)`"),
+                    ))
+                }
+            },
+        };
+        let vam = match args.get(5) {
+            Some(a) => self.expr(
+                a,
+                Context::Constant {
+                    what: "the value_at_margin of `tolerance`",
+                },
+            ),
+            None => Ok(self.emit(
+                Type::Scalar,
+                Op::Const {
+                    value: Value::Scalar(0.1),
+                },
+                span,
+            )),
+        };
+        values.push(margin);
+        values.push(vam);
+        let sigmoid = sigmoid?;
+        let values: Vec<Typed> = values.into_iter().collect::<Result<_, _>>()?;
+        let arg_span = |i: usize| args.get(i).map_or(span, |a| a.span);
+        for (i, v) in values.iter().enumerate() {
+            let scalar_only = i >= 3;
+            if v.ty == Type::Bool || (scalar_only && v.ty != Type::Scalar) {
+                let want = if scalar_only {
+                    "a scalar"
+                } else {
+                    "a scalar or vector"
+                };
+                let which = ["x", "lo", "hi", "margin", "value_at_margin"][i];
+                return Err(self.error(
+                    Diagnostic::new(
+                        Code::TypeMismatch,
+                        format!("`tolerance` takes {want} for `{which}`, but it is {}", v.ty),
+                    )
+                    .primary(
+                        arg_span(if i == 4 { 5 } else { i }),
+                        format!("this is {}", v.ty),
+                    ),
+                ));
+            }
+        }
+        let mut wide = Type::Scalar;
+        for (i, v) in values[..3].iter().enumerate() {
+            if v.ty.is_vec() {
+                if wide.is_vec() && wide != v.ty {
+                    return Err(self.error(
+                        Diagnostic::new(
+                            Code::TypeMismatch,
+                            format!("`tolerance` takes vectors of one width, but its arguments are {wide} and {}", v.ty),
+                        )
+                        .primary(arg_span(i), format!("this is {}", v.ty)),
+                    ));
+                }
+                wide = v.ty;
+            }
+        }
+        // The domains dm_control checks, on the constant arguments.
+        let constant = |me: &Self, t: Typed| {
+            let params = &me.program.params;
+            let default = |k: usize| params.get(k).map(|p| &p.default);
+            rewardc_interp::eval_constant_with(&me.nodes, &default, t.node)
+        };
+        let num = |v: Option<Value>| match v {
+            Some(Value::Scalar(x)) => Some(vec![x]),
+            Some(Value::Vec(l)) => Some(l),
+            _ => None,
+        };
+        let (lo, hi) = (
+            num(constant(self, values[1])),
+            num(constant(self, values[2])),
+        );
+        let margin = num(constant(self, values[3])).map(|m| m[0]);
+        let vam = num(constant(self, values[4])).map(|v| v[0]);
+        let invalid = |me: &mut Self, at: usize, message: String, help: &str| {
+            me.error(
+                Diagnostic::new(Code::InvalidTolerance, message)
+                    .primary(arg_span(at), "outside what dm_control accepts")
+                    .help(help.to_string()),
+            )
+        };
+        if let (Some(lo), Some(hi)) = (&lo, &hi) {
+            let at = |v: &Vec<f64>, k: usize| if v.len() == 1 { v[0] } else { v[k] };
+            let n = lo.len().max(hi.len());
+            if let Some(k) = (0..n).find(|&k| at(lo, k) > at(hi, k)) {
+                return Err(invalid(
+                    self,
+                    1,
+                    format!(
+                        "the bounds of `tolerance` are reversed: lo {} > hi {}",
+                        at(lo, k),
+                        at(hi, k)
+                    ),
+                    "write the lower bound first: `tolerance(x, lo, hi)` with lo <= hi",
+                ));
+            }
+        }
+        if let Some(m) = margin {
+            if m.is_nan() || m < 0.0 {
+                return Err(invalid(
+                    self,
+                    3,
+                    format!("the margin of `tolerance` must be non-negative, but it is {m}"),
+                    "give a margin of 0 (an indicator of the bounds) or more",
+                ));
+            }
+            if let (true, Some(v)) = (m != 0.0, vam) {
+                if !sigmoid.accepts_value_at_margin(v) {
+                    let range = match sigmoid {
+                        ir::Sigmoid::Cosine | ir::Sigmoid::Linear | ir::Sigmoid::Quadratic => {
+                            "0 <= value_at_margin < 1"
+                        }
+                        _ => "0 < value_at_margin < 1",
+                    };
+                    return Err(invalid(
+                        self,
+                        5,
+                        format!(
+                            "the value_at_margin of `tolerance` with sigmoid `{}` must satisfy {range}, but it is {v}",
+                            sigmoid.name()
+                        ),
+                        "give a value_at_margin strictly between 0 and 1, e.g. 0.1",
+                    ));
+                }
+            }
+        }
+        Ok(self.emit(
+            wide,
+            Op::Tolerance {
+                sigmoid,
+                x: values[0].node,
+                lo: values[1].node,
+                hi: values[2].node,
+                margin: values[3].node,
+                value_at_margin: values[4].node,
+            },
+            span,
+        ))
+    }
+}
+
+/// The constants declared before a file's first line.
+fn predeclared(name: &str) -> Option<f64> {
+    match name {
+        "pi" => Some(std::f64::consts::PI),
+        "inf" => Some(f64::INFINITY),
+        _ => None,
+    }
+}
+
+/// A type as written (`scalar`, `bool`, `vecN`, `vec[N]`), or, when it is
+/// not one, the width it asked for if it is a vector of a bad width.
+fn parse_type(text: &str) -> Result<Type, Option<u64>> {
+    let digits = text
+        .strip_prefix("vec[")
+        .and_then(|t| t.strip_suffix(']'))
+        .or_else(|| text.strip_prefix("vec").filter(|d| !d.starts_with('[')));
+    match digits {
+        Some(d) if !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()) => {
+            let n = d.parse::<u64>().unwrap_or(u64::MAX);
+            usize::try_from(n).ok().and_then(Type::vec).ok_or(Some(n))
+        }
+        _ => Type::parse(text).filter(|t| !t.is_vec()).ok_or(None),
     }
 }
 

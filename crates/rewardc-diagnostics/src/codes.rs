@@ -71,6 +71,8 @@ registry! {
     PotentialReadsShaping = "E0022", "potential-reads-shaping", Error, "a `shaping` potential reads a shaping term";
     InternalError = "E0023", "internal-compiler-error", Error, "the compiler broke one of its own invariants";
     TooManyIfs = "E0024", "too-many-ifs", Error, "a declaration holds more `if` expressions than the parser accepts";
+    IndexOutOfRange = "E0025", "index-out-of-range", Error, "an index, slice or component lies outside a vector's width";
+    InvalidTolerance = "E0026", "invalid-tolerance", Error, "a `tolerance` call's constant arguments are outside the domain dm_control accepts";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";

@@ -177,6 +177,15 @@ pub enum ExprKind {
         axis: u8,
         axis_span: Span,
     },
+    /// `arg[start]` (`end` is `None`) or the slice `arg[start:end]`; the
+    /// integers as written (checked against the width by the checker).
+    Index {
+        arg: Box<Expr>,
+        start: u64,
+        end: Option<u64>,
+        /// The brackets and what is between them.
+        index_span: Span,
+    },
 }
 
 impl Expr {
@@ -188,7 +197,9 @@ impl Expr {
         match &self.kind {
             ExprKind::Number { .. } | ExprKind::Bool(_) | ExprKind::Name(_) | ExprKind::Success => {
             }
-            ExprKind::Unary { arg, .. } | ExprKind::Component { arg, .. } => arg.walk(f),
+            ExprKind::Unary { arg, .. }
+            | ExprKind::Component { arg, .. }
+            | ExprKind::Index { arg, .. } => arg.walk(f),
             ExprKind::Binary { lhs, rhs, .. } => {
                 lhs.walk(f);
                 rhs.walk(f);

@@ -179,7 +179,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::range_clause | Rule::kw_in => "`in`",
         Rule::from_clause | Rule::kw_from => "`from`",
         Rule::source => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`)",
-        Rule::type_name => "a type (`scalar`, `bool` or `vec3`)",
+        Rule::type_name => "a type (`scalar`, `bool`, `vec3` or `vecN`)",
+        Rule::index => "`[i]` or `[a:b]`",
         Rule::expr
         | Rule::if_expr
         | Rule::or_expr
@@ -368,9 +369,25 @@ fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
                 | Rule::rparen
                 | Rule::comma
                 | Rule::lbracket
+                | Rule::index_open
                 | Rule::rbracket
         )
     })
+}
+
+/// A type as written: `vec[N]` keeps its brackets (`vec[4]`), so messages
+/// quote it; the checker reads both spellings.
+fn type_name(pair: Pair<'_, Rule>) -> Ident {
+    let span = span_of(&pair);
+    let mut parts = inner(pair);
+    let base = ident(parts.next().unwrap());
+    match parts.next() {
+        Some(width) => Ident {
+            name: format!("{}[{}]", base.name, width.as_str()),
+            span,
+        },
+        None => base,
+    }
 }
 
 fn ident(pair: Pair<'_, Rule>) -> Ident {
@@ -402,7 +419,7 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
     let kind = match rule {
         Rule::input_decl => {
             let name = ident(it.next().unwrap());
-            let ty = ident(it.next().unwrap().into_inner().next().unwrap());
+            let ty = type_name(it.next().unwrap());
             let (mut range, mut source) = (None, None);
             for clause in it {
                 match clause.as_rule() {
@@ -629,6 +646,26 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
             let mut it = inner(pair);
             let mut acc = expr(it.next().unwrap())?;
             for comp in it {
+                if comp.as_rule() == Rule::index {
+                    let index_span = span_of(&comp);
+                    let mut ints =
+                        inner(comp).map(|i| i.as_str().parse::<u64>().unwrap_or(u64::MAX));
+                    let start = ints.next().expect("an index has an integer");
+                    let end = ints.next();
+                    let span = acc.expr.span.to(index_span);
+                    let depth = acc.depth + 1;
+                    acc = node(
+                        ExprKind::Index {
+                            arg: Box::new(acc.expr),
+                            start,
+                            end,
+                            index_span,
+                        },
+                        span,
+                        depth,
+                    )?;
+                    continue;
+                }
                 let axis_pair = inner(comp).next().unwrap();
                 let axis_span = span_of(&axis_pair);
                 let axis = match axis_pair.as_str() {

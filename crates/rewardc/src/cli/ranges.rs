@@ -153,6 +153,9 @@ fn human(v: &AbstractValue) -> String {
     match v {
         AbstractValue::Scalar(i) => i.to_string(),
         AbstractValue::Vec(l) if l.len() == 3 => format!("x {}, y {}, z {}", l[0], l[1], l[2]),
+        AbstractValue::Vec(l) if l.len() > 3 && l.iter().all(|i| i == &l[0]) => {
+            format!("each of the {} components {}", l.len(), l[0])
+        }
         AbstractValue::Vec(l) => {
             let lanes: Vec<String> = l
                 .iter()
