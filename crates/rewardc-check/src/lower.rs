@@ -9,7 +9,7 @@
 use crate::builtins::{self, Lowering, Shape};
 use crate::{sources, SourceMap};
 use rewardc_diagnostics::{suggest, Code, Diagnostic, ErrorGuaranteed, Sink, Span};
-use rewardc_ir::{self as ir, BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value};
+use rewardc_ir::{self as ir, ops, BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value};
 use rewardc_syntax::{ast, KEYWORDS};
 use std::collections::{HashMap, HashSet};
 
@@ -1764,50 +1764,29 @@ impl<'f> Lowerer<'f> {
                     .help(help.to_string()),
             )
         };
-        if let (Some(lo), Some(hi)) = (&lo, &hi) {
-            let at = |v: &Vec<f64>, k: usize| if v.len() == 1 { v[0] } else { v[k] };
-            let n = lo.len().max(hi.len());
-            if let Some(k) = (0..n).find(|&k| at(lo, k) > at(hi, k)) {
-                return Err(invalid(
-                    self,
+        let domain = ops::tolerance_domain(sigmoid, lo.as_deref(), hi.as_deref(), margin, vam);
+        if let Err(why) = domain {
+            let (at, message, help) = match &why {
+                ops::ToleranceDomain::ReversedBounds { .. } => (
                     1,
-                    format!(
-                        "the bounds of `tolerance` are reversed: lo {} > hi {}",
-                        at(lo, k),
-                        at(hi, k)
-                    ),
+                    why.to_string(),
                     "write the lower bound first: `tolerance(x, lo, hi)` with lo <= hi",
-                ));
-            }
-        }
-        if let Some(m) = margin {
-            if m.is_nan() || m < 0.0 {
-                return Err(invalid(
-                    self,
+                ),
+                ops::ToleranceDomain::NegativeMargin(_) => (
                     3,
-                    format!("the margin of `tolerance` must be non-negative, but it is {m}"),
+                    why.to_string(),
                     "give a margin of 0 (an indicator of the bounds) or more",
-                ));
-            }
-            if let (true, Some(v)) = (m != 0.0, vam) {
-                if !sigmoid.accepts_value_at_margin(v) {
-                    let range = match sigmoid {
-                        ir::Sigmoid::Cosine | ir::Sigmoid::Linear | ir::Sigmoid::Quadratic => {
-                            "0 <= value_at_margin < 1"
-                        }
-                        _ => "0 < value_at_margin < 1",
-                    };
-                    return Err(invalid(
-                        self,
-                        5,
-                        format!(
-                            "the value_at_margin of `tolerance` with sigmoid `{}` must satisfy {range}, but it is {v}",
-                            sigmoid.name()
-                        ),
-                        "give a value_at_margin strictly between 0 and 1, e.g. 0.1",
-                    ));
-                }
-            }
+                ),
+                ops::ToleranceDomain::ValueAtMargin { value, domain } => (
+                    5,
+                    format!(
+                        "the value_at_margin of `tolerance` with sigmoid `{}` must satisfy {domain}, but it is {value}",
+                        sigmoid.name()
+                    ),
+                    "give a value_at_margin strictly between 0 and 1, e.g. 0.1",
+                ),
+            };
+            return Err(invalid(self, at, message, help));
         }
         Ok(self.emit(
             wide,

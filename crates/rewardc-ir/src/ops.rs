@@ -504,6 +504,82 @@ pub fn tolerance<L: Lanes>(
     l.select(in_bounds, one, outside)
 }
 
+/// Why dm_control's `tolerance` would reject its arguments when it runs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ToleranceDomain {
+    /// `lo > hi` (on some component).
+    ReversedBounds { lo: f64, hi: f64 },
+    /// `margin < 0` (or NaN).
+    NegativeMargin(f64),
+    /// With a non-zero margin, `value_at_margin` outside the sigmoid's domain.
+    ValueAtMargin {
+        value: f64,
+        /// The domain as dm_control states it: `0 < value_at_margin < 1`.
+        domain: &'static str,
+    },
+}
+
+impl std::fmt::Display for ToleranceDomain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ToleranceDomain::ReversedBounds { lo, hi } => {
+                write!(
+                    f,
+                    "the bounds of `tolerance` are reversed: lo {lo} > hi {hi}"
+                )
+            }
+            ToleranceDomain::NegativeMargin(m) => write!(
+                f,
+                "the margin of `tolerance` must be non-negative, but it is {m}"
+            ),
+            ToleranceDomain::ValueAtMargin { value, domain } => write!(
+                f,
+                "the value_at_margin of `tolerance` must satisfy {domain}, but it is {value}"
+            ),
+        }
+    }
+}
+
+/// Checks what dm_control checks at run time, on whichever arguments are
+/// known (`None` for one that is not constant): `lo <= hi` per component
+/// (a scalar bound applying to every component), `margin >= 0`, and, when
+/// the margin is not 0, `value_at_margin` in the sigmoid's domain.
+pub fn tolerance_domain(
+    sigmoid: crate::Sigmoid,
+    lo: Option<&[f64]>,
+    hi: Option<&[f64]>,
+    margin: Option<f64>,
+    value_at_margin: Option<f64>,
+) -> Result<(), ToleranceDomain> {
+    if let (Some(lo), Some(hi)) = (lo, hi) {
+        let at = |v: &[f64], k: usize| if v.len() == 1 { v[0] } else { v[k] };
+        for k in 0..lo.len().max(hi.len()) {
+            let (l, h) = (at(lo, k), at(hi, k));
+            if l > h {
+                return Err(ToleranceDomain::ReversedBounds { lo: l, hi: h });
+            }
+        }
+    }
+    let Some(m) = margin else { return Ok(()) };
+    if m.is_nan() || m < 0.0 {
+        return Err(ToleranceDomain::NegativeMargin(m));
+    }
+    match value_at_margin {
+        Some(v) if m != 0.0 && !sigmoid.accepts_value_at_margin(v) => {
+            Err(ToleranceDomain::ValueAtMargin {
+                value: v,
+                domain: match sigmoid {
+                    crate::Sigmoid::Cosine | crate::Sigmoid::Linear | crate::Sigmoid::Quadratic => {
+                        "0 <= value_at_margin < 1"
+                    }
+                    _ => "0 < value_at_margin < 1",
+                },
+            })
+        }
+        _ => Ok(()),
+    }
+}
+
 /// dm_control's `_sigmoids(x, value_at_1, sigmoid)`.
 fn sigmoid_of<L: Lanes>(l: &mut L, sigmoid: crate::Sigmoid, x: L::F, v: L::F) -> L::F {
     use crate::Sigmoid as S;

@@ -1,7 +1,7 @@
 //! Param overrides as users write them: `NAME=VALUE` on the command line.
 
 use rewardc_diagnostics::{suggest, Code, Diagnostic};
-use rewardc_ir::{Program, Type, Value};
+use rewardc_ir::{ops, Op, Program, Type, Value};
 
 /// A param override that does not fit the program.
 pub type ParamError = Diagnostic;
@@ -118,6 +118,51 @@ pub fn check_override(
         .help(value_help(want)));
     }
     Ok((index, value))
+}
+
+/// The overrides (later ones win) must keep every `tolerance` in the
+/// domain dm_control accepts, as the checker required of the declared
+/// values; `name` is the param whose override is being applied.
+pub fn check_tolerances(
+    program: &Program,
+    name: &str,
+    overrides: &[(usize, Value)],
+) -> Result<(), ParamError> {
+    let mut values: Vec<Value> = Vec::with_capacity(program.params.len());
+    for (i, p) in program.params.iter().enumerate() {
+        let v = match overrides.iter().rev().find(|(k, _)| *k == i) {
+            Some((_, v)) => v.clone(),
+            None => rewardc_interp::eval_constant(&program.nodes, &values, p.value)
+                .unwrap_or_else(|| p.default.clone()),
+        };
+        values.push(v);
+    }
+    let lanes = |id| rewardc_interp::eval_constant(&program.nodes, &values, id).map(|v| v.lanes());
+    for node in &program.nodes {
+        let Op::Tolerance {
+            sigmoid,
+            lo,
+            hi,
+            margin,
+            value_at_margin,
+            ..
+        } = &node.op
+        else {
+            continue;
+        };
+        let (lo, hi) = (lanes(*lo), lanes(*hi));
+        let margin = lanes(*margin).map(|l| l[0]);
+        let vam = lanes(*value_at_margin).map(|l| l[0]);
+        if let Err(why) = ops::tolerance_domain(*sigmoid, lo.as_deref(), hi.as_deref(), margin, vam)
+        {
+            return Err(Diagnostic::new(
+                Code::InvalidParamOverride,
+                format!("the override of param `{name}` makes a `tolerance` invalid: {why}"),
+            )
+            .help("give a value dm_control's `tolerance` accepts"));
+        }
+    }
+    Ok(())
 }
 
 /// Parses a command-line override `NAME=VALUE` against `program`.

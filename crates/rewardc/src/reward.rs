@@ -1,7 +1,7 @@
 //! A compiled reward ready to evaluate: validated IR, resolved params and a
 //! backend. Shared by the command line and the Python binding.
 
-use crate::params::check_override;
+use crate::params::{check_override, check_tolerances};
 use rewardc_diagnostics::Diagnostic;
 use rewardc_ir::{Batch, BatchError, Evaluation, Outputs, ValidProgram, Value};
 use std::sync::Arc;
@@ -120,6 +120,7 @@ impl Reward {
         let mut all = self.overrides.clone();
         for (name, value) in overrides {
             all.push(check_override(self.program.program(), name, value.clone())?);
+            check_tolerances(self.program.program(), name, &all)?;
         }
         Ok(self.with_resolved(all))
     }

@@ -224,3 +224,31 @@ proptest! {
         }
     }
 }
+
+/// An override must keep `tolerance` in dm_control's domain, as the
+/// checker requires of the declared values.
+#[test]
+fn an_override_that_breaks_a_tolerance_is_rejected() {
+    let src = "reward t\ninput x: scalar\nparam margin = 0.5\nparam vam = 0.1\n\
+               term t = tolerance(x, 0, 1, margin, gaussian, vam)\n";
+    let compiled = rewardc::compile("t.reward", src).unwrap_or_else(|f| panic!("{}", f.render()));
+    let reward = Reward::new(compiled.program().clone(), Backend::Interp).unwrap();
+    let scalar = rewardc::ir::Value::Scalar;
+    let err = reward
+        .with_params(&[("margin".into(), scalar(-1.0))])
+        .unwrap_err();
+    assert_eq!(err.code, rewardc::Code::InvalidParamOverride);
+    assert!(err.message.contains("non-negative"), "{}", err.message);
+    let err = reward
+        .with_params(&[("vam".into(), scalar(1.0))])
+        .unwrap_err();
+    assert!(err.message.contains("value_at_margin"), "{}", err.message);
+    assert!(reward
+        .with_params(&[("margin".into(), scalar(2.0))])
+        .is_ok());
+    // With margin 0 the value_at_margin is not used, as in dm_control.
+    let reward = reward
+        .with_params(&[("margin".into(), scalar(0.0))])
+        .unwrap();
+    assert!(reward.with_params(&[("vam".into(), scalar(1.0))]).is_ok());
+}

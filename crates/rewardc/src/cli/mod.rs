@@ -185,15 +185,20 @@ pub fn param_overrides(
     program: &crate::Program,
     params: &[String],
 ) -> Result<Vec<(usize, crate::ir::Value)>, i32> {
-    params
+    let report = |d: crate::Diagnostic| {
+        eprint!("{}", crate::diagnostics::render_plain(&d));
+        EXIT_ERRORS
+    };
+    let overrides: Vec<(usize, crate::ir::Value)> = params
         .iter()
-        .map(|text| {
-            crate::params_override(program, text).map_err(|d| {
-                eprint!("{}", crate::diagnostics::render_plain(&d));
-                EXIT_ERRORS
-            })
-        })
-        .collect()
+        .map(|text| crate::params_override(program, text).map_err(report))
+        .collect::<Result<_, _>>()?;
+    // Together, the overrides must keep every `tolerance` valid.
+    for k in 0..overrides.len() {
+        let name = &program.params[overrides[k].0].name;
+        crate::params::check_tolerances(program, name, &overrides[..=k]).map_err(report)?;
+    }
+    Ok(overrides)
 }
 
 /// Reads a file, or reports the I/O error (exit 2).
