@@ -52,7 +52,16 @@ __all__ = [
 #: (SB3's `HerReplayBuffer(copy_info_dict=True)` does).
 INPUTS_INFO_KEY = "rewardc_inputs"
 
-_WIDTH = {"scalar": 1, "bool": 1, "vec3": 3}
+
+def _type_width(ty: str) -> int | None:
+    """How many values an input of type `ty` reads: 1 for scalar and bool, N for vecN; None if unknown."""
+    if ty in ("scalar", "bool"):
+        return 1
+    if ty.startswith("vec") and ty[3:].isdigit():
+        return int(ty[3:])
+    return None
+
+
 _PREV = "prev."
 
 
@@ -76,7 +85,13 @@ class BoundInput:
 
     @property
     def width(self) -> int:
-        return _WIDTH[self.type]
+        width = _type_width(self.type)
+        assert width is not None, self.type
+        return width
+
+    @property
+    def is_vector(self) -> bool:
+        return self.type.startswith("vec")
 
     @property
     def relabelable(self) -> bool:
@@ -137,13 +152,14 @@ class InputBinding:
         inputs = []
         for inp in reward.inputs:
             ty = str(inp.type)
-            if ty not in _WIDTH:
+            width = _type_width(ty)
+            if width is None:
                 raise SourceError(f"input `{inp.name}` of reward `{name}` has unknown type `{ty}`")
             if inp.source is None:
                 raise SourceError(
                     f"input `{inp.name}` of reward `{name}` has no `from` clause, so rewardc cannot tell "
                     f"where to read it in the environment; declare one, e.g. `input {inp.name}: {ty} from "
-                    f"observation[0:{_WIDTH[ty]}]`"
+                    f"observation[0:{width}]`"
                 )
             prev = inp.previous_of is not None or inp.name.startswith(_PREV)
             bound = BoundInput(inp.name, ty, inp.source, prev)
@@ -212,9 +228,9 @@ class InputBinding:
 
     @staticmethod
     def _column(values: Any, bound: BoundInput, start: int, end: int) -> np.ndarray:
-        """`values[..., start:end]` as an evaluate() argument: `(N, 3)` for vec3, `(N,)` otherwise."""
+        """`values[..., start:end]` as an evaluate() argument: `(N, K)` for vecK, `(N,)` otherwise."""
         col: npt.NDArray[Any] = np.asarray(values)[..., start:end]
-        if bound.type != "vec3":
+        if not bound.is_vector:
             col = col[..., 0]
         if bound.type == "bool":
             return np.asarray(col != 0, dtype=np.bool_)
@@ -252,7 +268,7 @@ class InputBinding:
             return self._column(action, bound, *_span(src))
         if info is None or src.key is None or src.key not in info:
             raise KeyError(src.key)
-        return self._column(np.asarray(info[src.key], dtype=np.float64).reshape(-1, 1), bound, 0, 1)
+        return self._column(np.asarray(info[src.key], dtype=np.float64).reshape(1, -1), bound, 0, bound.width)
 
     def gather(self, **transition: Any) -> dict[str, np.ndarray]:
         """Every input from batched transition arrays (see `read`), keyed by input name."""
@@ -400,7 +416,7 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 "copy_info_dict=True); train with rewardc.her.RewardHerReplayBuffer, which recomputes every "
                 "reward from the stored transitions"
             ) from None
-        shape = (n, 3) if bound.type == "vec3" else (n,)
+        shape = (n, bound.width) if bound.is_vector else (n,)
         if bound.type == "bool":
             return np.asarray(rows, dtype=bool).reshape(shape)
         return np.ascontiguousarray(np.asarray(rows, dtype=np.float64).reshape(shape))

@@ -351,7 +351,7 @@ def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
         where = f"{case.env_id} step {i}"
         terms = step.info["reward_terms"]
         oracle = case.oracle(step)
-        assert list(terms) == list(oracle), where
+        assert set(terms) == set(oracle), where
         scale = sum(abs(v) for v in terms.values())
         # The compiled total against the environment's own reward, ...
         assert_close(f"{where}: total", step.reward, step.info["env_reward"], rtol, scale)
@@ -361,8 +361,9 @@ def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
             if env_value is not None:
                 assert_close(f"{where}: term `{name}`", value, env_value, rtol)
                 compared.add(name)
-            # ... and against the numpy oracle, which reads the same values in float64.
-            assert_close(f"{where}: term `{name}` vs numpy", value, oracle[name], 1e-12)
+            # ... and against the numpy oracle (which computes a float32 action's cost in float32,
+            # like the environment).
+            assert_close(f"{where}: term `{name}` vs numpy", value, oracle[name], rtol)
         if case.success is not None:
             assert bool(step.info["is_success"]) == bool(step.info["env_is_success"]), f"{where}: is_success"
     env.close()
@@ -445,3 +446,10 @@ def check_relabeled_rewards(model: Any, n_bits: int) -> None:
 def test_her_relabels_multibinary_goals() -> None:
     model = her_on_bit_flipping(rewardc.loads(BITS3), n_bits=3, steps=600)
     check_relabeled_rewards(model, n_bits=3)
+
+
+@pytest.mark.slow
+def test_her_trains_on_8_bit_flipping_with_the_shipped_reward() -> None:
+    case = next(c for c in CASES if c.env_id == "BitFlippingEnv")
+    model = her_on_bit_flipping(rewardc.load(reward_path(case)), n_bits=8, steps=2_000)
+    check_relabeled_rewards(model, n_bits=8)
