@@ -101,7 +101,7 @@ def pendulum(s: Step) -> Terms:
     cos, sin, thdot = (float(x) for x in s.prev_obs)
     th = math.atan2(sin, cos)
     u = float(np.clip(float(s.action[0]), -2.0, 2.0))
-    return {"cost": -((th * th + 0.1 * (thdot * thdot)) + 0.001 * (u * u))}
+    return {"state_cost": -(th * th + 0.1 * (thdot * thdot)), "ctrl": -(0.001 * (u * u))}
 
 
 def mountain_car(s: Step) -> Terms:
@@ -453,3 +453,8 @@ def test_her_trains_on_8_bit_flipping_with_the_shipped_reward() -> None:
     case = next(c for c in CASES if c.env_id == "BitFlippingEnv")
     model = her_on_bit_flipping(rewardc.load(reward_path(case)), n_bits=8, steps=2_000)
     check_relabeled_rewards(model, n_bits=8)
+
+
+def test_every_environment_has_its_reward_file() -> None:
+    missing = [str(reward_path(c).relative_to(REPO)) for c in CASES if not reward_path(c).exists()]
+    assert missing == []
