@@ -411,6 +411,24 @@ impl Emitter<'_> {
             Op::Input { index } => self.input(*index as usize, node.ty, rows),
             Op::Param { index } => self.params[*index as usize].clone(),
             Op::Unary { op, arg } => self.unary(*op, at(*arg), rows),
+            Op::Binary {
+                op: op @ (BinaryOp::Min | BinaryOp::Max),
+                lhs,
+                rhs,
+            } if self.exact_bound(*lhs) || self.exact_bound(*rhs) => {
+                // A clamp to a constant: one `minpd`/`maxpd` instead of the
+                // IEEE sequence (see `Emitter::pseudo_min_max`).
+                let constant_first = self.exact_bound(*lhs);
+                let op = *op;
+                self.lanewise(&[at(*lhs), at(*rhs)], rows, &mut |l, v| {
+                    let (c, x) = if constant_first {
+                        (v[0], v[1])
+                    } else {
+                        (v[1], v[0])
+                    };
+                    l.e.pseudo_min_max(op, c, x)
+                })
+            }
             Op::Binary { op, lhs, rhs } => self.binary(*op, at(*lhs), at(*rhs), rows),
             Op::Select {
                 cond,
@@ -624,6 +642,31 @@ impl Emitter<'_> {
             }
             _ => Val::Bool(self.compare(op, a.0.scalar(), b.0.scalar())),
         }
+    }
+
+    /// Whether node `id` is a scalar constant that is neither NaN nor zero:
+    /// a bound `pseudo_min_max` handles exactly.
+    fn exact_bound(&self, id: NodeId) -> bool {
+        matches!(
+            self.program.nodes[id as usize].op,
+            Op::Const {
+                value: rewardc_ir::Value::Scalar(c)
+            } if !c.is_nan() && c != 0.0
+        )
+    }
+
+    /// `min(x, c)` / `max(x, c)` ([`ops::min`], [`ops::max`]) for a constant
+    /// `c` that is neither NaN nor zero, as x86's `minpd c, x` = `c < x ? c : x`
+    /// and `maxpd c, x` = `x < c ? c : x`: a NaN `x` fails the comparison and
+    /// is returned, and with `c` not zero the sign of a zero never decides.
+    /// (cranelift lowers exactly this compare-and-blend to the instruction.)
+    fn pseudo_min_max(&mut self, op: BinaryOp, c: Value, x: Value) -> Value {
+        let less = match op {
+            BinaryOp::Min => self.b.ins().fcmp(FloatCC::LessThan, c, x),
+            _ => self.b.ins().fcmp(FloatCC::LessThan, x, c),
+        };
+        let less = self.as_f64x2(less);
+        self.b.ins().bitselect(less, c, x)
     }
 
     /// A comparison as a mask, as `ops::compare` (ordered: false with NaN).

@@ -157,6 +157,38 @@ fn min_max_order_zeros_and_propagate_nan() {
     assert!(ev.terms[1][row(1.0, f64::NAN)].is_nan() && ev.terms[1][row(f64::NAN, 1.0)].is_nan());
 }
 
+/// Clamping to constants (the one-instruction path): every edge value
+/// against every nonzero constant bound, on both sides, against `ops`.
+#[test]
+fn min_max_with_constant_bounds() {
+    let bounds: Vec<f64> = EDGES
+        .iter()
+        .copied()
+        .filter(|c| !c.is_nan() && *c != 0.0)
+        .collect();
+    let mut b = Builder::new("constant_bounds");
+    let x = b.input("x", Type::Scalar);
+    let mut want: Vec<Box<dyn Fn(f64) -> f64>> = Vec::new();
+    for (k, &c) in bounds.iter().enumerate() {
+        let cn = b.scalar(c);
+        let (lo, hi) = (
+            b.binary(BinaryOp::Max, x, cn),
+            b.binary(BinaryOp::Min, cn, x),
+        );
+        b.term(&format!("max{k}"), lo);
+        b.term(&format!("min{k}"), hi);
+        want.push(Box::new(move |v| ops::max(v, c)));
+        want.push(Box::new(move |v| ops::min(c, v)));
+    }
+    let program = b.finish();
+    let xs: Vec<f64> = EDGES.iter().flat_map(|&e| [e, -e]).collect();
+    let ev = assert_same(&program, &[], xs.len(), &[Data::Scalar(xs.clone())]);
+    for (t, f) in want.iter().enumerate() {
+        let expected: Vec<f64> = xs.iter().map(|&v| f(v)).collect();
+        assert_eq!(bits(&ev.terms[t]), bits(&expected), "term {t}");
+    }
+}
+
 #[test]
 fn vec3_min_max_and_broadcasting() {
     // clamp(v, lo, hi) = min(max(v, lo), hi) on stored rows, against

@@ -47,7 +47,9 @@ fn make_inputs(program: &ValidProgram, n: usize) -> Vec<Vec<f64>> {
             let w = input.ty.width();
             (0..n * w)
                 .map(|i| {
-                    let (a, b) = (lo[i % w], hi[i % w]);
+                    // A vector's range may have scalar bounds, one for every lane.
+                    let lane = |v: &[f64]| v[(i % w).min(v.len() - 1)];
+                    let (a, b) = (lane(&lo), lane(&hi));
                     let (a, b) = if a.is_finite() && b.is_finite() {
                         (a, b)
                     } else {
