@@ -194,24 +194,7 @@ impl Pools {
     }
 }
 
-const UNARY: &[UnaryOp] = &[
-    UnaryOp::Neg,
-    UnaryOp::Abs,
-    UnaryOp::Sqrt,
-    UnaryOp::Exp,
-    UnaryOp::Log,
-    UnaryOp::Tanh,
-    UnaryOp::Step,
-    UnaryOp::Sin,
-    UnaryOp::Cos,
-    UnaryOp::Tan,
-    UnaryOp::Asin,
-    UnaryOp::Acos,
-    UnaryOp::Atan,
-    UnaryOp::Sinh,
-    UnaryOp::Cosh,
-    UnaryOp::WrapAngle,
-];
+const UNARY: &[UnaryOp] = &UnaryOp::NUMERIC;
 const ARITH: &[BinaryOp] = &[
     BinaryOp::Add,
     BinaryOp::Sub,

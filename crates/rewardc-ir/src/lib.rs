@@ -378,6 +378,29 @@ pub enum UnaryOp {
 }
 
 impl UnaryOp {
+    /// Every unary operation on numbers (all but `Not`), in declaration
+    /// order: the op list the generators and property tests draw from.
+    pub const NUMERIC: [UnaryOp; 16] = [
+        UnaryOp::Neg,
+        UnaryOp::Abs,
+        UnaryOp::Sqrt,
+        UnaryOp::Exp,
+        UnaryOp::Log,
+        UnaryOp::Tanh,
+        UnaryOp::Step,
+        UnaryOp::Sin,
+        UnaryOp::Cos,
+        UnaryOp::Tan,
+        UnaryOp::Asin,
+        UnaryOp::Acos,
+        UnaryOp::Atan,
+        UnaryOp::Sinh,
+        UnaryOp::Cosh,
+        UnaryOp::WrapAngle,
+    ];
+}
+
+impl UnaryOp {
     /// Whether the op maps each lane on its own (result type = operand type).
     pub fn is_componentwise(self) -> bool {
         use UnaryOp::*;
