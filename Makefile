@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python package-check bench fmt-check clean fuzz
+.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python package-check bench bench-python fmt-check clean fuzz
 
 all: build
 
@@ -23,11 +23,13 @@ build:
 	$(CARGO) build --release -p rewardc
 
 # The pinned environment (torch from PyPI brings its CUDA libraries: ~6 GB, ~2 min).
-$(VENV)/.installed: python/requirements.txt python/requirements-ray.txt python/requirements-nodeps.txt
+$(VENV)/.installed: python/requirements.txt python/requirements-ray.txt python/requirements-nodeps.txt \
+                   python/requirements-bench.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements.txt
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-ray.txt -c python/requirements.txt
 	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps -r python/requirements-nodeps.txt
+	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-bench.txt -c python/requirements.txt
 	touch $@
 
 # The extension module, built in release mode into the venv.
@@ -79,11 +81,20 @@ lint-python: $(VENV)/.installed
 package-check:
 	$(CARGO) package --workspace --exclude rewardc-py --exclude rewardc-fuzzgen --no-verify --allow-dirty --quiet
 	$(CARGO) package -p rewardc-diagnostics -p rewardc-syntax --allow-dirty --quiet
+	@# One command line, the binary's: the extension links none (clap is not in its graph).
+	! $(CARGO) tree -p rewardc-py -e normal --prefix none | grep '^clap'
 
 test: lint test-rust test-python package-check
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000
+
+# The side-by-side suite (rewardc against numpy, numba, JAX, PyTorch and the
+# memory floor; HER sampling; vector environments): writes its section of
+# docs/performance.md, its plot docs/performance-python.svg and every
+# sample in docs/performance-python.json. 5-9 minutes.
+bench-python: build venv
+	$(PY) -m rewardc.bench --rewardc-bin $(REWARDC) --out docs/performance.md --json docs/performance-python.json
 
 # A fuzzing campaign: every cargo-fuzz target in fuzz/ for FUZZ_SECONDS
 # each, one after another on one core (nightly, or stable through

@@ -37,6 +37,8 @@ _LAZY = {
     "RewardWrapper": "rewardc.wrappers",
     "RelabelError": "rewardc.wrappers",
     "SourceError": "rewardc.wrappers",
+    "RewardVectorWrapper": "rewardc.vector",
+    "VecRewardWrapper": "rewardc.vector_sb3",
     "RewardHerReplayBuffer": "rewardc.her",
     "RunFileError": "rewardc._io",
     "TrainingInterrupted": "rewardc.checkpoint",

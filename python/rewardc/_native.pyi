@@ -59,20 +59,42 @@ class NativeReward:
     def ir(self) -> str: ...
     def with_params(self, overrides: list[tuple[str, Any]]) -> NativeReward:
         """Raises :class:`CompileError` (E0017) for an unknown param or a value of the wrong type."""
-    def evaluate(
-        self, columns: list[npt.NDArray[Any]], n: int
-    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint8] | None]:
+    def evaluate_kwargs(self, /, **kwargs: Any) -> Evaluation:
+        """``Reward.evaluate``: inputs by name, and ``out=`` the result to write into (unless an input
+        is called ``out``). Exactly ``numpy.ndarray`` float64 C-order aligned arrays of their
+        type's shape (``(n, K)``, or ``(K,)`` when n is 1; ``(n,)`` or ``()``) are read here;
+        anything else goes to ``rewardc.reward._evaluate_converted``."""
+    def evaluate_kwargs_into(self, result: Evaluation, /, **kwargs: Any) -> Evaluation:
+        """``Reward.evaluate_into``: ``evaluate_kwargs`` writing into ``result``; every keyword is an input."""
+    @property
+    def spec(self) -> Any:
+        """What ``rewardc.reward`` set with :meth:`set_spec`, or None."""
+    def set_spec(self, spec: Any) -> None:
+        """Keeps ``spec`` (the first one set stays) for the conversion of inputs."""
+    def evaluate(self, columns: list[npt.NDArray[Any]], n: int, out: Evaluation | None = None) -> Evaluation:
         """One C-contiguous array per input in declaration order: float64 ``(n,)`` (scalar),
-        float64 ``(n, 3)`` (vec3), uint8 ``(n,)`` (bool). Returns the float64 ``(1 + terms, n)``
-        block (total, then each term) and uint8 ``(n,)`` success flags or None. From
-        ``RELEASE_GIL_ROWS`` rows the inputs are copied and the GIL is released while the kernel
-        runs."""
+        float64 ``(n, K)`` (vecK), uint8 ``(n,)`` (bool). Writes into ``out`` if given, else a fresh
+        result. From ``RELEASE_GIL_ROWS`` rows (into a fresh result) the inputs are copied and the
+        GIL is released while the kernel runs."""
+    def new_result(self, n: int) -> Evaluation:
+        """A zero-filled result of ``n`` rows."""
+
+class Evaluation:
+    """The result of evaluating a reward on ``N`` transitions.
+
+    ``total`` and the ``terms`` are the rows of one float64 ``(1 + terms, N)`` block (views, made on
+    first access); ``success`` is bool ``(N,)``, or None when the reward declares no success.
+    """
+
+    @property
+    def total(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def terms(self) -> dict[str, npt.NDArray[np.float64]]: ...
+    @property
+    def success(self) -> npt.NDArray[np.bool_] | None: ...
 
 def compile(name: str, text: str, backend: str | None = None) -> NativeReward: ...
 def compile_bytes(name: str, data: bytes, backend: str | None = None) -> NativeReward: ...
 def from_ir(ir: str, backend: str | None = None) -> NativeReward: ...
-def cli_main(argv: list[str]) -> int:
-    """Runs the Rust command line (``argv[0]`` is the program name); returns the exit code."""
-
 def suggest(name: str, candidates: list[str]) -> str | None:
     """The candidate closest to ``name`` if it is a likely typo."""

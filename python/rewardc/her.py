@@ -20,6 +20,14 @@ shown, with no `env_method` round trip and no per-sample Python.
                 replay_buffer_class=RewardHerReplayBuffer,
                 replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"))
 
+`sample` draws exactly what SB3's `HerReplayBuffer.sample` draws (the same
+calls on numpy's global generator, in the same order) and returns the same
+batch, but gathers each stored array once for the whole batch (SB3 gathers
+the real and the relabeled part apart and concatenates them), evaluates the
+reward once for both parts, and keeps the valid rows between calls instead
+of scanning `ep_length` on every call (they change only when an episode ends
+or is overwritten).
+
 The reward is found on the environment (`rewardc.wrap` exposes it) or given
 as `replay_buffer_kwargs=dict(reward=...)`. It pickles with the buffer, so
 `save_replay_buffer`/`load_replay_buffer` work; pickles hold only the rows
@@ -28,6 +36,7 @@ written so far, not the whole preallocated buffer.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -38,7 +47,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
-from .protocols import RewardLike
+from .protocols import EvaluationLike, RewardLike
 from .wrappers import INPUTS_INFO_KEY, InputBinding, RelabelError
 
 __all__ = ["RewardHerReplayBuffer"]
@@ -46,6 +55,10 @@ __all__ = ["RewardHerReplayBuffer"]
 # The per-row arrays of a (Her)DictReplayBuffer, which a pickle may cut to the rows written.
 _ROW_ARRAYS = ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length")
 _ROW_DICTS = ("observations", "next_observations")
+# Caches rebuilt from the rest of the state, never pickled.
+_DERIVED = ("_binding", "_valid_rows", "_result")
+# SB3's per-part sampling steps: a subclass that overrides one gets SB3's `sample`, which calls them.
+_HOOKS = ("_get_real_samples", "_get_virtual_samples", "_sample_goals")
 
 
 class RewardHerReplayBuffer(HerReplayBuffer):
@@ -131,6 +144,15 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         self._next_keys = sorted({b.source.kind for b in stored if not b.prev})
         self._prev_keys = sorted({b.source.kind for b in stored if b.prev})
         self._needs_action = any(b.source.kind == "action" for b in self._binding.inputs)
+        # The flat indices (row * n_envs + env) of the transitions that can be sampled, or None
+        # until `sample` needs them; see `_valid_indices`.
+        self._valid_rows: np.ndarray | None = None
+        # The result the reward writes into, reused while the batch size stays the same, for a
+        # reward that can write into one (`Reward.evaluate_into`); None until the first batch.
+        self._result: Any = None
+        self._on_cpu = self.device.type == "cpu"
+        cls = type(self)
+        self._own_sampling = all(getattr(cls, h) is getattr(RewardHerReplayBuffer, h) for h in _HOOKS)
 
     # -- rewards --------------------------------------------------------------------------------
 
@@ -142,46 +164,158 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         unscaled: np.ndarray = low + (0.5 * (actions + 1.0) * (high - low))
         return unscaled
 
+    def _rewards(
+        self,
+        next_obs: dict[str, np.ndarray],
+        obs: dict[str, np.ndarray],
+        actions: np.ndarray | None,
+        desired_goals: np.ndarray,
+    ) -> np.ndarray:
+        """The reward of gathered transitions (stored arrays, batch first) for `desired_goals`, float32 `(N,)`."""
+        actions = self._env_actions(actions) if self._needs_action and actions is not None else None
+        inputs = self._binding.gather(next_obs=next_obs, obs=obs, action=actions, desired_goal=desired_goals)
+        # The one call into the kernel per sampled batch; the float32 copy leaves the result free for the next.
+        return self._evaluate(inputs, len(desired_goals)).total.astype(np.float32)
+
+    def _evaluate(self, inputs: dict[str, np.ndarray], n: int) -> EvaluationLike:
+        """`reward.evaluate(**inputs)`, into a result kept for the next batch of `n` rows when the reward can."""
+        into = getattr(self.reward, "evaluate_into", None)
+        new_result = getattr(self.reward, "new_result", None)
+        if into is None or new_result is None:
+            return self.reward.evaluate(**inputs)
+        result = self._result
+        if result is None or len(result.total) != n:
+            result = self._result = new_result(n)
+        evaluation: EvaluationLike = into(result, **inputs)
+        return evaluation
+
     def compute_rewards(
         self, batch_indices: np.ndarray, env_indices: np.ndarray, desired_goals: np.ndarray
     ) -> np.ndarray:
-        """The reward of the stored transitions `[batch_indices, env_indices]` for `desired_goals`, float32 `(N,)`."""
+        """The reward of the stored transitions `[batch_indices, env_indices]` for `desired_goals`, float32 `(N,)`.
+
+        What `sample` computes for its batches (from the arrays it gathered
+        anyway, so it does not call this).
+        """
         next_obs = {k: self.next_observations[k][batch_indices, env_indices] for k in self._next_keys}
         obs = {k: self.observations[k][batch_indices, env_indices] for k in self._prev_keys}
-        actions = self._env_actions(self.actions[batch_indices, env_indices]) if self._needs_action else None
-        ev = self._binding.evaluate(next_obs=next_obs, obs=obs, action=actions, desired_goal=desired_goals)
-        return np.asarray(ev.total, dtype=np.float32)
+        actions = self.actions[batch_indices, env_indices] if self._needs_action else None
+        return self._rewards(next_obs, obs, actions, desired_goals)
+
+    # -- sampling -------------------------------------------------------------------------------
+
+    def _valid_indices(self) -> np.ndarray:
+        """The flat indices of the transitions of complete episodes: what SB3 scans `ep_length` for on every call.
+
+        Kept until `add` changes `ep_length` (an episode ends, or an old one
+        is overwritten), which SB3 does nowhere else (`truncate_last_trajectory`,
+        which `load_replay_buffer` calls, ends episodes through
+        `_compute_episode_length`). Code that writes `ep_length` itself must
+        set `_valid_rows` to None.
+        """
+        valid = self._valid_rows
+        if valid is None:
+            valid = np.flatnonzero(self.ep_length > 0)
+            if valid.size == 0:
+                raise RuntimeError(
+                    "Unable to sample before the end of the first episode. We recommend choosing a value "
+                    "for learning_starts that is greater than the maximum number of timesteps in the environment."
+                )
+            self._valid_rows = valid
+        return valid
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """`HerReplayBuffer.sample`: the same draws and the same batch, real samples first."""
+        if not self._own_sampling:
+            return super().sample(batch_size, env)
+        # `np.random.choice(valid, batch_size)`, as SB3 draws it, without choice's argument checks: the
+        # legacy generator's streams are frozen, and choice draws exactly this randint.
+        valid = self._valid_indices()
+        sampled = valid.take(np.random.randint(0, len(valid), size=batch_size))  # noqa: NPY002 (SB3's generator)
+        # SB3 relabels the first `n_virtual` draws and returns the others first.
+        n_virtual = int(self.her_ratio * batch_size)
+        rows = np.concatenate((sampled[n_virtual:], sampled[:n_virtual]))
+        goal_rows = self._goal_rows(sampled[:n_virtual])
+        goals = _take(self.next_observations["achieved_goal"], goal_rows)
+        return self._samples(rows, batch_size - n_virtual, goals, env)
+
+    def _goal_rows(self, rows: np.ndarray) -> np.ndarray:
+        """`HerReplayBuffer._sample_goals` on flat indices: the flat index of each row's new goal."""
+        n_envs, size = self.n_envs, self.buffer_size
+        ep_start = _take(self.ep_start, rows)
+        ep_length = _take(self.ep_length, rows)
+        strategy = self.goal_selection_strategy
+        if strategy == GoalSelectionStrategy.FINAL:
+            in_episode = ep_length - 1
+        elif strategy == GoalSelectionStrategy.FUTURE:
+            current = (rows // n_envs - ep_start) % size
+            in_episode = np.random.randint(current, ep_length)  # noqa: NPY002 (SB3's generator)
+        elif strategy == GoalSelectionStrategy.EPISODE:
+            in_episode = np.random.randint(0, ep_length)  # noqa: NPY002 (SB3's generator)
+        else:
+            raise ValueError(f"Strategy {strategy} for sampling goals not supported!")
+        transition: np.ndarray = (in_episode + ep_start) % size
+        if n_envs == 1:
+            return transition
+        goal_rows: np.ndarray = transition * n_envs + rows % n_envs
+        return goal_rows
+
+    def _samples(
+        self, rows: np.ndarray, n_real: int, goals: np.ndarray, env: VecNormalize | None
+    ) -> DictReplayBufferSamples:
+        """The batch of the flat indices `rows`: the first `n_real` with their own goal, the rest with `goals`.
+
+        Each stored array is gathered once, into a fresh array that becomes
+        the returned tensor; the reward is evaluated once, on the stored
+        (not normalized) values.
+        """
+        n = len(rows)
+        real = rows[:n_real]
+        obs: dict[str, np.ndarray] = {}
+        next_obs: dict[str, np.ndarray] = {}
+        for out, stored in ((obs, self.observations), (next_obs, self.next_observations)):
+            for key, array in stored.items():
+                if key == "desired_goal":
+                    part = np.empty((n, *array.shape[2:]), dtype=array.dtype)
+                    _take(array, real, out=part[:n_real])
+                    part[n_real:] = goals
+                    out[key] = part
+                else:
+                    out[key] = _take(array, rows)
+        actions = _take(self.actions, rows)
+        dones = _take(self.dones, rows) * (1 - _take(self.timeouts, rows))
+        rewards = self._rewards(next_obs, obs, actions, next_obs["desired_goal"]).reshape(-1, 1)
+        # Every array here was made for this batch alone, so on the CPU a tensor can take it over (no
+        # copy); what VecNormalize returns is copied, as SB3 copies it.
+        tensor: Callable[[np.ndarray], th.Tensor] = th.from_numpy if self._on_cpu else self.to_torch
+        normalized = tensor
+        if env is not None:
+            obs = self._normalize_obs(obs, env)  # type: ignore[assignment]
+            next_obs = self._normalize_obs(next_obs, env)  # type: ignore[assignment]
+            rewards = self._normalize_reward(rewards, env)
+            normalized = self.to_torch
+        return DictReplayBufferSamples(
+            observations={key: normalized(o) for key, o in obs.items()},
+            actions=tensor(actions),
+            next_observations={key: normalized(o) for key, o in next_obs.items()},
+            dones=tensor(dones).reshape(-1, 1),
+            rewards=normalized(rewards),
+        )
 
     def _get_real_samples(
         self, batch_indices: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None = None
     ) -> DictReplayBufferSamples:
-        samples = super()._get_real_samples(batch_indices, env_indices, env)
-        goals = self.next_observations["desired_goal"][batch_indices, env_indices]
-        rewards = self.compute_rewards(batch_indices, env_indices, goals)
-        return samples._replace(rewards=self.to_torch(self._normalize_reward(rewards.reshape(-1, 1), env)))
+        rows = batch_indices * self.n_envs + env_indices
+        goals = np.empty((0, *self.observations["desired_goal"].shape[2:]), self.observations["desired_goal"].dtype)
+        return self._samples(rows, len(rows), goals, env)
 
     def _get_virtual_samples(
         self, batch_indices: np.ndarray, env_indices: np.ndarray, env: VecNormalize | None = None
     ) -> DictReplayBufferSamples:
         # HerReplayBuffer._get_virtual_samples, with the reward computed here instead of by
         # `env.compute_reward` on empty infos.
-        obs = {key: obs[batch_indices, env_indices, :] for key, obs in self.observations.items()}
-        next_obs = {key: obs[batch_indices, env_indices, :] for key, obs in self.next_observations.items()}
-        new_goals = self._sample_goals(batch_indices, env_indices)
-        obs["desired_goal"] = new_goals
-        next_obs["desired_goal"] = new_goals
-        rewards = self.compute_rewards(batch_indices, env_indices, new_goals)
-
-        obs = self._normalize_obs(obs, env)  # type: ignore[assignment]
-        next_obs = self._normalize_obs(next_obs, env)  # type: ignore[assignment]
-        dones = self.dones[batch_indices, env_indices] * (1 - self.timeouts[batch_indices, env_indices])
-        return DictReplayBufferSamples(
-            observations={key: self.to_torch(o) for key, o in obs.items()},
-            actions=self.to_torch(self.actions[batch_indices, env_indices]),
-            next_observations={key: self.to_torch(o) for key, o in next_obs.items()},
-            dones=self.to_torch(dones).reshape(-1, 1),
-            rewards=self.to_torch(self._normalize_reward(rewards.reshape(-1, 1), env)),
-        )
+        rows = batch_indices * self.n_envs + env_indices
+        return self._samples(rows, 0, self._sample_goals(batch_indices, env_indices), env)
 
     # -- storing --------------------------------------------------------------------------------
 
@@ -196,7 +330,13 @@ class RewardHerReplayBuffer(HerReplayBuffer):
     ) -> None:
         if self.check_inputs and self._binding.beyond_goals:
             self._check_step_inputs(obs, next_obs, action, done, infos)
+        if self.ep_length[self.pos].any():
+            self._valid_rows = None  # SB3 is about to cut the old episode stored here
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def _compute_episode_length(self, env_idx: int) -> None:
+        self._valid_rows = None  # an episode ends: its rows become valid
+        super()._compute_episode_length(env_idx)
 
     def _check_step_inputs(
         self,
@@ -231,7 +371,8 @@ class RewardHerReplayBuffer(HerReplayBuffer):
 
     def __getstate__(self) -> dict[str, Any]:
         state = super().__getstate__()
-        del state["_binding"]
+        for name in _DERIVED:
+            del state[name]
         if not self.copy_info_dict:
             # A buffer_size array of empty dicts: rebuilt on load.
             del state["infos"]
@@ -270,6 +411,17 @@ class RewardHerReplayBuffer(HerReplayBuffer):
             state["infos"] = np.array([[{} for _ in range(n_envs)] for _ in range(size)])
         super().__setstate__(state)
         self._bind()
+
+
+def _take(array: np.ndarray, rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """`array[b, e]` for the flat indices `rows = b * n_envs + e` of a `(buffer_size, n_envs, ...)` array.
+
+    `take` on the flattened rows: for 2048 rows of a `(10000, 1, 10)`
+    float64 array, 6 µs, against 40 µs for `array.reshape(-1, 10)[rows]`
+    and 56 µs for SB3's `array[b, e]` (numpy 2.4, loaded machine).
+    """
+    taken: np.ndarray = array.reshape(-1, *array.shape[2:]).take(rows, axis=0, out=out)
+    return taken
 
 
 def _reward_of(env: VecEnv | None) -> RewardLike:

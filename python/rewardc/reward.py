@@ -1,11 +1,13 @@
 """Compiled rewards in Python: :func:`load`, :func:`loads`, :func:`from_ir` and :class:`Reward`.
 
-The compiled code lives in the native extension (``rewardc._native``); this
-module turns array-likes into the exact arrays the kernel reads (float64
-C-contiguous, ``(N,)`` per scalar, ``(N, K)`` per vecK, uint8 per bool) and
-names the input whenever something does not fit. The extension checks the
-arrays again, so nothing passed here can reach a kernel with buffers that
-do not fit.
+The compiled code lives in the native extension (``rewardc._native``), which
+reads a batch of float64 C-order arrays straight from the keyword arguments
+and builds the result (:class:`Evaluation`, a native type). Anything else
+comes back here: this module turns array-likes into the exact arrays the
+kernel reads (float64 C-contiguous, ``(N,)`` per scalar, ``(N, K)`` per vecK,
+uint8 per bool) and names the input whenever something does not fit. The
+extension checks the arrays again, so nothing passed here can reach a kernel
+with buffers that do not fit.
 
 Errors:
 
@@ -26,10 +28,9 @@ from pathlib import Path
 from typing import Any, TypeAlias
 
 import numpy as np
-import numpy.typing as npt
 
 from rewardc import _native
-from rewardc._native import CompileError, NativeReward
+from rewardc._native import CompileError, Evaluation, NativeReward
 
 __all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
 
@@ -43,13 +44,15 @@ class Source:
 
     ``kind`` is ``"achieved_goal"``, ``"desired_goal"``, ``"observation"``
     (``observation[start:end]``), ``"action"`` (``action[start:end]``) or
-    ``"info"`` (``info.key``).
+    ``"info"`` (``info.key``). ``prev`` is true for ``prev.observation[A:B]``
+    and ``prev.achieved_goal``, read from the observation before the step.
     """
 
     kind: str
     start: int | None = None
     end: int | None = None
     key: str | None = None
+    prev: bool = False
 
     @property
     def is_goal(self) -> bool:
@@ -57,11 +60,12 @@ class Source:
         return self.kind in ("achieved_goal", "desired_goal")
 
     def __str__(self) -> str:
+        before = "prev." if self.prev else ""
         if self.kind in ("observation", "action"):
-            return f"{self.kind}[{self.start}:{self.end}]"
+            return f"{before}{self.kind}[{self.start}:{self.end}]"
         if self.kind == "info":
             return f"info.{self.key}"
-        return self.kind
+        return before + self.kind
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,21 +83,6 @@ class Input:
     previous_of: str | None = None
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class Evaluation:
-    """The result of :meth:`Reward.evaluate` on ``N`` transitions.
-
-    ``total`` is float64 ``(N,)``; ``terms`` maps each term name, in
-    declaration order, to float64 ``(N,)``; ``success`` is bool ``(N,)``, or
-    None when the reward declares no success. The arrays were written by the
-    kernel in place (``total`` and the terms are rows of one block).
-    """
-
-    total: npt.NDArray[np.float64]
-    terms: dict[str, npt.NDArray[np.float64]]
-    success: npt.NDArray[np.bool_] | None
-
-
 @dataclass(frozen=True, slots=True)
 class _Spec:
     """What every :class:`Reward` compiled from one program shares."""
@@ -103,6 +92,8 @@ class _Spec:
     names: frozenset[str]
     term_names: tuple[str, ...]
     has_success: bool
+    #: Whether `out=` is an input (the reward declares one of that name), not the result to write into.
+    out_is_input: bool
 
     @staticmethod
     def of(native: _native.NativeReward) -> _Spec:
@@ -118,6 +109,7 @@ class _Spec:
             names=frozenset(i.name for i in inputs),
             term_names=tuple(native.term_names),
             has_success=native.has_success,
+            out_is_input="out" in {i.name for i in inputs},
         )
 
 
@@ -159,9 +151,8 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
     if inp.type == "bool":
         if kind != "b":
             raise ValueError(f"input `{inp.name}` is bool: expected booleans, got an array of {a.dtype}")
-    elif kind not in "fiu":
-        what = "booleans" if kind == "b" else f"an array of {a.dtype}"
-        raise ValueError(f"input `{inp.name}` is {inp.type}: expected numbers, got {what}")
+    elif kind not in "fiub":  # booleans are 0 and 1, as numpy converts them (MultiBinary observations)
+        raise ValueError(f"input `{inp.name}` is {inp.type}: expected numbers, got an array of {a.dtype}")
     shape = a.shape
     width = _width(inp.type)
     if width is not None:
@@ -203,12 +194,13 @@ class Reward:
     inputs and releases the GIL while the kernel runs on the copies, so
     several threads can evaluate one ``Reward`` at once, and another thread
     that resizes or frees an input meanwhile cannot pull memory from under
-    the kernel. Smaller batches keep the GIL and read the arrays in place.
-    Pickles as its IR, param overrides and backend (re-validated on load),
+    the kernel. Smaller batches, and every call that writes into a caller's
+    result (``out=``, :meth:`evaluate_into`), keep the GIL and read the
+    arrays in place. Pickles as its IR, param overrides and backend (re-validated on load),
     so it crosses into ``SubprocVecEnv`` workers.
     """
 
-    __slots__ = ("_native", "_spec")
+    __slots__ = ("__dict__", "_native", "_spec")
 
     _native: NativeReward
     _spec: _Spec
@@ -217,6 +209,12 @@ class Reward:
         """Wraps a native reward; use :func:`load`, :func:`loads` or :func:`from_ir` to make one."""
         self._native = native
         self._spec = _Spec.of(native) if _spec is None else _spec
+        native.set_spec(self._spec)
+        # `reward.evaluate` and `reward.evaluate_into` are the native methods themselves (an
+        # instance attribute comes before a class's function), so a call reaches Rust with no
+        # Python frame in between; the methods below are what the class shows and documents.
+        self.__dict__["evaluate"] = native.evaluate_kwargs
+        self.__dict__["evaluate_into"] = native.evaluate_kwargs_into
 
     @property
     def name(self) -> str:
@@ -280,67 +278,42 @@ class Reward:
 
     # `self` is positional-only so that an input may be called `self`; any parameter added here
     # must be positional-only too, or it takes an input name away.
-    def evaluate(self, /, **inputs: npt.ArrayLike) -> Evaluation:
+    def evaluate(self, /, **inputs: Any) -> Evaluation:
         """Evaluates the reward on a batch of ``N`` transitions, given every input by name.
 
-        A vec3 input is ``(N, 3)`` or ``(3,)``, a scalar ``(N,)`` or ``()``,
-        a bool ``(N,)`` or ``()`` of booleans. Any float or int dtype, any
-        memory order and any strides are accepted (they are converted to
-        float64 C order, a copy only where needed). A single row (``(3,)`` or
-        ``()``) is repeated to the ``N`` of the others; when every input is a
-        single row, ``N`` is 1. Inputs given with rows must agree on ``N``.
+        A vecK input is ``(N, K)`` or ``(K,)``, a scalar ``(N,)`` or ``()``,
+        a bool ``(N,)`` or ``()`` of booleans. Any float, int or bool dtype
+        (for a scalar or vector input), any memory order and any strides are
+        accepted; float64 C-order arrays are read in place, anything else is
+        converted to them first (a copy only where needed). A single row
+        (``(K,)`` or ``()``) is repeated to the ``N`` of the others; when
+        every input is a single row, ``N`` is 1. Inputs given with rows must
+        agree on ``N``.
+
+        Returns a new :class:`Evaluation`, unless ``out=result`` names one
+        (from :meth:`new_result` or an earlier call, for the same ``N``) to
+        write into and return; that allocates nothing. ``out`` is an input
+        instead when the reward declares an input called ``out``; then use
+        :meth:`evaluate_into`.
 
         Any input name can be passed (``self`` and Python keywords such as
         ``lambda`` too, as ``**{"lambda": x}``).
 
         Raises ``ValueError`` naming the input that is missing, unknown,
-        mis-shaped or of the wrong type. A masked array is refused (its mask
-        would be dropped silently): pass ``a.filled(value)``.
+        mis-shaped or of the wrong type, or naming ``out`` when it does not
+        fit. A masked array is refused (its mask would be dropped silently):
+        pass ``a.filled(value)``.
         """
-        spec = self._spec
-        if inputs.keys() != spec.names:
-            self._raise_names(inputs)
-        columns: list[np.ndarray] = []
-        single: list[int] = []
-        n: int | None = None
-        first = ""
-        for k, inp in enumerate(spec.inputs):
-            array, rows = _column(inp, inputs[inp.name])
-            if rows is None:
-                single.append(k)
-            elif n is None:
-                n, first = rows, inp.name
-            elif rows != n:
-                raise ValueError(f"input `{inp.name}` has {rows} rows but input `{first}` has {n}")
-            columns.append(array)
-        if n is None:
-            n = 1
-        elif n != 1:
-            for k in single:
-                a = columns[k]
-                columns[k] = np.ascontiguousarray(np.broadcast_to(a, (n, *a.shape[1:])))
-        block, success = self._native.evaluate(columns, n)
-        return Evaluation(
-            total=block[0],
-            terms=dict(zip(spec.term_names, block[1:], strict=True)),
-            success=None if success is None else success.view(np.bool_),
-        )
+        return self._native.evaluate_kwargs(**inputs)
 
-    def _raise_names(self, inputs: Mapping[str, object]) -> None:
-        spec = self._spec
-        declared = [i.name for i in spec.inputs]
-        for name in inputs:
-            if name not in spec.names:
-                message = f"unknown input `{name}`: reward `{spec.name}` declares no such input"
-                hint = _native.suggest(name, declared)
-                if hint is not None:
-                    message += f" (did you mean `{hint}`?)"
-                else:
-                    message += f"; its inputs are {', '.join(f'`{d}`' for d in declared)}"
-                raise ValueError(message)
-        for inp in spec.inputs:
-            if inp.name not in inputs:
-                raise ValueError(f"missing input `{inp.name}` ({inp.type}): reward `{spec.name}` needs every input")
+    def evaluate_into(self, result: Evaluation, /, **inputs: Any) -> Evaluation:
+        """:meth:`evaluate` writing into ``result`` (from :meth:`new_result` or :meth:`evaluate`,
+        for the same ``N``) and returning it; every keyword is an input, ``out`` too."""
+        return self._native.evaluate_kwargs_into(result, **inputs)
+
+    def new_result(self, n: int, /) -> Evaluation:
+        """A zero-filled result of ``n`` rows for ``evaluate(..., out=result)`` or :meth:`evaluate_into`."""
+        return self._native.new_result(n)
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (_restore, (self.ir, self._native.overrides, self.backend))
@@ -362,6 +335,60 @@ class Reward:
             parts.append(f"params ({params})")
         parts.append(f"backend {self.backend}")
         return f"<Reward {spec.name}: {'; '.join(parts)}>"
+
+
+def _evaluate_converted(native: NativeReward, inputs: dict[str, Any], out: Any, explicit: bool) -> Evaluation:
+    """:meth:`Reward.evaluate` for inputs that are not all float64 C-order arrays of their shapes
+    (the native fast path hands them here): converts them, or raises naming the one that does not
+    fit, and evaluates the converted columns. ``explicit`` is true for :meth:`Reward.evaluate_into`,
+    whose ``out`` is the result given; otherwise ``out`` may be in ``inputs``."""
+    spec: _Spec | None = native.spec
+    if spec is None:
+        spec = _Spec.of(native)
+        native.set_spec(spec)
+    if explicit and out is None:
+        raise ValueError("`out` must be a result of `evaluate` or `new_result`, got `NoneType`")
+    if not explicit and not spec.out_is_input and "out" in inputs:
+        inputs = dict(inputs)
+        out = inputs.pop("out")
+    if inputs.keys() != spec.names:
+        _raise_names(spec, inputs)
+    columns: list[np.ndarray] = []
+    single: list[int] = []
+    n: int | None = None
+    first = ""
+    for k, inp in enumerate(spec.inputs):
+        array, rows = _column(inp, inputs[inp.name])
+        if rows is None:
+            single.append(k)
+        elif n is None:
+            n, first = rows, inp.name
+        elif rows != n:
+            raise ValueError(f"input `{inp.name}` has {rows} rows but input `{first}` has {n}")
+        columns.append(array)
+    if n is None:
+        n = 1
+    elif n != 1:
+        for k in single:
+            a = columns[k]
+            columns[k] = np.ascontiguousarray(np.broadcast_to(a, (n, *a.shape[1:])))
+    return native.evaluate(columns, n, out)
+
+
+def _raise_names(spec: _Spec, inputs: Mapping[str, object]) -> None:
+    declared = [i.name for i in spec.inputs]
+    for name in inputs:
+        if name not in spec.names:
+            message = f"unknown input `{name}`: reward `{spec.name}` declares no such input"
+            hint = _native.suggest(name, declared)
+            if hint is not None:
+                message += f" (did you mean `{hint}`?)"
+            else:
+                message += f"; its inputs are {', '.join(f'`{d}`' for d in declared)}"
+            raise ValueError(message)
+    for inp in spec.inputs:
+        if inp.name not in inputs:
+            raise ValueError(f"missing input `{inp.name}` ({inp.type}): reward `{spec.name}` needs every input")
 
 
 def _restore(ir: str, overrides: list[tuple[str, ParamValue]], backend: str) -> Reward:

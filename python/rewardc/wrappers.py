@@ -18,17 +18,20 @@ Where each source is read in a transition `obs --action--> next_obs, info`:
 | `info.NAME`         | the info dict `step` returns                          |
 
 That is the state *after* the action, as in Gymnasium-Robotics' own
-`compute_reward(next_achieved_goal, goal)`. The previous-state copies that a
-`shaping` potential reads (inputs named `prev.NAME`) are read the same way
-from `obs`, the observation before the action; their goal is the same
-`desired_goal`.
+`compute_reward(next_achieved_goal, goal)`. The sources written
+`prev.observation[A:B]` and `prev.achieved_goal`, and the previous-state
+copies that a `shaping` potential reads (inputs named `prev.NAME`), are read
+the same way from `obs`, the observation before the action; their goal is
+the same `desired_goal`.
 """
 
 from __future__ import annotations
 
+import functools
+import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 import gymnasium as gym
 import numpy as np
@@ -37,6 +40,12 @@ from gymnasium import spaces
 
 from .protocols import EvaluationLike, RewardLike
 from .reward import Source
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from .vector import RewardVectorWrapper
+    from .vector_sb3 import VecRewardWrapper
 
 __all__ = [
     "INPUTS_INFO_KEY",
@@ -80,16 +89,18 @@ class BoundInput:
     name: str
     type: str
     source: Source
-    #: A `prev.NAME` input: read from the observation before the action.
+    #: A `prev.NAME` input of a `shaping` potential, or one `from prev.SOURCE`: read from the
+    #: observation before the action.
     prev: bool = False
 
-    @property
+    # Cached: read on every step, for every input.
+    @functools.cached_property
     def width(self) -> int:
         width = _type_width(self.type)
         assert width is not None, self.type
         return width
 
-    @property
+    @functools.cached_property
     def is_vector(self) -> bool:
         return self.type.startswith("vec")
 
@@ -109,7 +120,9 @@ class BoundInput:
 
     @property
     def where(self) -> str:
-        return f"{self.source} of the previous observation" if self.prev else str(self.source)
+        if self.prev and not self.source.prev:
+            return f"{self.source} of the previous observation"
+        return str(self.source)
 
 
 def _reward_name(reward: RewardLike) -> str:
@@ -161,7 +174,8 @@ class InputBinding:
                     f"where to read it in the environment; declare one, e.g. `input {inp.name}: {ty} from "
                     f"observation[0:{width}]`"
                 )
-            prev = inp.previous_of is not None or inp.name.startswith(_PREV)
+            # A `shaping` potential's previous-state copy, or a `prev.` source.
+            prev = inp.previous_of is not None or inp.name.startswith(_PREV) or inp.source.prev
             bound = BoundInput(inp.name, ty, inp.source, prev)
             self._check_source(name, bound)
             inputs.append(bound)
@@ -245,12 +259,14 @@ class InputBinding:
         action: Any = None,
         desired_goal: Any = None,
         info: Mapping[str, Any] | None = None,
+        info_rows: int = 1,
     ) -> np.ndarray:
         """One input from batched transition arrays (each with a leading batch axis).
 
         `next_obs` and `obs` are observation dicts (or flat arrays) after and
         before the action; `desired_goal`, if given, replaces the goal (a
-        relabeled one); `info` is one step's info dict.
+        relabeled one); `info` is one step's info dict, or with `info_rows`
+        N, a dict whose values hold N rows (a vector environment's infos).
         """
         src = bound.source
         if src.kind == "desired_goal":
@@ -262,13 +278,13 @@ class InputBinding:
         if src.kind == "achieved_goal":
             return self._column(state["achieved_goal"], bound, 0, bound.width)
         if src.kind == "observation":
-            vec = state["observation"] if isinstance(state, Mapping) else state
+            vec = state["observation"] if isinstance(state, (dict, Mapping)) else state
             return self._column(vec, bound, *_span(src))
         if src.kind == "action":
             return self._column(action, bound, *_span(src))
         if info is None or src.key is None or src.key not in info:
             raise KeyError(src.key)
-        return self._column(np.asarray(info[src.key], dtype=np.float64).reshape(1, -1), bound, 0, bound.width)
+        return self._column(np.asarray(info[src.key], dtype=np.float64).reshape(info_rows, -1), bound, 0, bound.width)
 
     def gather(self, **transition: Any) -> dict[str, np.ndarray]:
         """Every input from batched transition arrays (see `read`), keyed by input name."""
@@ -422,12 +438,35 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return np.ascontiguousarray(np.asarray(rows, dtype=np.float64).reshape(shape))
 
 
-def wrap(env: gym.Env[Any, Any], reward: RewardLike, *, her: bool = False) -> RewardWrapper:
+@overload
+def wrap(env: gym.vector.VectorEnv[Any, Any, Any], reward: RewardLike, *, her: bool = False) -> RewardVectorWrapper: ...
+@overload
+def wrap(env: VecEnv, reward: RewardLike, *, her: bool = False) -> VecRewardWrapper: ...
+@overload
+def wrap(env: gym.Env[Any, Any], reward: RewardLike, *, her: bool = False) -> RewardWrapper: ...
+def wrap(
+    env: gym.Env[Any, Any] | gym.vector.VectorEnv[Any, Any, Any] | VecEnv, reward: RewardLike, *, her: bool = False
+) -> RewardWrapper | RewardVectorWrapper | VecRewardWrapper:
     """Wraps `env` so that `reward` (a `rewardc.Reward`) gives its rewards; see `RewardWrapper`.
+
+    A `gymnasium.vector.VectorEnv` gets a `rewardc.vector.RewardVectorWrapper`
+    and a Stable-Baselines3 `VecEnv` a `rewardc.VecRewardWrapper`: one kernel
+    call per step for all sub-environments (see `rewardc.vector`).
 
     Every input must have a `from` source that `env` has, else `SourceError`
     is raised here. With `her=True`, a reward that cannot be recomputed for a
     relabeled goal (one reading `info.NAME`) is rejected here too, with
     `RelabelError`.
     """
+    if isinstance(env, gym.vector.VectorEnv):
+        from .vector import RewardVectorWrapper
+
+        return RewardVectorWrapper(env, reward, her=her)
+    # An SB3 VecEnv can only exist once SB3 is imported: do not import it (and torch) for plain envs.
+    sb3 = sys.modules.get("stable_baselines3.common.vec_env")
+    if sb3 is not None and isinstance(env, sb3.VecEnv):
+        from .vector_sb3 import VecRewardWrapper
+
+        return VecRewardWrapper(env, reward, her=her)
+    assert isinstance(env, gym.Env), type(env)
     return RewardWrapper(env, reward, her=her)

@@ -275,19 +275,40 @@ def test_params_follow_the_reward(paper):
     assert again.reward.params["weights"] == (1.0, 1.0, 10.0)
 
 
-def test_sampling_is_fast(paper):
-    """The reward costs about as much as SB3's own sampling: no per-sample Python."""
-    import time
+class CountingReward:
+    """A reward that records the batch size of every call it gets (evaluate or evaluate_into)."""
 
+    def __init__(self, reward):
+        self._reward = reward
+        self.rows: list[int] = []
+
+    def __getattr__(self, name):
+        return getattr(self._reward, name)
+
+    def evaluate(self, /, **inputs):
+        self.rows.append(len(next(iter(inputs.values()))))
+        return self._reward.evaluate(**inputs)
+
+    def evaluate_into(self, out, /, **inputs):
+        self.rows.append(len(next(iter(inputs.values()))))
+        return self._reward.evaluate_into(out, **inputs)
+
+
+def test_a_sample_is_one_batched_reward_call(paper):
+    """No per-sample Python: `sample` and `compute_rewards` evaluate the reward once, on every row.
+
+    (Its speed is a benchmark's business: `python -m rewardc._bench_her`, not a timed test.)
+    """
     model = collect(paper["axes_priority"], steps=300)
     buffer = model.replay_buffer
+    counting = CountingReward(buffer.reward)
+    buffer.reward = counting
+    buffer.sample(256)
+    assert counting.rows == [256]
     idx = np.random.default_rng(0).integers(0, buffer.pos, 256)
     goals = buffer.next_observations["achieved_goal"][idx, 0]
-    start = time.perf_counter()
-    for _ in range(200):
-        buffer.compute_rewards(idx, np.zeros_like(idx), goals)
-    per_batch = (time.perf_counter() - start) / 200
-    assert per_batch < 2e-3, f"{per_batch * 1e3:.2f} ms per 256-row batch"
+    buffer.compute_rewards(idx, np.zeros_like(idx), goals)
+    assert counting.rows == [256, 256]
 
 
 class StaleHerReplayBuffer(RewardHerReplayBuffer):

@@ -171,9 +171,9 @@ KEYWORDS = language_keywords()
 def own_parameters() -> set[str]:
     """Every parameter name of the methods that take user-chosen names as keywords."""
     names: set[str] = set()
-    for method in (rewardc.Reward.evaluate, rewardc.Reward.with_params):
+    for method in (rewardc.Reward.evaluate, rewardc.Reward.evaluate_into, rewardc.Reward.with_params):
         names |= set(inspect.signature(method).parameters)
-    return names | {"columns", "n", "out", "backend", "params", "name", "inputs", "overrides", "cls"}
+    return names | {"columns", "n", "out", "backend", "params", "name", "inputs", "overrides", "cls", "kwargs", "slf"}
 
 
 # Python's keywords and soft keywords (`lambda`, `class`, `None`, `match`, ...), `self`, and the
@@ -204,6 +204,9 @@ def test_every_valid_input_name_is_passable(name: str, backend: str) -> None:
     want = x * 2 + other[:, 0]
     np.testing.assert_array_equal(reward.evaluate(**{name: x, "other": other}).total, want)
     np.testing.assert_array_equal(rewardc.Reward.evaluate(reward, **{"other": other, name: x}).total, want)
+    result = reward.new_result(3)
+    assert reward.evaluate_into(result, **{name: x, "other": other}) is result
+    np.testing.assert_array_equal(result.total, want)
     # a name the reward does not declare is an unknown input, whatever it collides with
     plain = rewardc.loads("reward p\ninput other: vec3\nterm t = other.x\n", backend=backend)
     raises_naming(name, f"unknown input `{name}`", plain.evaluate, other=other, **{name: x})
@@ -261,7 +264,6 @@ def case_dtypes() -> None:
         ("x", np.zeros(n, dtype="timedelta64[s]")),
         ("x", np.zeros(n, dtype=[("a", "f8")])),
         ("x", np.zeros(n, dtype="V8")),
-        ("x", np.ones(n, dtype=bool)),
         ("x", [10**400] * n),
         ("x", np.ma.masked_array(x, mask=[True] + [False] * (n - 1))),
         ("x", None),
@@ -273,7 +275,6 @@ def case_dtypes() -> None:
         ("v", v.astype(object)),
         ("v", v.astype(np.complex128)),
         ("v", v.astype(str)),
-        ("v", v > 0),
         ("v", np.ma.masked_array(v, mask=np.zeros_like(v, dtype=bool))),
         ("v", [[1.0, 2.0, "3"]] * n),
         ("done", done.astype(np.float64)),
@@ -308,6 +309,13 @@ def case_dtypes() -> None:
             assert_evaluation(
                 ev, mixed_reference(xs.astype(np.float64), done, vs.astype(np.float64)), f"{backend}: {dtype}"
             )
+        # Booleans for a scalar or vector input are 0 and 1, as numpy converts them (MultiBinary observations).
+        xb, vb = x > 0, v > 0
+        assert_evaluation(
+            reward.evaluate(x=xb, done=done, v=vb),
+            mixed_reference(xb.astype(np.float64), done, vb.astype(np.float64)),
+            f"{backend}: bool arrays for `x` and `v`",
+        )
         big = np.array([2**64 - 1, 2**63 + 1, 0, 1, 2**53 + 1, 7], dtype=np.uint64)
         assert_evaluation(
             reward.evaluate(x=big, done=done, v=v),
@@ -517,8 +525,8 @@ def case_native_layer() -> None:
         native = rewardc.load(AXES, backend=backend)._native
         good = [b["grip"], b["achieved"], b["goal"]]
         want = axes_reference(**b)
-        block, success = native.evaluate(good, n)
-        assert_same_bits(block[0], want["total"], f"{backend}: native")
+        ev = native.evaluate(good, n)
+        assert_evaluation(ev, want, f"{backend}: native")
         raw = bytearray(8 * 3 * n + 1)
         unaligned = np.frombuffer(raw, dtype=np.float64, offset=1, count=3 * n).reshape(n, 3)
         square = np.asfortranarray(np.arange(9.0).reshape(3, 3))
@@ -554,16 +562,17 @@ def case_native_layer() -> None:
         tall = np.zeros((1, 3))
         odd = np.lib.stride_tricks.as_strided(np.arange(6.0), shape=(1, 3), strides=(48, 8))
         assert odd.flags.c_contiguous
-        block, _ = native.evaluate([odd, tall, odd], 1)
-        assert_same_bits(block[0], axes_reference(odd, tall, odd)["total"], f"{backend}: one odd-strided row")
+        ev = native.evaluate([odd, tall, odd], 1)
+        assert_same_bits(ev.total, axes_reference(odd, tall, odd)["total"], f"{backend}: one odd-strided row")
         # The same array for every input, and read-only arrays.
         frozen = b["goal"].copy()
         frozen.setflags(write=False)
-        block, _ = native.evaluate([frozen, frozen, frozen], n)
-        assert_same_bits(block[0], axes_reference(frozen, frozen, frozen)["total"], f"{backend}: aliased read-only")
+        ev = native.evaluate([frozen, frozen, frozen], n)
+        assert_same_bits(ev.total, axes_reference(frozen, frozen, frozen)["total"], f"{backend}: aliased read-only")
         # Zero rows.
-        block, success = native.evaluate([np.zeros((0, 3))] * 3, 0)
-        assert block.shape == (3, 0) and success is not None and success.shape == (0,)
+        ev = native.evaluate([np.zeros((0, 3))] * 3, 0)
+        assert ev.total.shape == (0,) and ev.success is not None and ev.success.shape == (0,)
+        assert [t.shape for t in ev.terms.values()] == [(0,), (0,)]
     print("ok")
 
 

@@ -76,7 +76,7 @@ def test_shaped_reward_is_gamma_phi_next_minus_phi_prev():
 
 
 def test_every_shipped_paper_reward_passes_check(capfd):
-    from rewardc import _native
+    from rewardc import cli
 
     files = sorted(str(p) for p in [*CODE.glob("*.reward"), *(REPO / "rewards" / "paper").glob("*.reward")])
-    assert _native.cli_main(["rewardc", "check", *files]) == 0
+    assert cli.run(["check", *files]) == 0

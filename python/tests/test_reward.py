@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import rewardc
-from rewardc import cli
+from rewardc import _native, cli
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "rewards" / "paper"
@@ -340,8 +340,7 @@ def test_load_errors(tmp_path: Path) -> None:
         (lambda b: b.update(goal="abc"), "input `goal`"),
         (lambda b: b.update(goal=None), "input `goal`"),
         (lambda b: b.update(goal=[[1, 2, 3], [1, 2]]), "input `goal`"),
-        (lambda b: b.update(goal=b["goal"] > 1), "input `goal` is vec3: expected numbers, got booleans"),
-        (lambda b: b.update(goal=b["goal"].astype(complex)), "input `goal`"),
+        (lambda b: b.update(goal=b["goal"].astype(complex)), "input `goal` is vec3: expected numbers, got an array"),
     ],
 )
 def test_bad_inputs(axes: rewardc.Reward, change, match) -> None:
@@ -507,7 +506,7 @@ def test_cli_forwards_check_to_rust(how: str, broken: Path) -> None:
     assert explain.returncode == 0 and "E0003" in explain.stdout
 
 
-def test_cli_in_process_output_interleaves(capfd: pytest.CaptureFixture[str], broken: Path) -> None:
+def test_cli_output_interleaves_with_python_output(capfd: pytest.CaptureFixture[str], broken: Path) -> None:
     print("before", end="\n")
     assert cli.run(["check", str(PAPER / "vanilla.reward")]) == 0
     print("between")
@@ -516,6 +515,23 @@ def test_cli_in_process_output_interleaves(capfd: pytest.CaptureFixture[str], br
     out = capfd.readouterr().out
     assert out.index("before") < out.index("1 file") < out.index("between")
     assert out.index("between") < out.index("error[E0003]") < out.index("after")
+
+
+def test_cli_without_its_binary_is_a_clear_error(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    monkeypatch.setattr(cli, "BINARY", tmp_path / "bin" / "rewardc")
+    with pytest.raises(SystemExit) as e:
+        cli.run(["check", str(PAPER / "vanilla.reward")])
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "is missing" in err and str(tmp_path / "bin" / "rewardc") in err
+
+
+def test_the_extension_does_not_carry_the_command_line() -> None:
+    # One command line: the binary's (clap is linked there, not into the extension).
+    assert not hasattr(_native, "cli_main")
+    assert b"clap_builder" not in Path(_native.__file__).read_bytes()
+    assert b"clap_builder" in cli.BINARY.read_bytes()
 
 
 def test_cli_dispatches_python_subcommands(monkeypatch: pytest.MonkeyPatch) -> None:

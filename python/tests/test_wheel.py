@@ -1,6 +1,7 @@
 """The wheel a user installs: built by ``maturin build --release``, installed
 with pip into a throwaway venv that holds nothing else but numpy, and used
-there through ``import rewardc`` and the ``rewardc`` command.
+there through ``import rewardc`` and the ``rewardc`` command (the Rust
+binary the wheel carries in ``rewardc/bin/``, which the console script runs).
 
 Everything is installed offline (``--no-index``) from a directory holding the
 wheel and a numpy wheel downloaded beforehand, so the venv cannot pick up
@@ -21,7 +22,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-MAX_EXTENSION_BYTES = 10 * 1024 * 1024
+MAX_EXTENSION_BYTES = MAX_BINARY_BYTES = MAX_WHEEL_BYTES = 10 * 1024 * 1024
 
 pytestmark = pytest.mark.slow
 
@@ -53,15 +54,24 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_the_wheel_is_abi3_and_stripped(wheel: Path) -> None:
     assert "-cp311-abi3-" in wheel.name, wheel.name
+    assert wheel.stat().st_size <= MAX_WHEEL_BYTES, f"{wheel.name} is {wheel.stat().st_size} bytes"
     with zipfile.ZipFile(wheel) as z:
         [extension] = [n for n in z.namelist() if n.startswith("rewardc/_native") and n.endswith(".so")]
         info = z.getinfo(extension)
         assert info.file_size <= MAX_EXTENSION_BYTES, f"{extension} is {info.file_size} bytes"
-        sections = elf_sections(z.read(extension))
+        native = z.read(extension)
+        binary = z.getinfo("rewardc/bin/rewardc")
+        assert binary.file_size <= MAX_BINARY_BYTES, f"the rewardc binary is {binary.file_size} bytes"
+        assert (binary.external_attr >> 16) & 0o111, "the rewardc binary is not executable"
+        command_line = z.read(binary)
         metadata = next(n for n in z.namelist() if n.endswith(".dist-info/METADATA"))
         meta = z.read(metadata).decode()
-    assert not {s for s in sections if s.startswith(".debug")}, sorted(sections)
-    assert ".symtab" not in sections
+    for name, data in (("extension", native), ("binary", command_line)):
+        sections = elf_sections(data)
+        assert not {s for s in sections if s.startswith(".debug")}, (name, sorted(sections))
+        assert ".symtab" not in sections, name
+    # One command line, the binary's: clap (named in its panic locations) is linked there only.
+    assert b"clap_builder" in command_line and b"clap_builder" not in native
     # The training stack is an extra; the base install needs numpy only.
     assert "Provides-Extra: train" in meta
     requires = [line for line in meta.splitlines() if line.startswith("Requires-Dist:")]
@@ -117,3 +127,7 @@ def test_a_fresh_venv_with_numpy_and_the_wheel(wheel: Path, tmp_path: Path) -> N
     )
     result = json.loads(evaluated.stdout)
     assert "total" in result and len(result["total"]) > 0, result
+    formatted = subprocess.run(
+        [str(rewardc), "fmt", "--check", str(ROOT / "rewards/paper/vanilla.reward")], capture_output=True, text=True
+    )
+    assert formatted.returncode == 0, formatted.stdout + formatted.stderr

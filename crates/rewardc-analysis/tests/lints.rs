@@ -251,6 +251,43 @@ fn sqrt_of_negative() {
 }
 
 #[test]
+fn asin_acos_domain() {
+    let d = fires(
+        "reward t\ninput c: scalar in -1 .. 1\nterm t = acos(c * 1.5)",
+        Code::AsinAcosDomain,
+    );
+    well_formed(&d);
+    assert_eq!(
+        d.message,
+        "`acos` of `c * 1.5`, which can be outside [-1, 1]"
+    );
+    assert!(
+        d.labels[0].message.contains("[-1.5, 1.5]"),
+        "{:?}",
+        d.labels
+    );
+    let d = fires("reward t\nterm t = asin(2)", Code::AsinAcosDomain);
+    assert!(d.message.contains("is always outside"), "{}", d.message);
+    // An input without a range can be anything.
+    fires(
+        "reward t\ninput c: scalar\nterm t = asin(c)",
+        Code::AsinAcosDomain,
+    );
+    let d = fires(
+        "reward t\ninput v: vec3 in -1 .. 1\nterm t = sum(asin(v * vec3(1, 2, 1)))",
+        Code::AsinAcosDomain,
+    );
+    assert!(d.message.ends_with("in component y"), "{}", d.message);
+    for quiet_src in [
+        "reward t\ninput c: scalar in -1 .. 1\nterm t = acos(c) + asin(c)",
+        "reward t\ninput c: scalar\nterm t = acos(clamp(c, -1, 1))",
+        "reward t\ninput c: scalar in -3 .. 3\nterm t = asin(c / 3) + acos(tanh(c))",
+    ] {
+        quiet(quiet_src, Code::AsinAcosDomain);
+    }
+}
+
+#[test]
 fn log_of_non_positive() {
     let d = fires(
         &fetch("term t = -log(dist(achieved, goal))"),
@@ -296,6 +333,49 @@ fn division_by_zero() {
     quiet(
         "reward t\ninput x: scalar\nterm t = x / 2",
         Code::DivisionByZero,
+    );
+}
+
+/// The NaN-risk lints name the lanes of any width: `x y z` on a vec3, indices
+/// elsewhere (a vec4 divisor once indexed past `x y z` and panicked; found by
+/// the libFuzzer campaign, `regressions/parse_bytes/lanes-past-z`).
+#[test]
+fn nan_risk_lanes_of_any_width() {
+    let d = fires(
+        "reward t\ninput v: vec4 in 1 .. 2\nterm t = sum(1 / (v - vec4(1.5, 1.5, 1.5, 0)))",
+        Code::DivisionByZero,
+    );
+    well_formed(&d);
+    assert!(
+        d.message.ends_with("in components [0], [1] and [2]"),
+        "{}",
+        d.message
+    );
+    let d = fires(
+        "reward t\ninput v: vec4 in 1 .. 2\nterm t = sum(sqrt(v - vec4(0, 0, 0, 1.5)))",
+        Code::SqrtOfNegative,
+    );
+    assert!(d.message.ends_with("in component [3]"), "{}", d.message);
+    let d = fires(
+        "reward t\ninput v: vec[7]\nterm t = sum(log(v))",
+        Code::LogOfNonPositive,
+    );
+    assert!(d.message.ends_with("in every component"), "{}", d.message);
+    let d = fires(
+        "reward t\ninput v: vec2 in 1 .. 2\nterm t = sum(1 / (v - vec2(0, 1.5)))",
+        Code::DivisionByZero,
+    );
+    assert!(d.message.ends_with("in component [1]"), "{}", d.message);
+    let d = fires(
+        &format!(
+            "reward t\ninput v: vec3 in {WORKSPACE}\nterm t = sum(sqrt(v - vec3(1.2, 0.5, 0)))"
+        ),
+        Code::SqrtOfNegative,
+    );
+    assert!(
+        d.message.ends_with("in components x and y"),
+        "{}",
+        d.message
     );
 }
 

@@ -14,6 +14,13 @@ use rewardc_diagnostics::{Diagnostic, SourceFile, Span};
 use rewardc_ir::ValidProgram;
 use rewardc_syntax::ast;
 
+/// How many unknown names in one file get a "did you mean" suggestion.
+/// Each search compares the name with every name in scope, so without a
+/// bound a file of many unknown names would take time quadratic in its
+/// size; the ones after the first `MAX_NAME_SUGGESTIONS` are reported
+/// without a suggestion.
+pub const MAX_NAME_SUGGESTIONS: usize = 100;
+
 /// A built-in function as editors and documentation show it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BuiltinInfo {

@@ -125,6 +125,9 @@ struct Lowerer<'f> {
     /// Range bound nodes per input, evaluated once params are known.
     ranges: Vec<(usize, Typed, Typed, Span)>,
     line_of: &'f dyn Fn(Span) -> usize,
+    /// How many unknown names have been searched for a suggestion
+    /// (at most [`crate::MAX_NAME_SUGGESTIONS`]).
+    suggestions: usize,
 }
 
 /// Lowers a file to (unvalidated, uncompacted) IR, or returns every error.
@@ -165,6 +168,7 @@ pub fn lower<'f>(
         },
         ranges: Vec::new(),
         line_of,
+        suggestions: 0,
     };
     let mut results = Vec::with_capacity(file.decls.len());
     for (order, decl) in file.decls.iter().enumerate() {
@@ -276,11 +280,11 @@ fn evaluate_ranges(
             &format!("lowering produced invalid IR: {e}"),
         )]
     })?;
-    let (params, _) = rewardc_interp::resolve_params(&valid, &[]);
+    let (params, _) = ir::eval::resolve_params(&valid, &[]);
     let mut sink = Sink::new();
     for &(index, lo, hi, span) in ranges {
-        let lo = rewardc_interp::eval_constant(&valid.program().nodes, &params, lo.node);
-        let hi = rewardc_interp::eval_constant(&valid.program().nodes, &params, hi.node);
+        let lo = ir::eval::eval_constant(&valid.program().nodes, &params, lo.node);
+        let hi = ir::eval::eval_constant(&valid.program().nodes, &params, hi.node);
         let (Some(lo), Some(hi)) = (lo, hi) else {
             // The checker let only constant bounds through.
             sink.emit_error(internal_error(span, "a range bound is not constant"));
@@ -519,7 +523,7 @@ impl<'f> Lowerer<'f> {
         let value = self.program.params[i].value;
         let before = &self.program.params[..i];
         let default = |k: usize| before.get(k).map(|p| &p.default);
-        match rewardc_interp::eval_constant_with(&self.nodes, &default, value) {
+        match ir::eval::eval_constant_with(&self.nodes, &default, value) {
             Some(v) => {
                 self.program.params[i].default = v;
                 Ok(())
@@ -651,9 +655,18 @@ impl<'f> Lowerer<'f> {
                 return self.error(d);
             }
         }
-        let candidates: Vec<&str> = self.scope.keys().map(String::as_str).collect();
-        if let Some(s) = suggest(&name.name, candidates.iter().copied()) {
-            d = d.help(format!("did you mean `{s}`?"));
+        // Each search reads the whole scope: bounded, so that a file of
+        // many unknown names checks in time linear in its size.
+        self.suggestions += 1;
+        if self.suggestions <= crate::MAX_NAME_SUGGESTIONS {
+            if let Some(s) = suggest(&name.name, self.scope.keys().map(String::as_str)) {
+                d = d.help(format!("did you mean `{s}`?"));
+            }
+        } else if self.suggestions == crate::MAX_NAME_SUGGESTIONS + 1 {
+            d = d.note(format!(
+                "this file has more than {} unknown names; the rest are reported without suggestions",
+                crate::MAX_NAME_SUGGESTIONS
+            ));
         }
         self.error(d)
     }
@@ -837,20 +850,23 @@ impl<'f> Lowerer<'f> {
                         }
                         continue;
                     }
-                    Kind::Input { index } => {
-                        let Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) =
-                            &self.program.inputs[index].source
-                        else {
-                            continue;
-                        };
-                        (
+                    Kind::Input { index } => match &self.program.inputs[index].source {
+                        Some(src) if src.is_prev() => (
+                            Code::InvalidPrevSource,
+                            format!("reads `{key}`, which is read before the step"),
+                            format!("`{key}` comes from `{src}`"),
+                            "`PHI(prev)` is computed from the observation before the step, so on this input it would need the one two steps back, which no host keeps".to_string(),
+                            format!("read `{}` in the potential instead (its `PHI(prev)` reads it before the step), or use `{key}` in a plain `term`", src.to_string().trim_start_matches("prev.")),
+                        ),
+                        Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) => (
                             Code::PotentialNotState,
                             format!("reads `{key}`, which is not part of the state"),
                             format!("`{key}` comes from `{src}`"),
                             "a potential is a function of the state; one that reads actions or step info is not potential-based".to_string(),
                             "use a plain `term` for it, or a potential over observations and goals".to_string(),
-                        )
-                    }
+                        ),
+                        _ => continue,
+                    },
                     Kind::Shaping => (
                         Code::PotentialReadsShaping,
                         format!("reads shaping term `{key}`, which is not a function of the state"),
@@ -1744,7 +1760,7 @@ impl<'f> Lowerer<'f> {
         let constant = |me: &Self, t: Typed| {
             let params = &me.program.params;
             let default = |k: usize| params.get(k).map(|p| &p.default);
-            rewardc_interp::eval_constant_with(&me.nodes, &default, t.node)
+            ir::eval::eval_constant_with(&me.nodes, &default, t.node)
         };
         let num = |v: Option<Value>| match v {
             Some(Value::Scalar(x)) => Some(vec![x]),

@@ -14,19 +14,64 @@ const BASES: &[&str] = &[
 
 /// Resolves a `from` clause for an input of type `ty`.
 pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnostic> {
+    let source = resolve_after(src, ty, input)?;
+    let Some(prev) = src.prev else {
+        return Ok(source);
+    };
+    // What the host can read in the observation before the step: the same
+    // values it keeps for a `shaping` potential's previous state.
+    let why = match source {
+        Source::AchievedGoal { .. } => return Ok(Source::AchievedGoal { prev: true }),
+        Source::Observation { start, end, .. } => {
+            return Ok(Source::Observation {
+                start,
+                end,
+                prev: true,
+            })
+        }
+        Source::DesiredGoal => "the desired goal is the same before and after a step",
+        Source::Action { .. } => "a transition holds the action of this step only",
+        Source::Info { .. } => "a transition holds the info of this step only",
+    };
+    let help = match source {
+        Source::DesiredGoal => format!("write `from {source}`"),
+        _ => format!("write `from {source}`; `prev.` reads `observation[A:B]` and `achieved_goal` before the step"),
+    };
+    Err(Diagnostic::new(
+        Code::InvalidPrevSource,
+        format!("`prev.{source}` has no value before the step"),
+    )
+    .primary(prev.to(src.span), "not a source before the step")
+    .note(why)
+    .help(help))
+}
+
+/// Resolves a `from` clause, ignoring `prev.`.
+fn resolve_after(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnostic> {
     let base = src.base.name.as_str();
+    let shown = match src.prev {
+        Some(_) => format!("prev.{base}"),
+        None => base.to_string(),
+    };
     let slice = |start: u64,
                  end: u64,
                  make: fn(usize, usize) -> Source|
      -> Result<Source, Diagnostic> {
         if end <= start || end - start != ty.width() as u64 {
             let width = end.saturating_sub(start);
+            let want = ty.width() as u64;
+            // The slice of the right width from the same start, or, where no
+            // index can end it (a start near `u64::MAX`), up to the same end.
+            let example = match start.checked_add(want) {
+                Some(stop) => format!("{shown}[{start}:{stop}]"),
+                None => format!("{shown}[{}:{}]", end.saturating_sub(want), end.max(want)),
+            };
             return Err(Diagnostic::new(
                 Code::SourceWidth,
-                format!("`{base}[{start}:{end}]` has width {width}, but input `{input}` is {ty} (width {})", ty.width()),
+                format!("`{shown}[{start}:{end}]` has width {width}, but input `{input}` is {ty} (width {want})"),
             )
             .primary(src.span, format!("{width} values"))
-            .help(format!("use a slice of width {}, e.g. `{base}[{start}:{}]`", ty.width(), start + ty.width() as u64)));
+            .help(format!("use a slice of width {want}, e.g. `{example}`")));
         }
         Ok(make(start as usize, end as usize))
     };
@@ -49,7 +94,7 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
                 .help(format!("write `from {base}`; the whole goal is read")));
             }
             Ok(if base == "achieved_goal" {
-                Source::AchievedGoal
+                Source::ACHIEVED_GOAL
             } else {
                 Source::DesiredGoal
             })
@@ -59,7 +104,11 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
                 return Err(shape_error(&format!("{base}[A:B]")));
             };
             if base == "observation" {
-                slice(a, b, |start, end| Source::Observation { start, end })
+                slice(a, b, |start, end| Source::Observation {
+                    start,
+                    end,
+                    prev: false,
+                })
             } else {
                 slice(a, b, |start, end| Source::Action { start, end })
             }
@@ -73,7 +122,7 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
         _ => {
             let mut d = Diagnostic::new(Code::InvalidSource, format!("unknown source `{base}`"))
                 .primary(src.base.span, "not a source")
-                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`");
+                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`, and `prev.observation[A:B]` and `prev.achieved_goal` before the step");
             if let Some(s) = suggest(base, BASES.iter().copied()) {
                 d = d.help(format!("did you mean `{s}`?"));
             }

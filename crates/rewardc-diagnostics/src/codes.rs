@@ -73,6 +73,7 @@ registry! {
     TooManyIfs = "E0024", "too-many-ifs", Error, "a declaration holds more `if` expressions than the parser accepts";
     IndexOutOfRange = "E0025", "index-out-of-range", Error, "an index, slice or component lies outside a vector's width";
     InvalidTolerance = "E0026", "invalid-tolerance", Error, "a `tolerance` call's constant arguments are outside the domain dm_control accepts";
+    InvalidPrevSource = "E0027", "invalid-prev-source", Error, "a `prev.` source has no value before the step, or a `shaping` potential reads one";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";
@@ -90,6 +91,7 @@ registry! {
     HerUnrecomputable = "W0014", "her-unrecomputable", Warning, "a term or `success` reads a source HER cannot recompute for a relabeled goal";
     SuccessNotGoalSpace = "W0015", "success-not-goal-space", Warning, "`success` reads inputs outside goal space";
     PolicyInvariance = "W0016", "policy-invariance", Note, "a state-dependent term is not potential-based and may change the optimal policy";
+    AsinAcosDomain = "W0017", "asin-acos-domain", Warning, "`asin` or `acos` of a value that can lie outside [-1, 1] (NaN)";
 }
 
 impl Code {

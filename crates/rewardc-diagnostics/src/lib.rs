@@ -17,11 +17,6 @@ pub use source::{LineCol, SourceFile};
 
 use serde::{Deserialize, Serialize};
 
-/// The directory of the explanation pages (`CODE.md`): `errors/` in this
-/// crate's sources, compiled into [`CodeInfo::explanation`]. Editors link
-/// to the pages there when the sources are present.
-pub const PAGES_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/errors");
-
 /// A half-open byte range `[start, end)` into one source file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub struct Span {
@@ -164,10 +159,14 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
 /// typo. Ties go to the alphabetically first candidate, so the suggestion
 /// does not depend on iteration order.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(1);
+    let len = name.chars().count();
+    let limit = (len / 3).max(1);
     candidates
         .into_iter()
         .filter(|c| *c != name)
+        // The distance is at least the difference in length: skip those
+        // too long or too short before computing it.
+        .filter(|c| c.chars().count().abs_diff(len) <= limit)
         .map(|c| (edit_distance(name, c), c))
         .filter(|(d, _)| *d <= limit)
         .min()

@@ -542,6 +542,14 @@ mod tests {
     }
 
     #[test]
+    fn prev_sources_are_written_without_spaces() {
+        assert_eq!(
+            fmt("reward r\ninput o: vec3 from prev . observation [ 0 : 3 ]\ninput a: vec3 from prev .achieved_goal\nterm t = sum(o - a)\n"),
+            "reward r\ninput o: vec3 from prev.observation[0:3]\ninput a: vec3 from prev.achieved_goal\nterm t = sum(o - a)\n"
+        );
+    }
+
+    #[test]
     fn one_declaration_per_line_and_blank_lines_kept() {
         assert_eq!(
             fmt("\n\nreward r let a = 1 let b = 2\n\n\n\nterm t = a - b\n\n"),

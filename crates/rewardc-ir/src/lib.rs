@@ -11,6 +11,7 @@
 //! live nodes) the backends need.
 
 pub mod batch;
+pub mod eval;
 mod num;
 pub mod ops;
 mod validate;
@@ -234,15 +235,29 @@ impl<'de> Deserialize<'de> for Value {
 }
 
 /// Where a host finds an input's values for each transition.
+///
+/// `prev` marks a source read from the observation *before* the step
+/// (`prev.observation[A:B]`, `prev.achieved_goal`), as hosts already read
+/// the previous-state copies of a `shaping` potential's inputs. Only those
+/// two kinds have it: the desired goal is the same before and after a step,
+/// and a transition holds one action and one info. It is left out of the
+/// JSON when false, so IR written before it existed loads unchanged.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Source {
-    AchievedGoal,
+    /// `achieved_goal`, or `prev.achieved_goal` when `prev`.
+    AchievedGoal {
+        #[serde(default, skip_serializing_if = "is_false")]
+        prev: bool,
+    },
     DesiredGoal,
-    /// `observation[start:end]` of the (flat, or `"observation"` key of a dict) observation.
+    /// `observation[start:end]` of the (flat, or `"observation"` key of a
+    /// dict) observation; of the observation before the step when `prev`.
     Observation {
         start: usize,
         end: usize,
+        #[serde(default, skip_serializing_if = "is_false")]
+        prev: bool,
     },
     /// `action[start:end]`.
     Action {
@@ -255,19 +270,37 @@ pub enum Source {
     },
 }
 
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
 impl Source {
+    /// `achieved_goal` (read after the step).
+    pub const ACHIEVED_GOAL: Source = Source::AchievedGoal { prev: false };
+
     /// Whether this source lives in goal space (changes when HER relabels).
     pub fn is_goal(&self) -> bool {
-        matches!(self, Source::AchievedGoal | Source::DesiredGoal)
+        matches!(self, Source::AchievedGoal { .. } | Source::DesiredGoal)
+    }
+
+    /// Whether the host reads it from the observation before the step.
+    pub fn is_prev(&self) -> bool {
+        matches!(
+            self,
+            Source::AchievedGoal { prev: true } | Source::Observation { prev: true, .. }
+        )
     }
 }
 
 impl std::fmt::Display for Source {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.is_prev() {
+            f.write_str("prev.")?;
+        }
         match self {
-            Source::AchievedGoal => f.write_str("achieved_goal"),
+            Source::AchievedGoal { .. } => f.write_str("achieved_goal"),
             Source::DesiredGoal => f.write_str("desired_goal"),
-            Source::Observation { start, end } => write!(f, "observation[{start}:{end}]"),
+            Source::Observation { start, end, .. } => write!(f, "observation[{start}:{end}]"),
             Source::Action { start, end } => write!(f, "action[{start}:{end}]"),
             Source::Info { key } => write!(f, "info.{key}"),
         }

@@ -6,7 +6,9 @@
 //! param indices exist, params depend only on constants and earlier params,
 //! terms are scalar and success is bool.
 
-use crate::{BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value, IR_VERSION, MAX_WIDTH};
+use crate::{
+    BinaryOp, Node, NodeId, Op, Program, Source, Type, UnaryOp, Value, IR_VERSION, MAX_WIDTH,
+};
 
 /// What the backends need besides the program itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,10 +246,13 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
         }
         check_width(input.ty, &|| format!("input `{}`", input.name))?;
         if let Some(of) = input.prev_of {
-            let ok = program
-                .inputs
-                .get(of as usize)
-                .is_some_and(|i| i.ty == input.ty && i.prev_of.is_none());
+            // A copy one step earlier of an input that is itself read one step
+            // earlier would need the observation two steps back, which no host keeps.
+            let ok = program.inputs.get(of as usize).is_some_and(|i| {
+                i.ty == input.ty
+                    && i.prev_of.is_none()
+                    && !i.source.as_ref().is_some_and(Source::is_prev)
+            });
             if !ok {
                 return Err(format!(
                     "input `{}` is the previous state of input {of}, which does not fit",

@@ -645,14 +645,26 @@ impl Emitter<'_> {
     }
 
     /// Whether node `id` is a scalar constant that is neither NaN nor zero:
-    /// a bound `pseudo_min_max` handles exactly.
+    /// a bound `pseudo_min_max` handles exactly. A negated constant counts
+    /// (`clamp(x, -1, 1)`: the checker lowers `-1` to `neg 1`), through at
+    /// most a few negations, so that the walk is short whatever the program.
     fn exact_bound(&self, id: NodeId) -> bool {
-        matches!(
-            self.program.nodes[id as usize].op,
-            Op::Const {
-                value: rewardc_ir::Value::Scalar(c)
-            } if !c.is_nan() && c != 0.0
-        )
+        const MAX_NEGATIONS: usize = 4;
+        let mut id = id;
+        for _ in 0..=MAX_NEGATIONS {
+            match self.program.nodes[id as usize].op {
+                // Negation flips the sign bit: it keeps a value NaN or zero or neither.
+                Op::Const {
+                    value: rewardc_ir::Value::Scalar(c),
+                } => return !c.is_nan() && c != 0.0,
+                Op::Unary {
+                    op: UnaryOp::Neg,
+                    arg,
+                } => id = arg,
+                _ => return false,
+            }
+        }
+        false
     }
 
     /// `min(x, c)` / `max(x, c)` ([`ops::min`], [`ops::max`]) for a constant

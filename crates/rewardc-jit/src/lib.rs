@@ -415,6 +415,34 @@ mod tests {
     }
 
     #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn a_clamp_to_negated_constants_is_one_instruction_per_bound() {
+        // `clamp(x, -1, 1)` as the checker lowers it: `-1` is `neg 1`.
+        let text = r#"{
+            "version": 1, "name": "clamp",
+            "inputs": [{"name": "x", "ty": "scalar"}],
+            "params": [], "lets": [],
+            "terms": [{"name": "clamped", "value": 4}],
+            "nodes": [
+                {"ty": "scalar", "kind": "input", "index": 0},
+                {"ty": "scalar", "kind": "const", "value": {"scalar": 1.0}},
+                {"ty": "scalar", "kind": "unary", "op": "neg", "arg": 1},
+                {"ty": "scalar", "kind": "binary", "op": "max", "lhs": 0, "rhs": 2},
+                {"ty": "scalar", "kind": "binary", "op": "min", "lhs": 3, "rhs": 1}
+            ]
+        }"#;
+        let program = rewardc_ir::Program::from_json(text).expect("test IR parses");
+        let program = rewardc_ir::validate(program).expect("test IR is valid");
+        let (_, code) = compile_with(&program, true).expect("compiles");
+        let code = code.expect("disassembly was requested");
+        // The IEEE sequences (see above) need an unordered compare; the
+        // pair loop and the odd-row tail each have one max and one min.
+        assert!(!code.contains("unord"), "{code}");
+        assert_eq!(code.matches("maxpd").count(), 2, "{code}");
+        assert_eq!(code.matches("minpd").count(), 2, "{code}");
+    }
+
+    #[test]
     fn with_table_spills_long_lists() {
         for len in [0, 1, 16, 17, 40] {
             let got = with_table(0..len, 0, |s| s.to_vec());

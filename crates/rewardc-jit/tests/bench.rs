@@ -136,3 +136,117 @@ fn axes_priority_throughput() {
         );
     }
 }
+
+/// An output placed `.2` bytes from an input's page offset: (input, output, bytes).
+type Collision = (usize, usize, i64);
+
+/// Where each buffer starts within its 4 KiB page decides whether the
+/// kernel's loads wait behind its own stores ("4K aliasing"): this places
+/// the three inputs and four outputs of axes_priority at random page
+/// offsets (8-byte aligned, as an allocator may) and prints the spread of
+/// ns/row at N = 256 over many layouts. Run with
+/// `cargo test --release -p rewardc-jit --test bench -- --ignored --nocapture layouts`.
+#[test]
+#[ignore = "a measurement, run by hand in release"]
+fn layouts() {
+    const PAGE: usize = 4096;
+    let n = 256;
+    let program = axes_priority();
+    let params = program.default_params();
+    let kernel = rewardc_jit::compile(&program).unwrap();
+    // Six f64 buffers, each in its own three pages; the success bytes in a
+    // byte arena of their own.
+    let mut arena = vec![0.0f64; (3 * 6 + 1) * PAGE / 8];
+    let mut bytes = vec![0u8; 2 * PAGE];
+    let base = arena.as_ptr().align_offset(PAGE);
+    let byte_base = bytes.as_ptr().align_offset(PAGE);
+    for (k, x) in arena.iter_mut().enumerate() {
+        *x = ((k as f64) * 0.37).sin() + 1.2;
+    }
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let mut offset = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % (PAGE as u64 / 8)) as usize * 8
+    };
+    // Random layouts, then layouts where one output starts `delta` bytes
+    // from one input's page offset.
+    let deltas: Vec<i64> = (-12..=12).map(|d| d * 8).collect();
+    let mut layouts: Vec<(Option<Collision>, Vec<usize>)> = Vec::new();
+    for _ in 0..300 {
+        layouts.push((None, (0..7).map(|_| offset()).collect()));
+    }
+    for &delta in &deltas {
+        for input in 0..3 {
+            for output in 3..7 {
+                let mut o: Vec<usize> = (0..7).map(|_| offset()).collect();
+                o[output] = (o[input] as i64 + delta).rem_euclid(PAGE as i64) as usize;
+                layouts.push((Some((input, output, delta)), o));
+            }
+        }
+    }
+    let trials = 300;
+    let mut figures = Vec::new();
+    let mut collided = Vec::new();
+    for (collision, offsets) in layouts {
+        let mut pages = arena[base..].chunks_exact_mut(3 * PAGE / 8);
+        let mut buffer = |k: usize, len: usize| {
+            let chunk = pages.next().expect("six chunks");
+            &mut chunk[offsets[k] / 8..offsets[k] / 8 + len]
+        };
+        let inputs: Vec<&[f64]> = (0..3).map(|k| &*buffer(k, 3 * n)).collect();
+        let total = buffer(3, n);
+        let sparse = buffer(4, n);
+        let axes = buffer(5, n);
+        let success = &mut bytes[byte_base + offsets[6]..byte_base + offsets[6] + n];
+        let b = rewardc_ir::Batch {
+            n,
+            columns: inputs
+                .iter()
+                .map(|c| rewardc_ir::Column::Vec(3, c))
+                .collect(),
+        };
+        let mut out = rewardc_ir::Outputs {
+            total,
+            terms: vec![sparse, axes],
+            success: Some(success),
+        };
+        let mut t = Timer {
+            n,
+            reps: 400,
+            best: f64::INFINITY,
+        };
+        for _ in 0..15 {
+            t.sample(|| kernel.evaluate_into(&params, &b, &mut out).unwrap());
+        }
+        match collision {
+            None => figures.push((t.best * 1e9, offsets)),
+            Some(c) => collided.push((t.best * 1e9, c)),
+        }
+    }
+    for &delta in &deltas {
+        let at: Vec<String> = collided
+            .iter()
+            .filter(|c| c.1 .2 == delta)
+            .map(|c| format!("{:.2}", c.0))
+            .collect();
+        println!("output at input {delta:+4} B: {}", at.join(" "));
+    }
+    figures.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let at = |q: f64| figures[((trials - 1) as f64 * q) as usize].0;
+    let slow = figures.iter().filter(|f| f.0 > 2.1).count();
+    println!(
+        "{trials} layouts: min {:.3}, p10 {:.3}, median {:.3}, p90 {:.3}, max {:.3} ns/row; \
+         {slow} above 2.1 ns",
+        at(0.0),
+        at(0.1),
+        at(0.5),
+        at(0.9),
+        at(1.0)
+    );
+    println!("slowest (ns/row, page offsets of grip achieved goal total sparse axes success):");
+    for f in figures.iter().rev().take(8) {
+        println!("  {:.3} {:?}", f.0, f.1);
+    }
+}

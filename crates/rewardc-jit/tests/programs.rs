@@ -157,28 +157,31 @@ fn min_max_order_zeros_and_propagate_nan() {
     assert!(ev.terms[1][row(1.0, f64::NAN)].is_nan() && ev.terms[1][row(f64::NAN, 1.0)].is_nan());
 }
 
-/// Clamping to constants (the one-instruction path): every edge value
-/// against every nonzero constant bound, on both sides, against `ops`.
+/// Clamping to constants (the one-instruction path for a bound that is
+/// neither NaN nor zero, the IEEE sequence otherwise): every edge value
+/// against every edge value as a bound, on both sides, against `ops`. The
+/// bounds also come negated up to six times (`clamp(x, -1, 1)` lowers `-1`
+/// to `neg 1`).
 #[test]
 fn min_max_with_constant_bounds() {
-    let bounds: Vec<f64> = EDGES
-        .iter()
-        .copied()
-        .filter(|c| !c.is_nan() && *c != 0.0)
-        .collect();
     let mut b = Builder::new("constant_bounds");
     let x = b.input("x", Type::Scalar);
     let mut want: Vec<Box<dyn Fn(f64) -> f64>> = Vec::new();
-    for (k, &c) in bounds.iter().enumerate() {
-        let cn = b.scalar(c);
-        let (lo, hi) = (
-            b.binary(BinaryOp::Max, x, cn),
-            b.binary(BinaryOp::Min, cn, x),
-        );
-        b.term(&format!("max{k}"), lo);
-        b.term(&format!("min{k}"), hi);
-        want.push(Box::new(move |v| ops::max(v, c)));
-        want.push(Box::new(move |v| ops::min(c, v)));
+    for (k, &c) in EDGES.iter().enumerate() {
+        for negations in 0..=6 {
+            let mut bound = b.scalar(c);
+            let mut value = c;
+            for _ in 0..negations {
+                bound = b.unary(UnaryOp::Neg, bound);
+                value = -value;
+            }
+            let lo = b.binary(BinaryOp::Max, x, bound);
+            let hi = b.binary(BinaryOp::Min, bound, x);
+            b.term(&format!("max{k}_{negations}"), lo);
+            b.term(&format!("min{k}_{negations}"), hi);
+            want.push(Box::new(move |v| ops::max(v, value)));
+            want.push(Box::new(move |v| ops::min(value, v)));
+        }
     }
     let program = b.finish();
     let xs: Vec<f64> = EDGES.iter().flat_map(|&e| [e, -e]).collect();
@@ -491,4 +494,71 @@ fn kernels_outlive_nothing_they_need() {
         .evaluate(&program.default_params(), &batch(3, &data))
         .unwrap();
     assert_eq!(ev.success, Some(vec![0, 0, 0]));
+}
+
+/// Reductions over wide vectors (9 and 16 components: two-row blocks that
+/// straddle registers, and whole ones): every reduction on stored rows, on
+/// a scalar broadcast over them and against a loop-invariant vector, with
+/// a negated clamp bound, for 0 to 13 rows and more.
+#[test]
+fn wide_reductions() {
+    let mut b = Builder::new("wide");
+    let v = b.input("v", Type::Vec(9));
+    let w = b.input("w", Type::Vec(16));
+    let s = b.input("s", Type::Scalar);
+    let weights = b.param(
+        "weights",
+        Value::Vec((0..9).map(|k| EDGES[(k * 7) % EDGES.len()]).collect()),
+    );
+    for (name, op) in [
+        ("sum", UnaryOp::Sum),
+        ("mean", UnaryOp::Mean),
+        ("max", UnaryOp::MaxOf),
+        ("min", UnaryOp::MinOf),
+        ("norm", UnaryOp::Norm),
+        ("norm1", UnaryOp::Norm1),
+        ("norm_inf", UnaryOp::NormInf),
+    ] {
+        let r = b.unary(op, v);
+        b.term(name, r);
+        // Per-component form: a scalar broadcast over the stored rows.
+        let scaled = b.binary(BinaryOp::Mul, w, s);
+        let r = b.unary(op, scaled);
+        b.term(&format!("{name}_scaled"), r);
+    }
+    let d = b.binary(BinaryOp::Dot, v, v);
+    b.term("dot", d);
+    let d = b.binary(BinaryOp::Dot, v, weights);
+    b.term("dot_weights", d);
+    let one = b.scalar(1.0);
+    let minus_one = b.unary(UnaryOp::Neg, one);
+    let clamped = b.binary(BinaryOp::Max, w, minus_one);
+    let clamped = b.binary(BinaryOp::Min, clamped, one);
+    let squares = b.binary(BinaryOp::Mul, clamped, clamped);
+    let contact = b.unary(UnaryOp::Sum, squares);
+    b.term("contact", contact);
+    let first = b.component(v, 0);
+    let plain = b.binary(BinaryOp::Add, first, s);
+    b.term("plain", plain);
+    let zero = b.scalar(0.0);
+    let positive = b.binary(BinaryOp::Gt, contact, zero);
+    b.success(positive);
+    let program = b.finish();
+    let params = program.default_params();
+    for n in (0..=13).chain([33, 67]) {
+        let v = Data::Vec(
+            9,
+            (0..9 * n)
+                .map(|k| EDGES[(k * 5 + 3) % EDGES.len()])
+                .collect(),
+        );
+        let w = Data::Vec(
+            16,
+            (0..16 * n)
+                .map(|k| EDGES[(k * 11 + 1) % EDGES.len()])
+                .collect(),
+        );
+        let s = Data::Scalar((0..n).map(|k| EDGES[(k * 3) % EDGES.len()]).collect());
+        assert_same(&program, &params, n, &[v, w, s]);
+    }
 }

@@ -117,7 +117,7 @@ impl Document {
     }
 
     /// The index of the code token before `i`.
-    fn prev_code(&self, i: usize) -> Option<usize> {
+    pub fn prev_code(&self, i: usize) -> Option<usize> {
         (0..i)
             .rev()
             .find(|&j| self.tokens[j].kind != TokenKind::Comment)

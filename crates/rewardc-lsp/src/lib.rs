@@ -3,19 +3,22 @@
 //! It runs the compiler's own pipeline (the function `rewardc check` uses,
 //! handed in as [`Compile`]) on every open file, so the editor shows
 //! exactly what `rewardc check` prints: errors and lints with their codes,
-//! each linked to its explanation page. On top of the tokens
-//! (`rewardc_fmt::lex`) and the parser's declarations it answers hover
+//! each linked to its explanation page (a copy in the user's cache, see
+//! `pages`). On top of the tokens (`rewardc_fmt::lex`) and the parser's
+//! declarations it answers hover
 //! (declaration, type and width, source, declared and computed ranges,
 //! built-in signatures), go to definition, references, rename, completion,
 //! formatting (`rewardc fmt`) and semantic tokens.
 
 mod document;
+mod pages;
 
 use document::{Decl, Document};
 use lsp_server::{Connection, ErrorCode, Message, Notification, Request, Response};
 use lsp_types::notification::Notification as _;
 use lsp_types::request::Request as _;
 use lsp_types::*;
+use pages::Pages;
 use rewardc_check::Checked;
 use rewardc_diagnostics::{Diagnostic as RDiagnostic, Severity};
 use rewardc_fmt::lex::TokenKind;
@@ -58,7 +61,17 @@ const SOURCES: &[(&str, &str)] = &[
         "the goal to reach (goal-conditioned environments)",
     ),
     ("info.", "a value `info.NAME` of the step's info dictionary"),
+    (
+        "prev.observation[",
+        "a slice `prev.observation[A:B]` of the observation before the step",
+    ),
+    (
+        "prev.achieved_goal",
+        "the goal the agent had achieved before the step",
+    ),
 ];
+/// What `prev.` in a source means, for hover.
+const PREV: &str = "`prev.`: read from the observation before the step (`prev.observation[A:B]`, `prev.achieved_goal`)";
 const TYPES: &[(&str, &str)] = &[
     ("scalar", "a number (f64)"),
     ("bool", "true or false"),
@@ -143,6 +156,8 @@ struct Server<'a> {
     docs: HashMap<String, Document>,
     /// Documents changed since they were last checked, and when.
     pending: HashMap<String, (Uri, String, i32, Instant)>,
+    /// The explanation pages the diagnostics' codes link to.
+    pages: Pages,
 }
 
 /// Serves one client on `connection`.
@@ -160,6 +175,7 @@ pub fn serve(connection: &Connection, compile: Compile) -> Result<(), Box<dyn st
         compile,
         docs: HashMap::new(),
         pending: HashMap::new(),
+        pages: Pages::in_user_cache(),
     };
     loop {
         let next = server.pending.values().map(|p| p.3 + DEBOUNCE).min();
@@ -269,7 +285,7 @@ impl Server<'_> {
         let diags = doc
             .diagnostics
             .iter()
-            .map(|d| to_lsp(d, doc, uri))
+            .map(|d| to_lsp(d, doc, uri, &self.pages))
             .collect();
         self.send_diagnostics(uri.clone(), diags, Some(doc.version))
     }
@@ -439,14 +455,7 @@ fn file_name(uri: &Uri) -> String {
     s.strip_prefix("file://").unwrap_or(s).to_string()
 }
 
-/// The explanation page of `code`, where the diagnostics crate's sources are.
-fn explanation(code: &str) -> Option<Uri> {
-    let path = std::path::Path::new(rewardc_diagnostics::PAGES_DIR).join(format!("{code}.md"));
-    let path = path.canonicalize().ok()?;
-    format!("file://{}", path.display()).parse().ok()
-}
-
-fn to_lsp(d: &RDiagnostic, doc: &Document, uri: &Uri) -> lsp_types::Diagnostic {
+fn to_lsp(d: &RDiagnostic, doc: &Document, uri: &Uri, pages: &Pages) -> lsp_types::Diagnostic {
     let range = d.primary_span().map_or(Range::default(), |s| doc.range(s));
     let mut message = d.message.clone();
     for note in &d.notes {
@@ -473,7 +482,7 @@ fn to_lsp(d: &RDiagnostic, doc: &Document, uri: &Uri) -> lsp_types::Diagnostic {
             Severity::Note => DiagnosticSeverity::INFORMATION,
         }),
         code: Some(NumberOrString::String(code.to_string())),
-        code_description: explanation(code).map(|href| CodeDescription { href }),
+        code_description: pages.link(code).map(|href| CodeDescription { href }),
         source: Some("rewardc".into()),
         message,
         related_information: (!related.is_empty()).then_some(related),
@@ -553,6 +562,9 @@ fn hover(doc: &Document, offset: usize) -> Option<Hover> {
         return Some(markdown(format!(
             "`{word}`: a sigmoid of `tolerance(x, lo, hi, margin, sigmoid, value_at_margin)`"
         )));
+    }
+    if word == "prev" && doc.next_text(i) == Some(".") {
+        return Some(markdown(PREV.to_string()));
     }
     if let Some((_, what)) = SOURCES
         .iter()
@@ -640,9 +652,17 @@ fn semantic_tokens(doc: &Document) -> SemanticTokens {
             TokenKind::Punct => SemanticTokenType::OPERATOR,
             TokenKind::Ident => {
                 let prev = doc.prev_text(i);
-                if prev == Some(".") {
+                // `from prev.observation[...]`: both words name the source.
+                let before = |n: usize| {
+                    (0..n)
+                        .try_fold(i, |j, _| doc.prev_code(j))
+                        .map(|j| doc.token_text(&doc.tokens[j]))
+                };
+                let after_prev =
+                    prev == Some(".") && before(2) == Some("prev") && before(3) == Some("from");
+                if prev == Some(".") && !after_prev {
                     SemanticTokenType::PROPERTY
-                } else if prev == Some("from") {
+                } else if prev == Some("from") || after_prev {
                     SemanticTokenType::NAMESPACE
                 } else if doc.next_text(i) == Some("(") {
                     SemanticTokenType::FUNCTION
@@ -685,5 +705,70 @@ fn semantic_tokens(doc: &Document) -> SemanticTokens {
     SemanticTokens {
         result_id: None,
         data,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A front end that reports nothing: these tests read tokens and declarations only.
+    fn no_diagnostics(_: &str, _: &str) -> Outcome {
+        Err(Vec::new())
+    }
+
+    const PREV_SOURCE: &str = "reward r\ninput o: vec3 from prev.observation[0:3]\nterm t = o.x\n";
+
+    fn doc() -> Document {
+        Document::new(PREV_SOURCE.to_string(), 1, no_diagnostics, "r.reward")
+    }
+
+    /// The semantic token type of the token starting at byte `at`.
+    fn token_type(doc: &Document, at: usize) -> SemanticTokenType {
+        let tokens = semantic_tokens(doc).data;
+        let (mut line, mut col) = (0u32, 0u32);
+        for t in tokens {
+            line += t.delta_line;
+            col = if t.delta_line == 0 {
+                col + t.delta_start
+            } else {
+                t.delta_start
+            };
+            let offset = doc.offset(Position::new(line, col));
+            if offset == at {
+                return TOKEN_TYPES[t.token_type as usize].clone();
+            }
+        }
+        panic!("no token at {at}");
+    }
+
+    #[test]
+    fn both_words_of_a_prev_source_name_the_source() {
+        let doc = doc();
+        let prev = PREV_SOURCE.find("prev").unwrap();
+        let observation = PREV_SOURCE.find("observation").unwrap();
+        assert_eq!(token_type(&doc, prev), SemanticTokenType::NAMESPACE);
+        assert_eq!(token_type(&doc, observation), SemanticTokenType::NAMESPACE);
+        // `.x` after a name is still a property.
+        let x = PREV_SOURCE.rfind(".x").unwrap() + 1;
+        assert_eq!(token_type(&doc, x), SemanticTokenType::PROPERTY);
+    }
+
+    #[test]
+    fn hover_on_prev_explains_it() {
+        let doc = doc();
+        let Some(Hover {
+            contents: HoverContents::Markup(m),
+            ..
+        }) = hover(&doc, PREV_SOURCE.find("prev").unwrap() + 1)
+        else {
+            panic!("no hover on `prev`");
+        };
+        assert_eq!(m.value, PREV);
+        let labels: Vec<String> = completions(&doc).into_iter().map(|c| c.label).collect();
+        assert!(
+            labels.iter().any(|l| l == "prev.observation["),
+            "{labels:?}"
+        );
     }
 }

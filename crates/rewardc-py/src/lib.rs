@@ -4,7 +4,9 @@
 //! to Python exceptions in [`errors`] only. Array-like conversion, shapes
 //! and broadcasting live in Python (`python/rewardc/reward.py`); this side
 //! checks again what it is handed before any kernel runs. The type stubs
-//! are `python/rewardc/_native.pyi`.
+//! are `python/rewardc/_native.pyi`. The command line is not here: the
+//! `rewardc` binary is built beside the package (`build.rs`) and the
+//! Python `rewardc` command runs it.
 
 mod convert;
 mod errors;
@@ -12,9 +14,8 @@ mod reward;
 
 use errors::{compile_error, diagnostics_json, ir_error, unknown_backend, CompileError};
 use pyo3::prelude::*;
-use reward::NativeReward;
+use reward::{Evaluation, NativeReward};
 use rewardc::{Backend, Compiled, Failed};
-use std::ffi::OsString;
 
 fn backend(name: Option<&str>) -> PyResult<Backend> {
     match name {
@@ -88,20 +89,6 @@ fn from_ir(py: Python<'_>, ir: &str, backend: Option<&str>) -> PyResult<NativeRe
     Ok(NativeReward::new(reward, Vec::new()))
 }
 
-/// Runs the Rust command line on `argv` (the first item is the program
-/// name) and returns its exit code. Flushes Rust's stdout before returning,
-/// so output interleaves with Python's (which the caller flushes first).
-#[pyfunction]
-fn cli_main(py: Python<'_>, argv: Vec<OsString>) -> i32 {
-    py.detach(|| {
-        let code = rewardc::cli::run_from(argv);
-        use std::io::Write;
-        let _ = std::io::stdout().flush();
-        let _ = std::io::stderr().flush();
-        code
-    })
-}
-
 /// The candidate closest to `name` if it is a likely typo: the
 /// "did you mean" rule the compiler's diagnostics use.
 #[pyfunction]
@@ -120,10 +107,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("RELEASE_GIL_ROWS", reward::RELEASE_GIL_ROWS)?;
     m.add("CompileError", m.py().get_type::<CompileError>())?;
     m.add_class::<NativeReward>()?;
+    m.add_class::<Evaluation>()?;
     m.add_function(wrap_pyfunction!(compile, m)?)?;
     m.add_function(wrap_pyfunction!(compile_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(from_ir, m)?)?;
-    m.add_function(wrap_pyfunction!(cli_main, m)?)?;
     m.add_function(wrap_pyfunction!(suggest, m)?)?;
     Ok(())
 }

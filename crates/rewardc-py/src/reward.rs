@@ -1,8 +1,11 @@
-//! `NativeReward`: a newtype over [`rewardc::Reward`]. The Python class
-//! `rewardc.Reward` wraps it and does the array-like conversion; this side
-//! re-checks every array it is handed, so no call can reach a kernel with
-//! buffers that do not fit, and copies the inputs before it releases the
-//! GIL, so no other thread can free them under the kernel.
+//! `NativeReward`: a newtype over [`rewardc::Reward`], and `Evaluation`, its
+//! result. The Python class `rewardc.Reward` wraps the first: a batch of
+//! float64 C-order arrays is read here straight from the keyword arguments
+//! (`evaluate_inputs`), anything else is converted in Python first and comes
+//! back through `evaluate`. Either way this side checks every array it reads,
+//! so no call can reach a kernel with buffers that do not fit, and copies the
+//! inputs before it releases the GIL, so no other thread can free them under
+//! the kernel.
 
 use crate::convert::{value_from_py, value_to_py};
 use crate::errors::{json_to_py, param_error, value_error};
@@ -14,7 +17,7 @@ use numpy::{
 use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyTuple;
+use pyo3::types::{PyDict, PyString, PyTuple};
 use rewardc::ir::{Batch, Column, Outputs, Type, Value};
 use serde_json::Value as Json;
 use std::cell::Cell;
@@ -28,13 +31,67 @@ pub struct NativeReward {
     /// The lints of the source it was compiled from, as diagnostic JSON
     /// (none when rebuilt from IR); shared by its `with_params` copies.
     warnings: Arc<Vec<Json>>,
+    /// The names it reads and writes, shared by its copies and its results.
+    names: Arc<Names>,
+    /// What the Python layer knows of it (`rewardc.reward._Spec`), for the
+    /// conversion of inputs the fast path does not take.
+    spec: PyOnceLock<Py<PyAny>>,
 }
+
+/// The names a program reads and writes, as Python strings made once (the
+/// keyword arguments are looked up by them), and what its results hold.
+struct Names {
+    /// The reward's name.
+    reward: String,
+    /// One per input, in declaration order (interned).
+    inputs: Vec<Py<PyString>>,
+    /// One per term, in declaration order.
+    terms: Vec<Py<PyString>>,
+    /// The same, to compare a result with a reward.
+    term_strings: Vec<String>,
+    has_success: bool,
+    /// `"out"`, the keyword of the result to write into, unless an input has that name.
+    out: Option<Py<PyString>>,
+}
+
+impl Names {
+    fn of(py: Python<'_>, program: &rewardc::Program) -> Names {
+        let declares_out = program.inputs.iter().any(|i| i.name == OUT);
+        Names {
+            reward: program.name.clone(),
+            inputs: program
+                .inputs
+                .iter()
+                .map(|i| PyString::intern(py, &i.name).unbind())
+                .collect(),
+            terms: program
+                .terms
+                .iter()
+                .map(|t| PyString::new(py, &t.name).unbind())
+                .collect(),
+            term_strings: program.terms.iter().map(|t| t.name.clone()).collect(),
+            has_success: program.success.is_some(),
+            out: (!declares_out).then(|| PyString::intern(py, OUT).unbind()),
+        }
+    }
+
+    /// Whether a result made for `other` fits a reward with these names.
+    fn same_outputs(&self, other: &Names) -> bool {
+        self.term_strings == other.term_strings && self.has_success == other.has_success
+    }
+}
+
+/// The keyword of `Reward.evaluate` that names a result to write into.
+const OUT: &str = "out";
 
 impl NativeReward {
     pub fn new(inner: rewardc::Reward, warnings: Vec<Json>) -> NativeReward {
+        let names = Python::attach(|py| Names::of(py, inner.program().program()));
         NativeReward {
             inner,
             warnings: Arc::new(warnings),
+            names: Arc::new(names),
+            spec: PyOnceLock::new(),
         }
     }
 
@@ -107,11 +164,22 @@ fn typed<'py>(input: &rewardc::ir::Input, obj: &Bound<'py, PyAny>) -> PyResult<T
 }
 
 /// The shape of the column of `input` with `n` rows: `[n, N]` for a `vecN`, else `[n]`.
-fn shape_of(input: &rewardc::ir::Input, n: usize) -> Vec<usize> {
-    if let Type::Vec(w) = input.ty {
-        vec![n, w as usize]
-    } else {
-        vec![n]
+/// (An array, not a `Vec`: it is made for every input of every call.)
+fn shape_of(input: &rewardc::ir::Input, n: usize) -> Shape {
+    match input.ty {
+        Type::Vec(w) => Shape([n, w as usize], 2),
+        _ => Shape([n, 0], 1),
+    }
+}
+
+/// A column's shape: `[n]` or `[n, K]`.
+struct Shape([usize; 2], usize);
+
+impl std::ops::Deref for Shape {
+    type Target = [usize];
+
+    fn deref(&self) -> &[usize] {
+        &self.0[..self.1]
     }
 }
 
@@ -123,10 +191,12 @@ fn check_layout<T: Element>(
 ) -> PyResult<()> {
     let name = &input.name;
     let want = shape_of(input, n);
-    if a.shape() != want.as_slice() {
+    // One row may come without its row axis: `(K,)` for a vecK, `()` for a scalar.
+    if a.shape() != &*want && !(n == 1 && a.shape() == &want[1..]) {
         return Err(value_error(format!(
-            "input `{name}` ({}) must have shape {want:?}, got {:?}",
+            "input `{name}` ({}) must have shape {:?}, got {:?}",
             input.ty,
+            &*want,
             a.shape()
         )));
     }
@@ -275,6 +345,450 @@ fn zeros<'py, T: Element, D: Dimension>(
         .cast_into::<PyArray<T, D>>()?)
 }
 
+/// Fresh output arrays of more bytes than this are made by `numpy.zeros`
+/// through Python, which raises `MemoryError` when it cannot allocate
+/// (`PyArray::zeros`, the faster call used below it, would panic).
+const DIRECT_ZEROS_BYTES: usize = 16 << 20;
+
+/// Zero-filled float64 or bool outputs, the fast way when they are small.
+fn output<'py, T: Element, D: Dimension>(
+    py: Python<'py>,
+    dims: D::Pattern,
+    len: usize,
+) -> PyResult<Bound<'py, PyArray<T, D>>>
+where
+    D::Pattern: numpy::ndarray::IntoDimension<Dim = D> + for<'a> IntoPyObject<'a>,
+{
+    if len.saturating_mul(std::mem::size_of::<T>()) <= DIRECT_ZEROS_BYTES {
+        Ok(PyArray::zeros(py, dims, false))
+    } else {
+        zeros::<T, D>(py, dims)
+    }
+}
+
+/// The result of evaluating a reward on `n` transitions: the total and the
+/// terms are the rows of one float64 `(1 + terms, n)` block, made in one
+/// allocation, and `success` is a bool `(n,)` array (or None). The row
+/// views and the `terms` dict are made the first time they are asked for.
+/// `Reward.evaluate_into` (`evaluate(out=...)`) writes a new batch into it
+/// in place.
+#[pyclass(frozen, module = "rewardc._native", name = "Evaluation")]
+pub struct Evaluation {
+    names: Arc<Names>,
+    n: usize,
+    block: Py<PyArray2<f64>>,
+    success: Option<Py<PyArray1<bool>>>,
+    total: PyOnceLock<Py<PyArray1<f64>>>,
+    terms: PyOnceLock<Py<PyDict>>,
+}
+
+impl Evaluation {
+    /// A zero-filled result of `n` rows for a reward with `names`.
+    fn zeros(py: Python<'_>, names: &Arc<Names>, n: usize) -> PyResult<Evaluation> {
+        let rows = names.terms.len() + 1;
+        let len = checked_len(rows, n)?;
+        let block = output::<f64, _>(py, (rows, n), len)?;
+        let success = names
+            .has_success
+            .then(|| output::<bool, _>(py, n, n))
+            .transpose()?;
+        Ok(Evaluation {
+            names: Arc::clone(names),
+            n,
+            block: block.unbind(),
+            success: success.map(Bound::unbind),
+            total: PyOnceLock::new(),
+            terms: PyOnceLock::new(),
+        })
+    }
+
+    /// Row `k` of the block (0 is the total, `1 + i` term `i`), as a view.
+    fn row<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Py<PyArray1<f64>>> {
+        Ok(self
+            .block
+            .bind(py)
+            .get_item(k)?
+            .cast_into::<PyArray1<f64>>()?
+            .unbind())
+    }
+
+    /// Checks that this result can take the outputs of `n` rows of a reward with `names`.
+    fn check_fits(&self, py: Python<'_>, names: &Names, n: usize) -> PyResult<()> {
+        if !std::ptr::eq(&*self.names, names) && !self.names.same_outputs(names) {
+            return Err(value_error(format!(
+                "`{OUT}` is a result of reward `{}`, whose terms differ from those of reward `{}`",
+                self.names.reward, names.reward
+            )));
+        }
+        if self.n != n {
+            return Err(value_error(format!(
+                "`{OUT}` holds {} rows but the inputs have {n}: make it with `new_result({n})`",
+                self.n
+            )));
+        }
+        let rows = names.terms.len() + 1;
+        let block = self.block.bind(py);
+        let success_fits = self.success.as_ref().is_none_or(|s| {
+            let s = s.bind(py);
+            s.shape() == [n] && s.is_c_contiguous() && s.is_aligned()
+        });
+        if block.shape() != [rows, n] || !block.is_c_contiguous() || !success_fits {
+            return Err(value_error(format!(
+                "the arrays of `{OUT}` were resized or replaced: make a new result"
+            )));
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl Evaluation {
+    /// float64 `(N,)`: the reward of each transition, the sum of the terms.
+    #[getter]
+    fn total<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(self
+            .total
+            .get_or_try_init(py, || self.row(py, 0))?
+            .bind(py)
+            .clone())
+    }
+
+    /// Each term's float64 `(N,)` values by name, in declaration order.
+    #[getter]
+    fn terms<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let terms = self.terms.get_or_try_init(py, || {
+            let dict = PyDict::new(py);
+            for (k, name) in self.names.terms.iter().enumerate() {
+                dict.set_item(name.bind(py), self.row(py, k + 1)?)?;
+            }
+            Ok::<_, PyErr>(dict.unbind())
+        })?;
+        Ok(terms.bind(py).clone())
+    }
+
+    /// bool `(N,)`: whether each transition succeeded; None when the reward declares no success.
+    #[getter]
+    fn success<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<bool>>> {
+        self.success.as_ref().map(|s| s.bind(py).clone())
+    }
+
+    /// Pickles as the reward's name, the term names, the block and the success flags.
+    #[allow(clippy::type_complexity)]
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(
+        Bound<'py, PyAny>,
+        (String, Vec<String>, Py<PyAny>, Py<PyAny>),
+    )> {
+        let py = slf.py();
+        let ev = slf.get();
+        let success = match &ev.success {
+            Some(s) => s.clone_ref(py).into_any(),
+            None => py.None(),
+        };
+        Ok((
+            slf.get_type().getattr("_rebuild")?,
+            (
+                ev.names.reward.clone(),
+                ev.names.term_strings.clone(),
+                ev.block.clone_ref(py).into_any(),
+                success,
+            ),
+        ))
+    }
+
+    /// Unpickles a result (see `__reduce__`), checking that its arrays fit each other.
+    #[staticmethod]
+    fn _rebuild(
+        py: Python<'_>,
+        reward: String,
+        terms: Vec<String>,
+        block: Bound<'_, PyAny>,
+        success: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Evaluation> {
+        let bad = || value_error("not a pickled result: its arrays do not fit its terms");
+        let block = block.cast_into::<PyArray2<f64>>().map_err(|_| bad())?;
+        let [rows, n] = block.shape() else {
+            return Err(bad());
+        };
+        let (rows, n) = (*rows, *n);
+        let success = success
+            .map(|s| s.cast_into::<PyArray1<bool>>().map_err(|_| bad()))
+            .transpose()?;
+        if rows != terms.len() + 1
+            || !block.is_c_contiguous()
+            || success
+                .as_ref()
+                .is_some_and(|s| s.shape() != [n] || !s.is_c_contiguous())
+        {
+            return Err(bad());
+        }
+        let names = Names {
+            reward,
+            inputs: Vec::new(),
+            terms: terms
+                .iter()
+                .map(|t| PyString::new(py, t).unbind())
+                .collect(),
+            term_strings: terms,
+            has_success: success.is_some(),
+            out: None,
+        };
+        Ok(Evaluation {
+            names: Arc::new(names),
+            n,
+            block: block.unbind(),
+            success: success.map(Bound::unbind),
+            total: PyOnceLock::new(),
+            terms: PyOnceLock::new(),
+        })
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let terms: Vec<String> = self
+            .names
+            .terms
+            .iter()
+            .map(|t| t.bind(py).to_string())
+            .collect();
+        let success = if self.names.has_success {
+            ", success"
+        } else {
+            ""
+        };
+        format!(
+            "<Evaluation of reward {}: {} rows; terms ({}){success}>",
+            self.names.reward,
+            self.n,
+            terms.join(", ")
+        )
+    }
+}
+
+/// `rows * n` float64 lanes, or an error if that many bytes cannot exist.
+fn checked_len(rows: usize, n: usize) -> PyResult<usize> {
+    rows.checked_mul(n)
+        .filter(|len| len.checked_mul(8).is_some_and(|b| b <= isize::MAX as usize))
+        .ok_or_else(|| value_error(format!("{n} rows is too many to evaluate")))
+}
+
+thread_local! {
+    /// The kernel's success bytes before they become bools (a thread keeps its buffer).
+    static SUCCESS_BYTES: Cell<Vec<u8>> = const { Cell::new(Vec::new()) };
+}
+
+/// Reads the value of a keyword that names the result to write into.
+fn as_result<'py>(out: &Bound<'py, PyAny>) -> PyResult<Bound<'py, Evaluation>> {
+    out.cast::<Evaluation>().cloned().map_err(|_| {
+        let ty = out
+            .get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default();
+        value_error(format!(
+            "`{OUT}` must be a result of `evaluate` or `new_result`, got `{ty}`"
+        ))
+    })
+}
+
+impl NativeReward {
+    /// The inputs of `kwargs` if every one is a float64 C-order aligned
+    /// array (exactly `numpy.ndarray`) of the shape its type asks for, with
+    /// N rows or, when N is 1, a single row; and the result to write into,
+    /// if `kwargs` names one (`into`, when given, is the result, even None).
+    /// None when anything else is there: the caller
+    /// converts and explains, and calls [`NativeReward::evaluate`].
+    #[allow(clippy::type_complexity)]
+    fn fast_inputs<'py>(
+        &self,
+        kwargs: &Bound<'py, PyDict>,
+        into: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Option<(Vec<Typed<'py>>, usize, Option<Bound<'py, PyAny>>)>> {
+        let py = kwargs.py();
+        let inputs = &self.program().inputs;
+        let mut expected = inputs.len();
+        let mut out = into.cloned();
+        if into.is_none() {
+            if let Some(key) = &self.names.out {
+                if let Some(o) = kwargs.get_item(key.bind(py))? {
+                    expected += 1;
+                    out = (!o.is_none()).then_some(o);
+                }
+            }
+        }
+        if kwargs.len() != expected {
+            return Ok(None);
+        }
+        let mut typed = Vec::with_capacity(inputs.len());
+        let (mut n, mut single) = (None, false);
+        for (input, name) in inputs.iter().zip(&self.names.inputs) {
+            let Some(value) = kwargs.get_item(name.bind(py))? else {
+                return Ok(None);
+            };
+            if input.ty == Type::Bool {
+                return Ok(None);
+            }
+            let Ok(a) = value.cast_exact::<PyArrayDyn<f64>>() else {
+                return Ok(None);
+            };
+            if !a.is_c_contiguous() || !a.is_aligned() {
+                return Ok(None);
+            }
+            let rows = match (input.ty, a.shape()) {
+                (Type::Vec(w), &[rows, k]) if k == w as usize => Some(rows),
+                (Type::Vec(w), &[k]) if k == w as usize => None,
+                (Type::Vec(_), _) => return Ok(None),
+                (_, &[rows]) => Some(rows),
+                (_, &[]) => None,
+                _ => return Ok(None),
+            };
+            match (rows, n) {
+                (None, _) => single = true,
+                (Some(r), None) => n = Some(r),
+                (Some(r), Some(m)) if r == m => {}
+                _ => return Ok(None),
+            }
+            typed.push(Typed::F64(a.clone()));
+        }
+        let n = n.unwrap_or(1);
+        if single && n != 1 {
+            return Ok(None);
+        }
+        Ok(Some((typed, n, out)))
+    }
+
+    /// The fast path, or the Python conversion when it does not apply.
+    fn dispatch<'py>(
+        &self,
+        slf: &Bound<'py, NativeReward>,
+        kwargs: Option<Bound<'py, PyDict>>,
+        into: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        static CONVERTED: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+        let py = slf.py();
+        let kwargs = kwargs.unwrap_or_else(|| PyDict::new(py));
+        match self.fast_inputs(&kwargs, into.as_ref())? {
+            Some((typed, n, out)) => Ok(self.run(py, &typed, n, out)?.into_any()),
+            None => {
+                let explicit = into.is_some();
+                let into = into.unwrap_or_else(|| py.None().into_bound(py));
+                CONVERTED
+                    .import(py, "rewardc.reward", "_evaluate_converted")?
+                    .call1((slf, kwargs, into, explicit))
+            }
+        }
+    }
+
+    /// Evaluates `n` rows of `typed` (one checked array per input) into
+    /// `out`, or into a fresh result.
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        typed: &[Typed<'py>],
+        n: usize,
+        out: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, Evaluation>> {
+        let program = self.program();
+        checked_len(program.terms.len() + 1, n)?;
+        // Every allocation calls Python, which may run any code (a finalizer
+        // that resizes an input, say): all of them come before the inputs'
+        // layout is read, and none after.
+        let caller_owned = out.is_some();
+        let result = match out {
+            Some(out) => {
+                let out = as_result(&out)?;
+                out.get().check_fits(py, &self.names, n)?;
+                out
+            }
+            None => Bound::new(py, Evaluation::zeros(py, &self.names, n)?)?,
+        };
+        // A result the caller holds is reachable from other threads: it is
+        // written with the GIL held, whatever its size.
+        let release = n >= RELEASE_GIL_ROWS && !caller_owned;
+        let mut scratch = Scratch::new();
+        let held: Vec<Held<'py>>;
+        let batch_columns = if release {
+            scratch = Scratch::take();
+            let ranges = scratch.copy(&program.inputs, typed, n)?;
+            held = Vec::new();
+            scratch.columns(&program.inputs, typed, ranges)
+        } else {
+            held = program
+                .inputs
+                .iter()
+                .zip(typed)
+                .map(|(i, t)| match t {
+                    Typed::F64(a) => borrow(i, a, n).map(Held::F64),
+                    Typed::U8(a) => borrow(i, a, n).map(Held::U8),
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            held.iter()
+                .zip(&program.inputs)
+                .map(|(h, i)| {
+                    h.column(i.ty)
+                        .map_err(|e| value_error(format!("input `{}`: {e}", i.name)))
+                })
+                .collect::<PyResult<Vec<_>>>()?
+        };
+        let batch = Batch {
+            n,
+            columns: batch_columns,
+        };
+        let ev = result.get();
+        let overlap = |_| value_error(format!("`{OUT}` is also read as an input"));
+        let mut block_rw = ev.block.bind(py).try_readwrite().map_err(overlap)?;
+        let mut success_rw = match &ev.success {
+            Some(s) => Some(s.bind(py).try_readwrite().map_err(overlap)?),
+            None => None,
+        };
+        let mut bytes = SUCCESS_BYTES.with(Cell::take);
+        if success_rw.is_some() {
+            bytes.clear();
+            bytes
+                .try_reserve(n)
+                .map_err(|_| PyMemoryError::new_err(format!("no memory for {n} success flags")))?;
+            bytes.resize(n, 0);
+        }
+        {
+            let lanes = block_rw.as_slice_mut()?;
+            let (total, rest) = lanes.split_at_mut(n);
+            // `chunks_mut(0)` panics; with no rows every term buffer is empty.
+            let terms: Vec<&mut [f64]> = if n == 0 {
+                (0..program.terms.len())
+                    .map(|_| <&mut [f64]>::default())
+                    .collect()
+            } else {
+                rest.chunks_mut(n).collect()
+            };
+            let mut outputs = Outputs {
+                total,
+                terms,
+                success: success_rw.is_some().then_some(&mut bytes[..]),
+            };
+            let evaluated = if release {
+                // Without the GIL the kernel reads only the private copies and
+                // writes only the fresh outputs, which no Python code can reach.
+                py.detach(|| self.inner.evaluate_into(&batch, &mut outputs))
+            } else {
+                self.inner.evaluate_into(&batch, &mut outputs)
+            };
+            evaluated.map_err(|e| value_error(e.to_string()))?;
+        }
+        if let Some(s) = success_rw.as_mut() {
+            for (flag, &byte) in s.as_slice_mut()?.iter_mut().zip(&bytes) {
+                *flag = byte != 0;
+            }
+        }
+        if bytes.capacity() <= KEEP_SCRATCH_BYTES {
+            SUCCESS_BYTES.with(|b| b.set(bytes));
+        }
+        drop(batch);
+        drop(held);
+        scratch.keep();
+        Ok(result)
+    }
+}
+
 #[pymethods]
 impl NativeReward {
     /// The name after `reward`.
@@ -391,21 +905,61 @@ impl NativeReward {
         Ok(NativeReward {
             inner,
             warnings: Arc::clone(&self.warnings),
+            names: Arc::clone(&self.names),
+            spec: PyOnceLock::new(),
         })
+    }
+
+    /// `Reward.evaluate(**kwargs)`: evaluates the inputs given by name, into
+    /// the result named `out` (unless an input has that name) or a fresh
+    /// one. A batch of float64 C-order arrays of the right shapes is read
+    /// here; anything else goes to `rewardc.reward._evaluate_converted`,
+    /// which converts it (or names what does not fit) and comes back
+    /// through `evaluate`.
+    #[pyo3(signature = (**kwargs))]
+    fn evaluate_kwargs<'py>(
+        slf: &Bound<'py, Self>,
+        kwargs: Option<Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        slf.get().dispatch(slf, kwargs, None)
+    }
+
+    /// `Reward.evaluate_into(result, **kwargs)`: `evaluate_kwargs` writing
+    /// into `result`; every keyword is an input, `out` too.
+    #[pyo3(signature = (result, /, **kwargs))]
+    fn evaluate_kwargs_into<'py>(
+        slf: &Bound<'py, Self>,
+        result: Bound<'py, PyAny>,
+        kwargs: Option<Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        slf.get().dispatch(slf, kwargs, Some(result))
+    }
+
+    /// The Python layer's description of this reward, if it set one.
+    #[getter]
+    fn spec(&self, py: Python<'_>) -> Option<Py<PyAny>> {
+        self.spec.get(py).map(|s| s.clone_ref(py))
+    }
+
+    /// Sets the Python layer's description (the first one set stays).
+    fn set_spec(&self, py: Python<'_>, spec: Py<PyAny>) {
+        let _ = self.spec.set(py, spec);
     }
 
     /// Evaluates `n` transitions. `columns` holds one array per input in
     /// declaration order, C-contiguous and aligned: float64 `(n,)` for a
-    /// scalar, float64 `(n, 3)` for a vec3, uint8 `(n,)` for a bool. Returns a float64
-    /// `(1 + terms, n)` array — the total, then each term — and the success
-    /// flags as a uint8 `(n,)` array, or None.
-    #[allow(clippy::type_complexity)]
+    /// scalar, float64 `(n, K)` for a vecK, uint8 `(n,)` for a bool (a single
+    /// row may drop its row axis when `n` is 1). Writes into `out` (a result
+    /// of this reward's `new_result(n)` or `evaluate`) if given, else into a
+    /// fresh result, and returns it.
+    #[pyo3(signature = (columns, n, out=None))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         columns: Vec<Bound<'py, PyAny>>,
         n: usize,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Option<Bound<'py, PyArray1<u8>>>)> {
+        out: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, Evaluation>> {
         let program = self.program();
         if columns.len() != program.inputs.len() {
             return Err(value_error(format!(
@@ -425,85 +979,12 @@ impl NativeReward {
                 Ok(t)
             })
             .collect::<PyResult<Vec<_>>>()?;
-        let rows = program.terms.len() + 1;
-        if rows
-            .checked_mul(n)
-            .and_then(|len| len.checked_mul(8))
-            .is_none_or(|bytes| bytes > isize::MAX as usize)
-        {
-            return Err(value_error(format!("{n} rows is too many to evaluate")));
-        }
-        let release = n >= RELEASE_GIL_ROWS;
-        // Every allocation calls Python, which may run any code (a finalizer
-        // that resizes an input, say): all of them come before the inputs'
-        // layout is read, and none after.
-        let block = zeros::<f64, _>(py, (rows, n))?;
-        let success = program
-            .success
-            .map(|_| zeros::<u8, _>(py, (n,)))
-            .transpose()?;
-        let mut scratch = Scratch::new();
-        let held: Vec<Held<'py>>;
-        let batch_columns = if release {
-            scratch = Scratch::take();
-            let ranges = scratch.copy(&program.inputs, &typed, n)?;
-            held = Vec::new();
-            scratch.columns(&program.inputs, &typed, ranges)
-        } else {
-            held = program
-                .inputs
-                .iter()
-                .zip(&typed)
-                .map(|(i, t)| match t {
-                    Typed::F64(a) => borrow(i, a, n).map(Held::F64),
-                    Typed::U8(a) => borrow(i, a, n).map(Held::U8),
-                })
-                .collect::<PyResult<Vec<_>>>()?;
-            held.iter()
-                .zip(&program.inputs)
-                .map(|(h, i)| {
-                    h.column(i.ty)
-                        .map_err(|e| value_error(format!("input `{}`: {e}", i.name)))
-                })
-                .collect::<PyResult<Vec<_>>>()?
-        };
-        let batch = Batch {
-            n,
-            columns: batch_columns,
-        };
-        {
-            let mut block_rw = block.readwrite();
-            let mut success_rw = success.as_ref().map(|s| s.readwrite());
-            let lanes = block_rw.as_slice_mut()?;
-            let (total, rest) = lanes.split_at_mut(n);
-            // `chunks_mut(0)` panics; with no rows every term buffer is empty.
-            let terms: Vec<&mut [f64]> = if n == 0 {
-                (0..rows - 1).map(|_| <&mut [f64]>::default()).collect()
-            } else {
-                rest.chunks_mut(n).collect()
-            };
-            let success_lanes = match success_rw.as_mut() {
-                Some(s) => Some(s.as_slice_mut()?),
-                None => None,
-            };
-            let mut out = Outputs {
-                total,
-                terms,
-                success: success_lanes,
-            };
-            let result = if release {
-                // Without the GIL the kernel reads only the private copies and
-                // writes only the fresh outputs, which no Python code can reach.
-                py.detach(|| self.inner.evaluate_into(&batch, &mut out))
-            } else {
-                self.inner.evaluate_into(&batch, &mut out)
-            };
-            result.map_err(|e| value_error(e.to_string()))?;
-        }
-        drop(batch);
-        drop(held);
-        scratch.keep();
-        Ok((block, success))
+        self.run(py, &typed, n, out)
+    }
+
+    /// A zero-filled result of `n` rows, for `evaluate(..., out=)` to write into.
+    fn new_result<'py>(&self, py: Python<'py>, n: usize) -> PyResult<Bound<'py, Evaluation>> {
+        Bound::new(py, Evaluation::zeros(py, &self.names, n)?)
     }
 
     fn __repr__(&self) -> String {

@@ -84,9 +84,12 @@ impl DeclKind {
     }
 }
 
-/// The text of a `from` clause: `base`, `base.field` or `base[start:end]`.
+/// The text of a `from` clause: `base`, `base.field` or `base[start:end]`,
+/// each optionally after `prev.` (the observation before the step).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SourceRef {
+    /// The span of `prev.`, when the source is read before the step.
+    pub prev: Option<Span>,
     pub base: Ident,
     pub field: Option<Ident>,
     pub slice: Option<(u64, u64)>,

@@ -178,7 +178,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::shaping_decl | Rule::kw_shaping => "`shaping`",
         Rule::range_clause | Rule::kw_in => "`in`",
         Rule::from_clause | Rule::kw_from => "`from`",
-        Rule::source => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`)",
+        Rule::source | Rule::source_prev | Rule::kw_prev => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`, after `prev.` for the observation before the step)",
         Rule::type_name => "a type (`scalar`, `bool`, `vec3` or `vecN`)",
         Rule::index => "`[i]` or `[a:b]`",
         Rule::expr
@@ -470,7 +470,10 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
 
 fn build_source(pair: Pair<'_, Rule>) -> SourceRef {
     let span = span_of(&pair);
-    let mut it = inner(pair);
+    let mut it = inner(pair).peekable();
+    let prev = it
+        .next_if(|p| p.as_rule() == Rule::source_prev)
+        .map(|p| span_of(&p));
     let base = ident(it.next().unwrap());
     let (mut field, mut slice) = (None, None);
     let rest: Vec<_> = it.collect();
@@ -485,6 +488,7 @@ fn build_source(pair: Pair<'_, Rule>) -> SourceRef {
         _ => unreachable!("source shape"),
     }
     SourceRef {
+        prev,
         base,
         field,
         slice,

@@ -13,6 +13,7 @@ pub mod batch_json;
 pub mod cli;
 mod params;
 mod reward;
+pub(crate) mod threads;
 
 pub use params::{
     check_override, parse_override as params_override, parse_param_value, ParamError,
@@ -21,6 +22,7 @@ pub use reward::{Backend, Reward};
 pub use rewardc_check::{Checked, SourceMap};
 pub use rewardc_diagnostics::{self as diagnostics, Code, Diagnostic, Severity, SourceFile, Span};
 pub use rewardc_ir::{self as ir, Evaluation, Program, ValidProgram};
+pub use threads::{default_threads, parse_threads, MAX_THREADS, PARALLEL_MIN_ROWS, THREADS_VAR};
 
 /// A successfully compiled source: its IR, spans, and any warnings.
 #[derive(Debug, Clone)]

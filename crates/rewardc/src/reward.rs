@@ -2,6 +2,7 @@
 //! backend. Shared by the command line and the Python binding.
 
 use crate::params::{check_override, check_tolerances};
+use crate::threads;
 use rewardc_diagnostics::Diagnostic;
 use rewardc_ir::{Batch, BatchError, Evaluation, Outputs, ValidProgram, Value};
 use std::sync::Arc;
@@ -67,6 +68,8 @@ pub struct Reward {
     flat: Vec<f64>,
     overrides: Vec<(usize, Value)>,
     engine: Engine,
+    /// The most threads one call may use (see [`Reward::with_threads`]).
+    threads: usize,
 }
 
 impl Reward {
@@ -84,6 +87,7 @@ impl Reward {
             flat,
             overrides: Vec::new(),
             engine,
+            threads: threads::default_threads(),
         })
     }
 
@@ -134,14 +138,46 @@ impl Reward {
             flat,
             overrides,
             engine: self.engine.clone(),
+            threads: self.threads,
         }
     }
 
+    /// The most threads one call may use: a batch of at least
+    /// [`PARALLEL_MIN_ROWS`](crate::PARALLEL_MIN_ROWS) rows is cut into
+    /// that many blocks of rows, evaluated at once. Set by
+    /// [`Reward::with_threads`]; by default `REWARDC_THREADS` or the cores.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// A copy that uses up to `threads` threads per call (`1`: only the
+    /// calling thread; `0` is taken as `1`). The results do not depend on
+    /// it: each row is computed by the same operations either way.
+    pub fn with_threads(&self, threads: usize) -> Reward {
+        Reward {
+            threads: threads.clamp(1, threads::MAX_THREADS),
+            ..self.clone()
+        }
+    }
+
+    /// Evaluates every row of `batch` into `out`, across threads for a
+    /// large batch (see [`Reward::threads`]).
     pub fn evaluate_into(
         &self,
         batch: &Batch<'_>,
         out: &mut Outputs<'_>,
     ) -> Result<(), BatchError> {
+        let blocks = threads::blocks_for(batch.n, self.threads);
+        if blocks == 1 {
+            return self.evaluate_block(batch, out);
+        }
+        // Checked whole, so that an error is the one a single call reports.
+        self.program.check_call(&self.flat, batch, out)?;
+        threads::evaluate_blocks(batch, out, blocks, |b, o| self.evaluate_block(b, o))
+    }
+
+    /// One call of the backend, on the calling thread.
+    fn evaluate_block(&self, batch: &Batch<'_>, out: &mut Outputs<'_>) -> Result<(), BatchError> {
         match &self.engine {
             Engine::Interp => rewardc_interp::evaluate_into(&self.program, &self.flat, batch, out),
             Engine::Jit(kernel) => kernel.evaluate_into(&self.flat, batch, out),

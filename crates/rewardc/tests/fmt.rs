@@ -179,6 +179,7 @@ fn program() -> impl Strategy<Value = String> {
         format!(
             "reward gen input x: scalar in -1 .. 1 from observation[0:1] \
              input y: scalar from action[0:1] input g: vec3 from achieved_goal \
+             input before: scalar from prev . observation[0:1] \
              param p = 0.5 let a = {a} term t = {t} + a success {s} < p"
         )
     })

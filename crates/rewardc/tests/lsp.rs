@@ -3,7 +3,9 @@
 
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Read, Write};
+use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{channel, Receiver};
 use std::time::{Duration, Instant};
 
@@ -14,14 +16,26 @@ struct Client {
     next_id: i64,
     /// Notifications read while waiting for something else.
     seen: Vec<Value>,
+    /// The server's cache directory (`XDG_CACHE_HOME`), where it writes
+    /// the explanation pages it links.
+    cache: PathBuf,
 }
 
 const TIMEOUT: Duration = Duration::from_secs(30);
 
 impl Client {
     fn start() -> Client {
+        static STARTED: AtomicUsize = AtomicUsize::new(0);
+        // A space, to see the links percent-encoded.
+        let cache = std::env::temp_dir().join(format!(
+            "rewardc lsp-cache-{}-{}",
+            std::process::id(),
+            STARTED.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_dir_all(&cache);
         let mut child = Command::new(env!("CARGO_BIN_EXE_rewardc"))
             .arg("lsp")
+            .env("XDG_CACHE_HOME", &cache)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -61,6 +75,7 @@ impl Client {
             incoming: rx,
             next_id: 1,
             seen: Vec::new(),
+            cache,
         };
         let caps = c.request(
             "initialize",
@@ -140,6 +155,7 @@ impl Client {
         loop {
             if let Some(status) = self.child.try_wait().expect("wait") {
                 assert!(status.success(), "the server exited with {status}");
+                let _ = std::fs::remove_dir_all(&self.cache);
                 return;
             }
             assert!(Instant::now() < deadline, "the server did not exit");
@@ -185,6 +201,23 @@ fn check_json(text: &str) -> Vec<Value> {
     serde_json::from_slice::<Vec<Value>>(&out.stdout).expect("check's JSON")
 }
 
+/// `text` with its `%XX` escapes decoded.
+fn percent_decode(text: &str) -> String {
+    let mut bytes = Vec::new();
+    let mut rest = text.as_bytes();
+    while let Some((&b, tail)) = rest.split_first() {
+        if b == b'%' && tail.len() >= 2 {
+            let hex = std::str::from_utf8(&tail[..2]).expect("ASCII");
+            bytes.push(u8::from_str_radix(hex, 16).expect("a %XX escape"));
+            rest = &tail[2..];
+        } else {
+            bytes.push(b);
+            rest = tail;
+        }
+    }
+    String::from_utf8(bytes).expect("UTF-8")
+}
+
 #[test]
 fn an_editing_session() {
     let mut c = Client::start();
@@ -214,13 +247,28 @@ fn an_editing_session() {
         unknown["message"].as_str().unwrap().contains("`gaol`"),
         "{unknown}"
     );
+    // The code links its page wherever the binary runs: a copy of the page
+    // compiled into it, written to the cache directory (not the sources the
+    // binary was built from), the same text as `rewardc explain`.
+    let code = unknown["code"].as_str().unwrap();
     let href = unknown["codeDescription"]["href"]
         .as_str()
         .expect("a link to the page");
-    assert!(
-        href.starts_with("file://")
-            && href.ends_with(&format!("{}.md", unknown["code"].as_str().unwrap())),
-        "{href}"
+    let page = PathBuf::from(percent_decode(
+        href.strip_prefix("file://").expect("a file: URI"),
+    ));
+    assert!(page.starts_with(&c.cache), "{href}");
+    assert_eq!(page.file_name().unwrap(), &*format!("{code}.md"), "{href}");
+    let explain = Command::new(env!("CARGO_BIN_EXE_rewardc"))
+        .args(["explain", code])
+        .output()
+        .expect("run rewardc explain");
+    assert!(explain.status.success());
+    assert_eq!(
+        std::fs::read_to_string(&page)
+            .expect("the linked page")
+            .trim_end(),
+        String::from_utf8(explain.stdout).unwrap().trim_end()
     );
 
     // Fixed by an edit: the errors go (debounced), the lints of `check` remain.
@@ -285,6 +333,7 @@ fn an_editing_session() {
     assert!(find("threshold").is_some());
     assert_eq!(find("clamp").expect("clamp")["detail"], "clamp(x, lo, hi)");
     assert!(find("observation[").is_some() && find("info.").is_some());
+    assert!(find("prev.observation[").is_some() && find("prev.achieved_goal").is_some());
     assert!(find("gaussian").is_some() && find("vec3").is_some());
 
     // Formatting is `rewardc fmt`.

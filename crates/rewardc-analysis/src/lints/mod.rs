@@ -10,6 +10,7 @@
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
 
+mod asin_acos_domain;
 mod constant_condition;
 mod division_by_zero;
 mod dominant_term;
@@ -27,6 +28,7 @@ mod unused_let;
 mod unused_param;
 mod zero_term;
 
+pub use asin_acos_domain::AsinAcosDomain;
 pub use constant_condition::ConstantCondition;
 pub use division_by_zero::DivisionByZero;
 pub use dominant_term::DominantTerm;
@@ -72,6 +74,7 @@ pub static LINTS: &[&dyn Lint] = &[
     &HerUnrecomputable,
     &SuccessNotGoalSpace,
     &PolicyInvariance,
+    &AsinAcosDomain,
 ];
 
 /// The lint registered under `code`, if any.
@@ -79,19 +82,37 @@ pub fn by_code(code: Code) -> Option<&'static dyn Lint> {
     LINTS.iter().copied().find(|l| l.code() == code)
 }
 
-/// `""` for a scalar, else `" in component y"` or `" in components x and z"`:
-/// which lanes of a vec3 a finding concerns.
+/// `""` for a scalar, else which lanes of a vector a finding concerns:
+/// `" in component y"`, `" in components x and z"` on a vec3 (the names the
+/// language gives them), `" in components [0], [4] and [5]"` on any other
+/// width, `" in every component"` when all are concerned. At most
+/// [`MAX_LANES_NAMED`] are listed; the rest are counted.
 pub(crate) fn lanes_phrase(lanes: &[usize], width: usize) -> String {
     if width == 1 {
         return String::new();
     }
-    let names: Vec<&str> = lanes.iter().map(|&l| ["x", "y", "z"][l]).collect();
+    if lanes.len() >= width {
+        return " in every component".to_string();
+    }
+    let name = |&l: &usize| match (width, l) {
+        (3, 0) => "x".to_string(),
+        (3, 1) => "y".to_string(),
+        (3, 2) => "z".to_string(),
+        _ => format!("[{l}]"),
+    };
+    let mut names: Vec<String> = lanes.iter().take(MAX_LANES_NAMED).map(name).collect();
+    if lanes.len() > MAX_LANES_NAMED {
+        names.push(format!("{} more", lanes.len() - MAX_LANES_NAMED));
+    }
     match names.as_slice() {
+        [] => String::new(),
         [one] => format!(" in component {one}"),
-        [a, b] => format!(" in components {a} and {b}"),
-        _ => " in every component".to_string(),
+        [init @ .., last] => format!(" in components {} and {last}", init.join(", ")),
     }
 }
+
+/// How many lanes [`lanes_phrase`] names before it counts the rest.
+const MAX_LANES_NAMED: usize = 6;
 
 /// For an unused declaration that unused declarations mention: a note
 /// naming them, so the user sees why it counts as unused.

@@ -15,7 +15,10 @@ use std::time::{Duration, Instant};
 #[derive(Serialize)]
 struct Run {
     n: usize,
+    /// `jit`, `interp`, `memory-floor`, or `jit-threads` / `interp-threads`
+    /// for the same backend with the default thread count.
     backend: &'static str,
+    threads: usize,
     ns_per_transition: f64,
     transitions_per_second: f64,
 }
@@ -85,6 +88,31 @@ fn median_time(reps: usize, mut f: impl FnMut()) -> Duration {
     times[times.len() / 2]
 }
 
+/// [`median_time`] of each of `calls`, sampled in turn (one sample of
+/// each, then again), so that a change in the machine's load over the run
+/// affects all of them alike and their ratio stays meaningful.
+fn median_times(reps: usize, calls: &mut [Box<dyn FnMut() + '_>]) -> Vec<Duration> {
+    let mut times = vec![Vec::new(); calls.len()];
+    let start = Instant::now();
+    let budget = Duration::from_millis(300) * calls.len() as u32;
+    while times[0].len() < 5 || (start.elapsed() < budget && times[0].len() < 10_000) {
+        for (f, times) in calls.iter_mut().zip(&mut times) {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            times.push(t.elapsed() / reps as u32);
+        }
+    }
+    times
+        .into_iter()
+        .map(|mut t| {
+            t.sort();
+            t[t.len() / 2]
+        })
+        .collect()
+}
+
 /// Calls per sample for a batch of `n`: about 10^5 transitions per sample.
 fn reps_for(n: usize) -> usize {
     (100_000 / n.max(1)).clamp(1, 10_000)
@@ -106,6 +134,14 @@ fn stream(data: &[Vec<f64>]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// The report's name for `backend` run with the default thread count.
+fn threaded_name(backend: Backend) -> &'static str {
+    match backend {
+        Backend::Interp => "interp-threads",
+        Backend::Jit => "jit-threads",
+    }
 }
 
 pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
@@ -155,19 +191,44 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
                     return EXIT_ERRORS;
                 }
             };
-            let mut ev = Evaluation::zeros(program, n);
-            let t = median_time(reps_for(n), || {
-                reward
-                    .evaluate_into(&batch, &mut ev.outputs())
-                    .expect("batch fits");
-                black_box(&ev);
-            });
-            runs.push(Run {
-                n,
-                backend: backend.name(),
-                ns_per_transition: per(t),
-                transitions_per_second: 1e9 / per(t),
-            });
+            // One thread, then (where a batch this large is cut) the
+            // default thread count (`REWARDC_THREADS` or the cores).
+            let threads = crate::default_threads();
+            let mut settings = vec![(backend.name(), 1)];
+            if crate::threads::blocks_for(n, threads) > 1 {
+                settings.push((threaded_name(backend), threads));
+            }
+            let rewards: Vec<Reward> = settings
+                .iter()
+                .map(|&(_, t)| reward.with_threads(t))
+                .collect();
+            let mut evs: Vec<Evaluation> = settings
+                .iter()
+                .map(|_| Evaluation::zeros(program, n))
+                .collect();
+            let batch = &batch;
+            let mut calls: Vec<Box<dyn FnMut() + '_>> = rewards
+                .iter()
+                .zip(&mut evs)
+                .map(|(reward, ev)| -> Box<dyn FnMut() + '_> {
+                    Box::new(move || {
+                        reward
+                            .evaluate_into(batch, &mut ev.outputs())
+                            .expect("batch fits");
+                        black_box(&*ev);
+                    })
+                })
+                .collect();
+            let times = median_times(reps_for(n), &mut calls);
+            for ((name, threads), t) in settings.into_iter().zip(times) {
+                runs.push(Run {
+                    n,
+                    backend: name,
+                    threads,
+                    ns_per_transition: per(t),
+                    transitions_per_second: 1e9 / per(t),
+                });
+            }
         }
         let t = median_time(reps_for(n), || {
             black_box(stream(black_box(&data)));
@@ -175,6 +236,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
         runs.push(Run {
             n,
             backend: "memory-floor",
+            threads: 1,
             ns_per_transition: per(t),
             transitions_per_second: 1e9 / per(t),
         });
@@ -196,9 +258,10 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
                 report.compile_ms
             );
             outln!(
-                "{:>10}  {:<13} {:>14} {:>18} {:>12}",
+                "{:>10}  {:<15} {:>7} {:>14} {:>18} {:>12}",
                 "n",
                 "backend",
+                "threads",
                 "ns/transition",
                 "transitions/s",
                 "x floor"
@@ -210,9 +273,10 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
                     .find(|f| f.n == r.n && f.backend == "memory-floor")
                     .map_or(f64::NAN, |f| r.ns_per_transition / f.ns_per_transition);
                 outln!(
-                    "{:>10}  {:<13} {:>14.3} {:>18.0} {:>12.2}",
+                    "{:>10}  {:<15} {:>7} {:>14.3} {:>18.0} {:>12.2}",
                     r.n,
                     r.backend,
+                    r.threads,
                     r.ns_per_transition,
                     r.transitions_per_second,
                     floor

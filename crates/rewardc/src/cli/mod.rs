@@ -110,8 +110,7 @@ pub fn run() -> i32 {
     run_from(std::env::args_os())
 }
 
-/// Runs the command line on `args` (the first is the program name), so a
-/// host such as the Python package can offer the same commands in-process.
+/// Runs the command line on `args` (the first is the program name).
 pub fn run_from<I, T>(args: I) -> i32
 where
     I: IntoIterator<Item = T>,
