@@ -9,17 +9,21 @@
 //! `REWARDC_THREADS` environment variable (read once per process) or, for
 //! one reward, [`crate::Reward::with_threads`]. Unset, it is the number of
 //! cores. `1` never starts a thread. Scoped threads are started per call
-//! (tens of microseconds, small next to the ≥ 100 µs a batch this large
-//! costs) rather than kept in a pool, so nothing survives a call: a process
-//! that forks (Python's multiprocessing) inherits no pool it cannot use.
+//! (about 100 µs before a started thread runs, on the machine measured;
+//! small next to the ≥ 400 µs a batch this large costs on the JIT) rather
+//! than kept in a pool, so nothing survives a call: a process that forks
+//! (Python's multiprocessing) inherits no pool it cannot use.
 
 use rewardc_ir::{Batch, BatchError, Column, Outputs};
 use std::sync::OnceLock;
 
 /// Batches with fewer rows are evaluated on the calling thread. Measured
-/// with `rewardc bench` (its `-threads` rows; docs/performance.md): below
-/// this, starting a thread and sharing the memory bus gain too little.
-pub const PARALLEL_MIN_ROWS: usize = 1 << 16;
+/// on the 2-core machine of docs/performance.md with
+/// `examples/thread_blocks.rs` (JIT, `axes_priority`, idle machine): a
+/// started thread begins its block about 100 µs after the call, so 2^16
+/// rows (about 210 µs on one thread) took 1.29x as long on two, and 2^17
+/// rows (about 430 µs) 0.87x.
+pub const PARALLEL_MIN_ROWS: usize = 1 << 17;
 
 /// The environment variable that sets the default thread count.
 pub const THREADS_VAR: &str = "REWARDC_THREADS";
