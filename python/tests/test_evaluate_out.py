@@ -170,7 +170,9 @@ def test_out_errors_name_out() -> None:
         mixed.evaluate(out=ev, x=ev.total, done=np.ones(4, bool), v=np.zeros((4, 3)))
     with pytest.raises(ValueError, match="`out` is also read as an input"):
         mixed.evaluate(out=ev, x=ev.terms["gated"], done=np.ones(4, bool), v=np.zeros((4, 3)))
-    # A result whose block was resized under it.
+    # A result whose block was resized under it (one of `new_result`: the block of a small fresh
+    # `evaluate` result does not own its memory, so numpy refuses to resize it).
+    ev = mixed.new_result(4)
     block = ev.total.base
     assert isinstance(block, np.ndarray)
     block.resize((3, 2), refcheck=False)
@@ -207,7 +209,9 @@ def test_out_allocates_no_result() -> None:
         into_peak = tracemalloc.get_traced_memory()[1] - base
         tracemalloc.reset_peak()
         base = tracemalloc.get_traced_memory()[0]
-        reward.evaluate(**b)
+        # A result made of numpy arrays (a fresh `evaluate` result of a small batch is made in
+        # memory numpy takes over from Rust, which tracemalloc does not see).
+        reward.new_result(n)
         fresh_peak = tracemalloc.get_traced_memory()[1] - base
     finally:
         tracemalloc.stop()

@@ -122,18 +122,57 @@ enum Typed<'py> {
     U8(Bound<'py, PyArrayDyn<u8>>),
 }
 
-/// The caller's arrays, borrowed until the kernel returns (the GIL held throughout).
+/// The caller's arrays, borrowed until the kernel returns (the GIL held
+/// throughout), or, when small, copied.
 enum Held<'py> {
     F64(PyReadonlyArrayDyn<'py, f64>),
     U8(PyReadonlyArrayDyn<'py, u8>),
+    CopiedF64(Vec<f64>),
+    CopiedU8(Vec<u8>),
 }
 
-impl Held<'_> {
+/// Inputs of at most this many bytes are copied rather than borrowed when
+/// the result is a fresh one: a numpy borrow registers the array in a table
+/// shared by every extension and takes it out again, about 1,100
+/// instructions an input (callgrind, docs/performance.md), more than a copy
+/// of this many bytes costs. A result the caller passed is written with
+/// every input borrowed: the copies would allocate, and the borrows are
+/// what refuses an input that is a view of that result.
+const COPY_INPUT_BYTES: usize = 2048;
+
+impl<'py> Held<'py> {
+    /// Reads `t` as the column of `input` with `n` rows, checking its layout
+    /// again; a small one is copied if `copy_small`.
+    fn read(
+        input: &rewardc::ir::Input,
+        t: &Typed<'py>,
+        n: usize,
+        copy_small: bool,
+    ) -> PyResult<Held<'py>> {
+        let copy_error =
+            |e: numpy::AsSliceError| value_error(format!("input `{}`: {e}", input.name));
+        Ok(match t {
+            Typed::F64(a) if copy_small && a.len() * 8 <= COPY_INPUT_BYTES => {
+                check_layout(input, a, n)?;
+                Held::CopiedF64(a.to_vec().map_err(copy_error)?)
+            }
+            Typed::U8(a) if copy_small && a.len() <= COPY_INPUT_BYTES => {
+                check_layout(input, a, n)?;
+                Held::CopiedU8(a.to_vec().map_err(copy_error)?)
+            }
+            Typed::F64(a) => Held::F64(borrow(input, a, n)?),
+            Typed::U8(a) => Held::U8(borrow(input, a, n)?),
+        })
+    }
+
     fn column(&self, ty: Type) -> Result<Column<'_>, numpy::AsSliceError> {
         Ok(match (self, ty) {
             (Held::F64(a), Type::Vec(w)) => Column::Vec(w, a.as_slice()?),
             (Held::F64(a), _) => Column::Scalar(a.as_slice()?),
             (Held::U8(a), _) => Column::Bool(a.as_slice()?),
+            (Held::CopiedF64(v), Type::Vec(w)) => Column::Vec(w, v),
+            (Held::CopiedF64(v), _) => Column::Scalar(v),
+            (Held::CopiedU8(v), _) => Column::Bool(v),
         })
     }
 }
@@ -396,6 +435,28 @@ impl Evaluation {
             names: Arc::clone(names),
             n,
             block: block.unbind(),
+            success: success.map(Bound::unbind),
+            total: PyOnceLock::new(),
+            terms: PyOnceLock::new(),
+        })
+    }
+
+    /// A result made of `block` (the `(1 + terms, n)` outputs, row-major)
+    /// and `success`, which numpy takes over without a copy.
+    fn owned(
+        py: Python<'_>,
+        names: &Arc<Names>,
+        n: usize,
+        block: Vec<f64>,
+        success: Option<Bound<'_, PyArray1<bool>>>,
+    ) -> PyResult<Evaluation> {
+        let rows = names.terms.len() + 1;
+        let block = numpy::ndarray::Array2::from_shape_vec((rows, n), block)
+            .map_err(|e| value_error(format!("internal error: result block: {e}")))?;
+        Ok(Evaluation {
+            names: Arc::clone(names),
+            n,
+            block: PyArray2::from_owned_array(py, block).unbind(),
             success: success.map(Bound::unbind),
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
@@ -689,18 +750,21 @@ impl NativeReward {
         out: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, Evaluation>> {
         let program = self.program();
-        checked_len(program.terms.len() + 1, n)?;
+        let len = checked_len(program.terms.len() + 1, n)?;
         // Every allocation calls Python, which may run any code (a finalizer
         // that resizes an input, say): all of them come before the inputs'
-        // layout is read, and none after.
+        // layout is read or after the kernel's last read, and none between.
         let caller_owned = out.is_some();
-        let result = match out {
+        let mut target = match out {
             Some(out) => {
                 let out = as_result(&out)?;
                 out.get().check_fits(py, &self.names, n)?;
-                out
+                Target::Numpy(out)
             }
-            None => Bound::new(py, Evaluation::zeros(py, &self.names, n)?)?,
+            // A small fresh result is written in Rust-owned memory that numpy
+            // takes over afterwards: no numpy borrow, no zero-filled arrays.
+            None if len.saturating_mul(8) <= DIRECT_ZEROS_BYTES => Target::Owned(vec![0.0; len]),
+            None => Target::Numpy(Bound::new(py, Evaluation::zeros(py, &self.names, n)?)?),
         };
         // A result the caller holds is reachable from other threads: it is
         // written with the GIL held, whatever its size.
@@ -713,14 +777,12 @@ impl NativeReward {
             held = Vec::new();
             scratch.columns(&program.inputs, typed, ranges)
         } else {
+            let copy_small = matches!(target, Target::Owned(_));
             held = program
                 .inputs
                 .iter()
                 .zip(typed)
-                .map(|(i, t)| match t {
-                    Typed::F64(a) => borrow(i, a, n).map(Held::F64),
-                    Typed::U8(a) => borrow(i, a, n).map(Held::U8),
-                })
+                .map(|(i, t)| Held::read(i, t, n, copy_small))
                 .collect::<PyResult<Vec<_>>>()?;
             held.iter()
                 .zip(&program.inputs)
@@ -734,15 +796,18 @@ impl NativeReward {
             n,
             columns: batch_columns,
         };
-        let ev = result.get();
         let overlap = |_| value_error(format!("`{OUT}` is also read as an input"));
-        let mut block_rw = ev.block.bind(py).try_readwrite().map_err(overlap)?;
-        let mut success_rw = match &ev.success {
-            Some(s) => Some(s.bind(py).try_readwrite().map_err(overlap)?),
-            None => None,
-        };
+        let mut block_rw = None;
+        let mut success_rw = None;
+        if let Target::Numpy(result) = &target {
+            let ev = result.get();
+            block_rw = Some(ev.block.bind(py).try_readwrite().map_err(overlap)?);
+            if let Some(s) = &ev.success {
+                success_rw = Some(s.bind(py).try_readwrite().map_err(overlap)?);
+            }
+        }
         let mut bytes = SUCCESS_BYTES.with(Cell::take);
-        if success_rw.is_some() {
+        if self.names.has_success {
             bytes.clear();
             bytes
                 .try_reserve(n)
@@ -750,7 +815,11 @@ impl NativeReward {
             bytes.resize(n, 0);
         }
         {
-            let lanes = block_rw.as_slice_mut()?;
+            let lanes: &mut [f64] = match (&mut target, &mut block_rw) {
+                (Target::Owned(block), _) => block,
+                (_, Some(rw)) => rw.as_slice_mut()?,
+                (Target::Numpy(_), None) => unreachable!("a numpy result is borrowed above"),
+            };
             let (total, rest) = lanes.split_at_mut(n);
             // `chunks_mut(0)` panics; with no rows every term buffer is empty.
             let terms: Vec<&mut [f64]> = if n == 0 {
@@ -763,7 +832,7 @@ impl NativeReward {
             let mut outputs = Outputs {
                 total,
                 terms,
-                success: success_rw.is_some().then_some(&mut bytes[..]),
+                success: self.names.has_success.then_some(&mut bytes[..]),
             };
             let evaluated = if release {
                 // Without the GIL the kernel reads only the private copies and
@@ -779,14 +848,34 @@ impl NativeReward {
                 *flag = byte != 0;
             }
         }
+        // The kernel has made its last read: Python may run again from here.
+        drop(batch);
+        drop(held);
+        drop(block_rw);
+        drop(success_rw);
+        scratch.keep();
+        let result = match target {
+            Target::Numpy(result) => result,
+            Target::Owned(block) => {
+                let success = self
+                    .names
+                    .has_success
+                    .then(|| PyArray1::from_vec(py, bytes.iter().map(|&b| b != 0).collect()));
+                Bound::new(py, Evaluation::owned(py, &self.names, n, block, success)?)?
+            }
+        };
         if bytes.capacity() <= KEEP_SCRATCH_BYTES {
             SUCCESS_BYTES.with(|b| b.set(bytes));
         }
-        drop(batch);
-        drop(held);
-        scratch.keep();
         Ok(result)
     }
+}
+
+/// Where `run` writes: a result of numpy arrays (the caller's, or a large
+/// fresh one), or the Rust-owned block of a small fresh one.
+enum Target<'py> {
+    Numpy(Bound<'py, Evaluation>),
+    Owned(Vec<f64>),
 }
 
 #[pymethods]
