@@ -258,3 +258,31 @@ def test_a_result_pickles() -> None:
         assert list(again.terms) == reward.term_names
         # An unpickled result is a result of the same reward for `out=`.
         assert reward.evaluate(out=again, **batch(reward, 6, seed=3)) is again
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_success_of_a_fresh_result_is_made_when_read(backend: str) -> None:
+    """A small fresh result keeps its success flags in Rust memory until `success` is read: read at any
+    point (before or after the result is written into, pickled, or never), they are the flags of the
+    batch last written, and every read is the same array."""
+    reward = rewardc.load(PAPER[2], backend=backend)
+    b1, b2 = batch(reward, 64, seed=1), batch(reward, 64, seed=2)
+    want1, want2 = snapshot(reward.evaluate(**b1)), snapshot(reward.evaluate(**b2))
+    assert want1["success"] is not None and want2["success"] is not None
+    assert want1["success"].any() and not want1["success"].all()  # both outcomes occur
+    assert not np.array_equal(want1["success"], want2["success"])
+    # Read, then written into: the array read sees the new flags.
+    ev = reward.evaluate(**b1)
+    seen = ev.success
+    assert seen is ev.success
+    reward.evaluate(out=ev, **b2)
+    np.testing.assert_array_equal(seen, want2["success"])
+    # Written into before it was ever read.
+    ev = reward.evaluate(**b1)
+    reward.evaluate_into(ev, **b2)
+    assert_same(ev, want2, "written into unread")
+    # Pickled before it was read.
+    assert_same(pickle.loads(pickle.dumps(reward.evaluate(**b1))), want1, "pickled unread")
+    # A reward without success has none.
+    vanilla_like = rewardc.loads("reward r\ninput x: scalar\nterm t = x\n", backend=backend)
+    assert vanilla_like.evaluate(x=np.ones(3)).success is None

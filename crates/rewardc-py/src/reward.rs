@@ -416,9 +416,24 @@ pub struct Evaluation {
     names: Arc<Names>,
     n: usize,
     block: Py<PyArray2<f64>>,
-    success: Option<Py<PyArray1<bool>>>,
+    /// The success flags as a numpy array: made with the result, or, for a
+    /// result the kernel wrote in Rust memory, the first time it is read
+    /// (from `flags`). Unset when the reward declares no success.
+    success: PyOnceLock<Py<PyArray1<bool>>>,
+    /// A Rust-written result's success flags, for `success` to be made from.
+    flags: Option<Box<[bool]>>,
     total: PyOnceLock<Py<PyArray1<f64>>>,
     terms: PyOnceLock<Py<PyDict>>,
+}
+
+/// A `PyOnceLock` holding `value`, if any.
+fn once<T>(py: Python<'_>, value: Option<Py<T>>) -> PyOnceLock<Py<T>> {
+    let lock = PyOnceLock::new();
+    if let Some(v) = value {
+        // A fresh lock: `set` cannot find it set.
+        let _ = lock.set(py, v);
+    }
+    lock
 }
 
 impl Evaluation {
@@ -435,20 +450,22 @@ impl Evaluation {
             names: Arc::clone(names),
             n,
             block: block.unbind(),
-            success: success.map(Bound::unbind),
+            success: once(py, success.map(Bound::unbind)),
+            flags: None,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
         })
     }
 
-    /// A result made of `block` (the `(1 + terms, n)` outputs, row-major)
-    /// and `success`, which numpy takes over without a copy.
+    /// A result made of `block` (the `(1 + terms, n)` outputs, row-major),
+    /// which numpy takes over without a copy, and the success `flags`,
+    /// which become a numpy array when first read.
     fn owned(
         py: Python<'_>,
         names: &Arc<Names>,
         n: usize,
         block: Vec<f64>,
-        success: Option<Bound<'_, PyArray1<bool>>>,
+        flags: Option<Box<[bool]>>,
     ) -> PyResult<Evaluation> {
         let rows = names.terms.len() + 1;
         let block = numpy::ndarray::Array2::from_shape_vec((rows, n), block)
@@ -457,7 +474,8 @@ impl Evaluation {
             names: Arc::clone(names),
             n,
             block: PyArray2::from_owned_array(py, block).unbind(),
-            success: success.map(Bound::unbind),
+            success: PyOnceLock::new(),
+            flags,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
         })
@@ -473,7 +491,22 @@ impl Evaluation {
             .unbind())
     }
 
-    /// Checks that this result can take the outputs of `n` rows of a reward with `names`.
+    /// The success flags as a numpy array (made now if this result has
+    /// them only in Rust memory), or None when the reward declares none.
+    fn success_array<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<bool>>> {
+        if !self.names.has_success {
+            return None;
+        }
+        let flags = self.flags.as_deref().unwrap_or(&[]);
+        let array = self
+            .success
+            .get_or_init(py, || PyArray1::from_slice(py, flags).unbind());
+        Some(array.bind(py).clone())
+    }
+
+    /// Checks that this result can take the outputs of `n` rows of a reward
+    /// with `names`. Makes its success array if it has none yet, so that no
+    /// allocation comes after the inputs are read.
     fn check_fits(&self, py: Python<'_>, names: &Names, n: usize) -> PyResult<()> {
         if !std::ptr::eq(&*self.names, names) && !self.names.same_outputs(names) {
             return Err(value_error(format!(
@@ -489,10 +522,9 @@ impl Evaluation {
         }
         let rows = names.terms.len() + 1;
         let block = self.block.bind(py);
-        let success_fits = self.success.as_ref().is_none_or(|s| {
-            let s = s.bind(py);
-            s.shape() == [n] && s.is_c_contiguous() && s.is_aligned()
-        });
+        let success_fits = self
+            .success_array(py)
+            .is_none_or(|s| s.shape() == [n] && s.is_c_contiguous() && s.is_aligned());
         if block.shape() != [rows, n] || !block.is_c_contiguous() || !success_fits {
             return Err(value_error(format!(
                 "the arrays of `{OUT}` were resized or replaced: make a new result"
@@ -530,7 +562,7 @@ impl Evaluation {
     /// bool `(N,)`: whether each transition succeeded; None when the reward declares no success.
     #[getter]
     fn success<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<bool>>> {
-        self.success.as_ref().map(|s| s.bind(py).clone())
+        self.success_array(py)
     }
 
     /// Pickles as the reward's name, the term names, the block and the success flags.
@@ -543,8 +575,8 @@ impl Evaluation {
     )> {
         let py = slf.py();
         let ev = slf.get();
-        let success = match &ev.success {
-            Some(s) => s.clone_ref(py).into_any(),
+        let success = match ev.success_array(py) {
+            Some(s) => s.into_any().unbind(),
             None => py.None(),
         };
         Ok((
@@ -599,7 +631,8 @@ impl Evaluation {
             names: Arc::new(names),
             n,
             block: block.unbind(),
-            success: success.map(Bound::unbind),
+            success: once(py, success.map(Bound::unbind)),
+            flags: None,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
         })
@@ -802,8 +835,9 @@ impl NativeReward {
         if let Target::Numpy(result) = &target {
             let ev = result.get();
             block_rw = Some(ev.block.bind(py).try_readwrite().map_err(overlap)?);
-            if let Some(s) = &ev.success {
-                success_rw = Some(s.bind(py).try_readwrite().map_err(overlap)?);
+            // Made by `check_fits` or with the result: no allocation here.
+            if let Some(s) = ev.success_array(py) {
+                success_rw = Some(s.try_readwrite().map_err(overlap)?);
             }
         }
         let mut bytes = SUCCESS_BYTES.with(Cell::take);
@@ -857,11 +891,11 @@ impl NativeReward {
         let result = match target {
             Target::Numpy(result) => result,
             Target::Owned(block) => {
-                let success = self
+                let flags = self
                     .names
                     .has_success
-                    .then(|| PyArray1::from_vec(py, bytes.iter().map(|&b| b != 0).collect()));
-                Bound::new(py, Evaluation::owned(py, &self.names, n, block, success)?)?
+                    .then(|| bytes.iter().map(|&b| b != 0).collect());
+                Bound::new(py, Evaluation::owned(py, &self.names, n, block, flags)?)?
             }
         };
         if bytes.capacity() <= KEEP_SCRATCH_BYTES {
