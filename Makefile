@@ -108,7 +108,7 @@ fuzz:
 	mkdir -p fuzz/corpus/parse_bytes fuzz/corpus/check_generated fuzz/corpus/jit_vs_interp fuzz/corpus/validate_ir
 	cp $$(find rewards tests/ui -name "*.reward") fuzz/corpus/parse_bytes/
 	for t in $(FUZZ_TARGETS); do \
-	  cp crates/rewardc-fuzzgen/regressions/$$t/* fuzz/corpus/$$t/ 2>/dev/null; \
+	  cp crates/rewardc-fuzzgen/regressions/$$t/* crates/rewardc-fuzzgen/corpus/$$t/* fuzz/corpus/$$t/ 2>/dev/null; \
 	  (cd fuzz && RUSTC_BOOTSTRAP=1 $(CARGO) fuzz run -s none $$t corpus/$$t -- \
 	    -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=4096 -timeout=30 -print_final_stats=1) || exit 1; \
 	done

@@ -1,5 +1,6 @@
-//! The fuzz targets as bounded, seeded property tests on stable, and every
-//! input a campaign found a failure with (`regressions/TARGET/`), replayed.
+//! The fuzz targets as bounded, seeded property tests on stable, every
+//! input a campaign found a failure with (`regressions/TARGET/`), and the
+//! minimized corpus a campaign grew (`corpus/TARGET/`), replayed.
 //!
 //! `REWARDC_FUZZ_CASES` scales the case counts (e.g. `=10` for a longer run
 //! on stable); a failure prints the input as hex to save as a regression.
@@ -49,22 +50,28 @@ fn validate_ir() {
     seeded("validate_ir", targets::validate_ir, SEED, cases(1500), 2000);
 }
 
+/// The inputs in `DIR/TARGET/` (dot files aside), in name order.
+fn inputs(dir: &str, target: &str) -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(dir)
+        .join(target);
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.expect("a directory entry").path())
+        .filter(|p| {
+            !p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
 #[test]
 fn regressions() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("regressions");
     let mut replayed = 0;
     for (name, target) in targets::ALL {
-        let dir = root.join(name);
-        let mut files: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-            .map(|e| e.expect("a directory entry").path())
-            .filter(|p| {
-                !p.file_name()
-                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
-            })
-            .collect();
-        files.sort();
-        for path in files {
+        for path in inputs("regressions", name) {
             let data = std::fs::read(&path).expect("a regression input");
             eprintln!("{name}: {}", path.display());
             target(&data);
@@ -72,6 +79,23 @@ fn regressions() {
         }
     }
     eprintln!("{replayed} regression inputs replayed");
+}
+
+/// Every input of the committed corpora (what a libFuzzer campaign grew,
+/// minimized to the inputs that keep its coverage: docs/reliability.md)
+/// holds on stable too, and each target's corpus is there.
+#[test]
+fn corpus() {
+    for (name, target) in targets::ALL {
+        let files = inputs("corpus", name);
+        assert!(files.len() >= 100, "{name}: {} corpus inputs", files.len());
+        for path in &files {
+            let data = std::fs::read(path).expect("a corpus input");
+            let outcome = std::panic::catch_unwind(|| target(&data));
+            assert!(outcome.is_ok(), "{name}: {} fails", path.display());
+        }
+        eprintln!("{name}: {} corpus inputs replayed", files.len());
+    }
 }
 
 /// The generators reach what they are for: most well-formed sources
