@@ -12,8 +12,8 @@
 use proptest::prelude::*;
 use rewardc_analysis::{analyze_with, AbstractValue, ParamValues, Ranges};
 use rewardc_ir::{
-    validate, Batch, BinaryOp, Column, Input, Node, NodeId, Op, Param, Program, Range, Term, Type,
-    UnaryOp, ValidProgram, Value, IR_VERSION,
+    validate, Batch, BinaryOp, Input, Node, NodeId, Op, Param, Program, Range, Term, Type, UnaryOp,
+    ValidProgram, Value, IR_VERSION,
 };
 use rewardc_ir::{MjpcNorm, Sigmoid};
 use std::path::Path;
@@ -533,24 +533,12 @@ fn check_rows(
         .iter()
         .map(|c| c.iter().map(|&x| u8::from(x != 0.0)).collect())
         .collect();
-    let cols: Vec<Column<'_>> = p
-        .inputs
-        .iter()
-        .enumerate()
-        .map(|(i, input)| match input.ty {
-            Type::Scalar => Column::Scalar(&columns[i]),
-            Type::Vec(w) => Column::Vec(w, &columns[i]),
-            Type::Bool => Column::Bool(&bools[i]),
-        })
-        .collect();
+
     let flat: Vec<f64> = params.iter().flat_map(Value::lanes).collect();
     let ev = rewardc_interp::evaluate(
         valid,
         &flat,
-        &Batch {
-            n: rows,
-            columns: cols,
-        },
+        &Batch::of_inputs(&p.inputs, rows, &columns, &bools),
     )
     .map_err(|e| e.to_string())?;
     for (what, ranges) in sets {

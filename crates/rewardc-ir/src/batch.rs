@@ -50,6 +50,46 @@ pub struct Batch<'a> {
     pub columns: Vec<Column<'a>>,
 }
 
+impl<'a> Batch<'a> {
+    /// The batch of `n` rows whose input `i` is `lanes[i]` (a scalar or a
+    /// vector) or, for a bool input, `bools[i]`: each input's column of the
+    /// type it declares, from buffers a host filled per input.
+    pub fn of_inputs(
+        inputs: &[crate::Input],
+        n: usize,
+        lanes: &'a [Vec<f64>],
+        bools: &'a [Vec<u8>],
+    ) -> Batch<'a> {
+        let columns = inputs
+            .iter()
+            .enumerate()
+            .map(|(i, input)| match input.ty {
+                Type::Scalar => Column::Scalar(&lanes[i]),
+                Type::Bool => Column::Bool(&bools[i]),
+                Type::Vec(w) => Column::Vec(w, &lanes[i]),
+            })
+            .collect();
+        Batch { n, columns }
+    }
+
+    /// Rows `start .. start + len` of every column.
+    pub fn rows(&self, start: usize, len: usize) -> Batch<'a> {
+        let columns = self
+            .columns
+            .iter()
+            .map(|c| match *c {
+                Column::Scalar(s) => Column::Scalar(&s[start..start + len]),
+                Column::Bool(s) => Column::Bool(&s[start..start + len]),
+                Column::Vec(w, s) => {
+                    let lanes = usize::from(w);
+                    Column::Vec(w, &s[start * lanes..(start + len) * lanes])
+                }
+            })
+            .collect();
+        Batch { n: len, columns }
+    }
+}
+
 /// Output buffers, each of `n` rows.
 #[derive(Debug)]
 pub struct Outputs<'a> {
@@ -58,6 +98,30 @@ pub struct Outputs<'a> {
     pub terms: Vec<&'a mut [f64]>,
     /// Present exactly when the program declares success.
     pub success: Option<&'a mut [u8]>,
+}
+
+impl<'a> Outputs<'a> {
+    /// The first `len` rows of every buffer, and the rest.
+    pub fn split_at(self, len: usize) -> (Outputs<'a>, Outputs<'a>) {
+        let (total, total_rest) = self.total.split_at_mut(len);
+        let (terms, terms_rest) = self.terms.into_iter().map(|t| t.split_at_mut(len)).unzip();
+        let (success, success_rest) = match self.success.map(|s| s.split_at_mut(len)) {
+            Some((a, b)) => (Some(a), Some(b)),
+            None => (None, None),
+        };
+        (
+            Outputs {
+                total,
+                terms,
+                success,
+            },
+            Outputs {
+                total: total_rest,
+                terms: terms_rest,
+                success: success_rest,
+            },
+        )
+    }
 }
 
 /// Why a batch or its outputs do not fit a program.

@@ -21,80 +21,33 @@
 //! up). `fresh` as a third argument cycles through enough copies of the
 //! inputs that no call finds them in the caches.
 
-use rewardc::ir::{Batch, Column, Outputs, Type};
+use rewardc::ir::{Batch, Type};
 use rewardc::{Backend, Evaluation, Reward};
 use std::time::{Duration, Instant};
 
-fn inputs(program: &rewardc::ValidProgram, n: usize, seed: u64) -> Vec<Vec<f64>> {
-    let mut state = seed | 1;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    program
-        .program()
-        .inputs
+/// Copy `copy` of the inputs: deterministic values in [1, 1.6] (bools 0 or 1).
+fn inputs(program: &rewardc::ValidProgram, n: usize, copy: usize) -> Vec<Vec<f64>> {
+    let inputs = &program.program().inputs;
+    inputs
         .iter()
-        .map(|input| {
+        .enumerate()
+        .map(|(i, input)| {
             (0..n * input.ty.width())
-                .map(|_| {
+                .map(|k| {
+                    // A multiplicative hash of the lane's position, in [0, 1).
+                    let u = ((k + 7919 * (i + 31 * copy)) as u64)
+                        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                        >> 11;
+                    let u = u as f64 / (1u64 << 53) as f64;
                     if input.ty == Type::Bool {
-                        f64::from(u8::from(next() < 0.5))
+                        f64::from(u8::from(u < 0.5))
                     } else {
-                        1.0 + 0.6 * next()
+                        1.0 + 0.6 * u
                     }
                 })
                 .collect()
         })
         .collect()
-}
-
-fn batch<'a>(
-    program: &rewardc::ValidProgram,
-    data: &'a [Vec<f64>],
-    bools: &'a [Vec<u8>],
-    start: usize,
-    len: usize,
-) -> Batch<'a> {
-    let columns = program
-        .program()
-        .inputs
-        .iter()
-        .enumerate()
-        .map(|(i, input)| match input.ty {
-            Type::Scalar => Column::Scalar(&data[i][start..start + len]),
-            Type::Bool => Column::Bool(&bools[i][start..start + len]),
-            Type::Vec(w) => {
-                let lanes = usize::from(w);
-                Column::Vec(w, &data[i][start * lanes..(start + len) * lanes])
-            }
-        })
-        .collect();
-    Batch { n: len, columns }
-}
-
-/// The two halves (`split` rows, then the rest) of `ev`'s buffers.
-fn halves(ev: &mut Evaluation, split: usize) -> (Outputs<'_>, Outputs<'_>) {
-    let (t0, t1) = ev.total.split_at_mut(split);
-    let (a, b): (Vec<_>, Vec<_>) = ev.terms.iter_mut().map(|t| t.split_at_mut(split)).unzip();
-    let (s0, s1) = match ev.success.as_deref_mut().map(|s| s.split_at_mut(split)) {
-        Some((x, y)) => (Some(x), Some(y)),
-        None => (None, None),
-    };
-    (
-        Outputs {
-            total: t0,
-            terms: a,
-            success: s0,
-        },
-        Outputs {
-            total: t1,
-            terms: b,
-            success: s1,
-        },
-    )
 }
 
 fn median(v: &mut [Duration]) -> Duration {
@@ -129,9 +82,7 @@ fn main() {
     } else {
         1
     };
-    let sets: Vec<Vec<Vec<f64>>> = (0..copies)
-        .map(|c| inputs(&program, n, 0x9E37_79B9 + c as u64))
-        .collect();
+    let sets: Vec<Vec<Vec<f64>>> = (0..copies).map(|c| inputs(&program, n, c)).collect();
     let bools: Vec<Vec<Vec<u8>>> = sets
         .iter()
         .map(|d| {
@@ -140,6 +91,7 @@ fn main() {
                 .collect()
         })
         .collect();
+    let inputs = &program.program().inputs;
     let mut ev = Evaluation::zeros(&program, n);
     // The second half starts on a whole cache line of every output.
     let split = (n / 2).div_ceil(64) * 64;
@@ -168,23 +120,21 @@ fn main() {
         let mut sums = [Duration::ZERO; 9];
         for _ in 0..reps {
             let s = next_set();
-            let whole = batch(&program, &sets[s], &bools[s], 0, n);
+            let whole = Batch::of_inputs(inputs, n, &sets[s], &bools[s]);
             let t = Instant::now();
             one.evaluate_into(&whole, &mut ev.outputs()).expect("fits");
             sums[0] += t.elapsed();
 
             let s = next_set();
-            let whole = batch(&program, &sets[s], &bools[s], 0, n);
+            let whole = Batch::of_inputs(inputs, n, &sets[s], &bools[s]);
             let t = Instant::now();
             two.evaluate_into(&whole, &mut ev.outputs()).expect("fits");
             sums[1] += t.elapsed();
 
             let s = next_set();
-            let (b0, b1) = (
-                batch(&program, &sets[s], &bools[s], 0, split),
-                batch(&program, &sets[s], &bools[s], split, n - split),
-            );
-            let (mut o0, mut o1) = halves(&mut ev, split);
+            let whole = Batch::of_inputs(inputs, n, &sets[s], &bools[s]);
+            let (b0, b1) = (whole.rows(0, split), whole.rows(split, n - split));
+            let (mut o0, mut o1) = ev.outputs().split_at(split);
             let t = Instant::now();
             one.evaluate_into(&b0, &mut o0).expect("fits");
             let mid = Instant::now();
@@ -193,11 +143,9 @@ fn main() {
             sums[3] += mid.elapsed();
 
             let s = next_set();
-            let (b0, b1) = (
-                batch(&program, &sets[s], &bools[s], 0, split),
-                batch(&program, &sets[s], &bools[s], split, n - split),
-            );
-            let (mut o0, mut o1) = halves(&mut ev, split);
+            let whole = Batch::of_inputs(inputs, n, &sets[s], &bools[s]);
+            let (b0, b1) = (whole.rows(0, split), whole.rows(split, n - split));
+            let (mut o0, mut o1) = ev.outputs().split_at(split);
             let one = &one;
             let t = Instant::now();
             let (first, started, begun, ended, joined) = std::thread::scope(|scope| {

@@ -14,7 +14,7 @@
 //! than kept in a pool, so nothing survives a call: a process that forks
 //! (Python's multiprocessing) inherits no pool it cannot use.
 
-use rewardc_ir::{Batch, BatchError, Column, Outputs};
+use rewardc_ir::{Batch, BatchError, Outputs};
 use std::sync::OnceLock;
 
 /// Batches with fewer rows are evaluated on the calling thread. Measured
@@ -95,8 +95,8 @@ where
     let mut start = 0;
     while start < n {
         let len = per.min(n - start);
-        let (head, tail) = split_outputs(rest, len);
-        parts.push((rows(batch, start, len), head));
+        let (head, tail) = rest.split_at(len);
+        parts.push((batch.rows(start, len), head));
         rest = tail;
         start += len;
     }
@@ -117,48 +117,10 @@ where
     })
 }
 
-/// Rows `start .. start + len` of every column.
-fn rows<'a>(batch: &Batch<'a>, start: usize, len: usize) -> Batch<'a> {
-    let columns = batch
-        .columns
-        .iter()
-        .map(|c| match *c {
-            Column::Scalar(s) => Column::Scalar(&s[start..start + len]),
-            Column::Bool(s) => Column::Bool(&s[start..start + len]),
-            Column::Vec(w, s) => {
-                let lanes = usize::from(w);
-                Column::Vec(w, &s[start * lanes..(start + len) * lanes])
-            }
-        })
-        .collect();
-    Batch { n: len, columns }
-}
-
-/// The first `len` rows of every output buffer, and the rest.
-fn split_outputs<'a>(out: Outputs<'a>, len: usize) -> (Outputs<'a>, Outputs<'a>) {
-    let (total, total_rest) = out.total.split_at_mut(len);
-    let (terms, terms_rest) = out.terms.into_iter().map(|t| t.split_at_mut(len)).unzip();
-    let (success, success_rest) = match out.success.map(|s| s.split_at_mut(len)) {
-        Some((a, b)) => (Some(a), Some(b)),
-        None => (None, None),
-    };
-    (
-        Outputs {
-            total,
-            terms,
-            success,
-        },
-        Outputs {
-            total: total_rest,
-            terms: terms_rest,
-            success: success_rest,
-        },
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rewardc_ir::Column;
 
     #[test]
     fn small_batches_and_one_thread_stay_on_the_caller() {

@@ -59,20 +59,9 @@ fn inputs(types: &[Type], n: usize) -> Vec<Vec<f64>> {
 }
 
 fn evaluate(reward: &Reward, data: &[Vec<f64>], bools: &[Vec<u8>], n: usize) -> Evaluation {
-    let columns = reward
-        .program()
-        .program()
-        .inputs
-        .iter()
-        .enumerate()
-        .map(|(i, input)| match input.ty {
-            Type::Scalar => Column::Scalar(&data[i]),
-            Type::Bool => Column::Bool(&bools[i]),
-            Type::Vec(w) => Column::Vec(w, &data[i]),
-        })
-        .collect();
+    let inputs = &reward.program().program().inputs;
     reward
-        .evaluate(&Batch { n, columns })
+        .evaluate(&Batch::of_inputs(inputs, n, data, bools))
         .expect("the batch fits")
 }
 

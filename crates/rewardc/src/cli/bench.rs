@@ -5,7 +5,7 @@
 //! they do not assert (timed assertions do not belong in tests).
 
 use super::{read, Format, EXIT_ERRORS, EXIT_OK};
-use crate::ir::{Batch, Column, Evaluation, Type, ValidProgram};
+use crate::ir::{Batch, Evaluation, Type, ValidProgram};
 use crate::{Backend, Reward};
 use serde::Serialize;
 use std::hint::black_box;
@@ -170,18 +170,7 @@ pub fn run(file: &Path, ns: &[usize], format: Format) -> i32 {
             .iter()
             .map(|c| c.iter().map(|&x| x as u8).collect())
             .collect();
-        let columns = program
-            .program()
-            .inputs
-            .iter()
-            .enumerate()
-            .map(|(i, input)| match input.ty {
-                Type::Scalar => Column::Scalar(&data[i]),
-                Type::Bool => Column::Bool(&bools[i]),
-                Type::Vec(w) => Column::Vec(w, &data[i]),
-            })
-            .collect();
-        let batch = Batch { n, columns };
+        let batch = Batch::of_inputs(&program.program().inputs, n, &data, &bools);
         let per = |d: Duration| d.as_secs_f64() * 1e9 / n.max(1) as f64;
         for &backend in Backend::ALL {
             let reward = match Reward::new(program.clone(), backend) {
