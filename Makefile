@@ -84,7 +84,12 @@ package-check:
 	@# One command line, the binary's: the extension links none (clap is not in its graph).
 	! $(CARGO) tree -p rewardc-py -e normal --prefix none | grep '^clap'
 
-test: lint test-rust test-python package-check
+# Each fragment in mk/ adds its own targets and appends the test targets
+# `make test` runs to TEST_EXTRA (editors, docs, backends).
+TEST_EXTRA :=
+include $(wildcard mk/*.mk)
+
+test: lint test-rust test-python package-check $(TEST_EXTRA)
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000
