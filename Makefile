@@ -15,7 +15,7 @@ PAPER := rewards/paper/vanilla.reward rewards/paper/z_priority.reward \
 NATIVE_SOURCES := $(shell find crates -type f \( -name '*.rs' -o -name '*.toml' -o -name '*.pest' \)) \
                   Cargo.toml Cargo.lock pyproject.toml $(wildcard crates/rewardc-diagnostics/errors/*.md)
 
-.PHONY: all build venv demo test test-rust test-python test-python-fast lint lint-rust lint-python package-check bench bench-python fmt-check clean fuzz
+.PHONY: all build venv demo test setup-system test-rust test-python test-python-fast lint lint-rust lint-python package-check bench bench-python fmt-check clean fuzz
 
 all: build
 
@@ -32,8 +32,11 @@ $(VENV)/.installed: python/requirements.txt python/requirements-ray.txt python/r
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-bench.txt -c python/requirements.txt
 	touch $@
 
-# The extension module, built in release mode into the venv.
-$(VENV)/.built: $(VENV)/.installed $(NATIVE_SOURCES)
+# The extension module, built in release mode into the venv, in the one
+# target dir, carrying the CLI that `make build` already built (no second
+# release build of the workspace: crates/rewardc-py/build.rs copies it).
+export REWARDC_CLI_BIN := $(abspath $(REWARDC))
+$(VENV)/.built: $(VENV)/.installed $(NATIVE_SOURCES) | build
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release -q
 	touch $@
 
@@ -52,8 +55,11 @@ demo: build venv
 	done
 	$(PY) examples/demo_train.py --timesteps $(DEMO_TIMESTEPS) --out runs/demo
 
+# The release profile, as `make build` and the extension: the dependencies
+# (cranelift above all) are compiled once for all three. No test relies on
+# debug assertions or overflow checks (none uses debug_assert or should_panic).
 test-rust:
-	$(CARGO) test --workspace
+	$(CARGO) test --release --workspace
 
 test-python: venv
 	$(PY) -m pytest python/tests -q
@@ -66,7 +72,7 @@ test-python-fast: venv
 lint: lint-rust lint-python
 
 lint-rust: fmt-check
-	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
 lint-python: $(VENV)/.installed
 	$(VENV)/bin/ruff check
@@ -87,9 +93,23 @@ package-check:
 # Each fragment in mk/ adds its own targets and appends the test targets
 # `make test` runs to TEST_EXTRA (editors, docs, backends).
 TEST_EXTRA :=
+# System packages the tests need (fragments append to APT_PACKAGES), installed
+# with one apt-get run, only when one of them is missing.
+APT_PACKAGES :=
 include $(wildcard mk/*.mk)
 
-test: lint test-rust test-python package-check $(TEST_EXTRA)
+setup-system:
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "apt-get install$$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+
+# The phases in the order that fails fastest, each timed (scripts/phases.sh
+# prints a table at the end): set up, build once, lint, test.
+PHASES := setup-system $(VENV)/.installed build venv lint test-rust test-python package-check $(TEST_EXTRA)
+test:
+	@scripts/phases.sh $(PHASES)
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000

@@ -9,6 +9,10 @@
 //! (`TARGET/cli-bundle`: the outer build holds the lock on its own) with
 //! the workspace's release profile, which has no debug info, and stripped
 //! of its symbols too (as maturin strips the extension).
+//!
+//! `REWARDC_CLI_BIN=PATH` skips that second release build of the whole
+//! workspace: the binary at PATH (the Makefile's `cargo build --release`,
+//! in the one target dir) is copied and stripped with `strip` instead.
 
 use std::env;
 use std::path::{Path, PathBuf};
@@ -25,6 +29,22 @@ fn main() {
         println!("cargo:rerun-if-changed={}", workspace.join(input).display());
     }
     println!("cargo:rerun-if-env-changed=CARGO_TARGET_DIR");
+    println!("cargo:rerun-if-env-changed=REWARDC_CLI_BIN");
+    let exe = format!("rewardc{}", env::consts::EXE_SUFFIX);
+    let bin = workspace.join("python/rewardc/bin");
+    std::fs::create_dir_all(&bin).expect("cannot create python/rewardc/bin");
+    if let Some(prebuilt) = env::var_os("REWARDC_CLI_BIN") {
+        let prebuilt = PathBuf::from(prebuilt);
+        println!("cargo:rerun-if-changed={}", prebuilt.display());
+        assert!(
+            prebuilt.is_file(),
+            "REWARDC_CLI_BIN={} is not a file (build it first: cargo build --release -p rewardc)",
+            prebuilt.display()
+        );
+        copy(&prebuilt, &bin.join(&exe));
+        strip(&bin.join(&exe));
+        return;
+    }
     let target_dir = env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| workspace.join("target"))
@@ -52,11 +72,19 @@ fn main() {
         .expect("cannot run cargo to build the `rewardc` binary");
     assert!(status.success(), "building the `rewardc` binary failed");
 
-    let exe = format!("rewardc{}", env::consts::EXE_SUFFIX);
     let built = target_dir.join("release").join(&exe);
-    let bin = workspace.join("python/rewardc/bin");
-    std::fs::create_dir_all(&bin).expect("cannot create python/rewardc/bin");
     copy(&built, &bin.join(&exe));
+}
+
+/// Strips the symbols of the copied binary, as the nested build's
+/// `CARGO_PROFILE_RELEASE_STRIP=symbols` would have.
+fn strip(binary: &Path) {
+    let status = Command::new("strip")
+        .arg("--strip-all")
+        .arg(binary)
+        .status()
+        .expect("cannot run `strip` on the bundled `rewardc` binary (binutils)");
+    assert!(status.success(), "`strip` failed on {}", binary.display());
 }
 
 /// Replaces `to` by a copy of `from` (through a temporary file, so a
