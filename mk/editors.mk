@@ -18,8 +18,7 @@ NVIM ?= nvim
 .PHONY: editors-setup test-editors test-tree-sitter-corpus tree-sitter-generate nvim-parser
 
 $(TREE_SITTER):
-	@# Without its embedded QuickJS: grammar.js runs on Debian's node.
-	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --no-default-features --root $(TOOLS)
+	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --root $(TOOLS)
 
 # Debian's neovim (0.7.2 on bookworm), and the node and gcc that generate and
 # compile the parser, installed by `make setup-system` when missing.

@@ -1,0 +1,3 @@
+-- `#` starts a comment to the end of the line.
+vim.bo.commentstring = "# %s"
+vim.bo.comments = ":#"
