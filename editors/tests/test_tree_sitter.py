@@ -80,10 +80,14 @@ def shipped_files() -> list[Path]:
 
 
 def documented_programs() -> list[tuple[str, str]]:
-    """The ```reward blocks of the documentation, as (where, text)."""
+    """The ```reward blocks of the documentation, as (where, text); a block of declarations
+    without a header (a fragment) gets one."""
     found = []
     for page in sorted((ROOT / "docs").glob("*.md")):
         for n, block in enumerate(re.findall(r"^```reward\n(.*?)^```", page.read_text(), re.M | re.S)):
+            code = [line for line in block.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+            if code and not re.match(r"reward\b", code[0]):
+                block = "reward fragment\n" + block
             found.append((f"{page.name}#{n + 1}", block))
     assert len(found) > 10
     return found
@@ -246,11 +250,14 @@ def test_the_sigmoids_are_the_ir_sigmoids() -> None:
     assert any_of("constant.builtin", "tolerance") == names
 
 
-def test_the_sources_are_the_checker_sources() -> None:
+@pytest.mark.parametrize("shape", ["{}", "{}[0:3]", "{}.x", "prev.{}", "prev.{}[0:3]"])
+def test_every_checker_source_is_highlighted_as_one(shape: str) -> None:
     checker = (ROOT / "crates/rewardc-check/src/sources.rs").read_text()
     bases = re.findall(r'"(\w+)"', checker.split("const BASES", 1)[1].split("];", 1)[0])
     assert "achieved_goal" in bases
-    assert any_of("variable.builtin", "kind:") == bases
+    for base in bases:
+        c = captures(f"reward r\ninput v: vec3 from {shape.format(base)}\n")
+        assert c[base] == ["variable.builtin"], (base, c)
 
 
 def test_the_types_are_the_ir_types() -> None:

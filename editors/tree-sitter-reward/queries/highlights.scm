@@ -86,9 +86,10 @@
 (source
   prev: (prev) @variable.builtin)
 
+; Every word in a source's place names one (the checker rejects unknown ones),
+; so new kinds of source need no change here.
 (source
-  kind: (identifier) @variable.builtin
-  (#any-of? @variable.builtin "achieved_goal" "desired_goal" "observation" "action" "info"))
+  kind: (identifier) @variable.builtin)
 
 (source
   field: (identifier) @property)
