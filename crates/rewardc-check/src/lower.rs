@@ -1891,5 +1891,6 @@ mod tests {
             .map(|i| if i == 0 { Ok(()) } else { Err(reported) })
             .collect();
         assert!(unlowered(&file, &program, &results).is_empty());
+        assert!(sink.finish().is_err());
     }
 }

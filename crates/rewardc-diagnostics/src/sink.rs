@@ -10,10 +10,16 @@ use crate::{Diagnostic, Severity};
 pub struct ErrorGuaranteed(());
 
 /// The diagnostics a stage has emitted, in order.
+///
+/// A sink must end in [`Sink::finish`]: dropping one that holds errors
+/// would lose them, so debug builds panic when that happens (the proofs it
+/// handed out would then vouch for errors nobody sees).
 #[derive(Debug, Default)]
+#[must_use = "a sink's diagnostics are lost unless `finish()` hands them on"]
 pub struct Sink {
     diagnostics: Vec<Diagnostic>,
     errors: usize,
+    finished: bool,
 }
 
 impl Sink {
@@ -41,12 +47,25 @@ impl Sink {
     }
 
     /// `Err` with every diagnostic when an error was emitted.
-    pub fn finish(self) -> Result<(), Vec<Diagnostic>> {
+    pub fn finish(mut self) -> Result<(), Vec<Diagnostic>> {
+        self.finished = true;
         if self.errors == 0 {
             Ok(())
         } else {
-            Err(self.diagnostics)
+            Err(std::mem::take(&mut self.diagnostics))
         }
+    }
+}
+
+impl Drop for Sink {
+    fn drop(&mut self) {
+        // Not while unwinding: a second panic would abort and hide the first.
+        debug_assert!(
+            self.finished || self.errors == 0 || std::thread::panicking(),
+            "a sink holding {} error(s) was dropped without `finish()`: {:?}",
+            self.errors,
+            self.diagnostics.first().map(|d| &d.message),
+        );
     }
 }
 
@@ -66,5 +85,23 @@ mod tests {
         assert_eq!(sink.diagnostics()[0].severity, Severity::Error);
         let ds = sink.finish().unwrap_err();
         assert_eq!(ds.len(), 1);
+    }
+
+    #[test]
+    fn a_sink_without_errors_may_be_dropped() {
+        let mut sink = Sink::new();
+        assert_eq!(sink.error_count(), 0);
+        drop(sink);
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    fn a_sink_dropped_with_errors_unfinished_panics_in_debug_builds() {
+        let dropped = std::panic::catch_unwind(|| {
+            let mut sink = Sink::new();
+            let _ = sink.emit_error(Diagnostic::new(Code::UnknownName, "x"));
+        });
+        let message = *dropped.expect_err("the drop must panic").downcast::<String>().unwrap();
+        assert!(message.contains("dropped without `finish()`"), "{message}");
     }
 }
