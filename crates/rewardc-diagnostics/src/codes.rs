@@ -19,6 +19,20 @@ pub struct CodeInfo {
     pub explanation: &'static str,
 }
 
+/// Where the documentation site lives (`make docs` builds it from `docs/`
+/// into `site/`, which any static file server can serve locally, e.g.
+/// `python -m http.server -d site`). Each code has a page at
+/// [`CodeInfo::url`]; `rewardc explain` prints it and the language server
+/// links it from every diagnostic.
+pub const DOCS_URL: &str = "https://rewardc.readthedocs.io/en/latest/";
+
+impl CodeInfo {
+    /// The address of this code's page on the documentation site.
+    pub fn url(&self) -> String {
+        format!("{DOCS_URL}codes/{}.html", self.code)
+    }
+}
+
 macro_rules! registry {
     ($( $variant:ident = $code:literal, $name:literal, $sev:ident, $summary:literal; )*) => {
         /// A stable diagnostic code.

@@ -10,7 +10,7 @@ mod render;
 mod sink;
 mod source;
 
-pub use codes::{lookup, Code, CodeInfo, CODES};
+pub use codes::{lookup, Code, CodeInfo, CODES, DOCS_URL};
 pub use render::{render_human, render_plain, to_json, JsonDiagnostic};
 pub use sink::{ErrorGuaranteed, Sink};
 pub use source::{LineCol, SourceFile};
