@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc"))
+REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc")).resolve()
 NVIM = os.environ.get("NVIM", "nvim")
 NVIM_PARSER = Path(os.environ.get("NVIM_PARSER", ROOT / "target/tree-sitter/nvim/parser/reward.so"))
 SCRIPT = ROOT / "editors/tests/nvim_lsp.lua"

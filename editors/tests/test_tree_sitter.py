@@ -31,9 +31,9 @@ from render import Server
 ROOT = Path(__file__).resolve().parents[2]
 GRAMMAR = ROOT / "editors/tree-sitter-reward"
 HIGHLIGHTS = GRAMMAR / "queries/highlights.scm"
-LIBRARY = Path(os.environ.get("REWARD_TREE_SITTER_LIB", ROOT / "target/tree-sitter/reward.so"))
-REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc"))
-TREE_SITTER = Path(os.environ.get("TREE_SITTER", ROOT / ".tools/bin/tree-sitter"))
+LIBRARY = Path(os.environ.get("REWARD_TREE_SITTER_LIB", ROOT / "target/tree-sitter/reward.so")).resolve()
+REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc")).resolve()
+TREE_SITTER = Path(os.environ.get("TREE_SITTER", ROOT / ".tools/bin/tree-sitter")).resolve()
 
 
 def load_language() -> Language:
