@@ -47,8 +47,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
+from .binding import INPUTS_INFO_KEY, InputBinding, RelabelError
 from .protocols import EvaluationLike, RewardLike
-from .wrappers import INPUTS_INFO_KEY, InputBinding, RelabelError
 
 __all__ = ["RewardHerReplayBuffer"]
 

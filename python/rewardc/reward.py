@@ -32,7 +32,17 @@ import numpy as np
 from rewardc import _native
 from rewardc._native import CompileError, Evaluation, NativeReward
 
-__all__ = ["CompileError", "Evaluation", "Input", "Reward", "Source", "from_ir", "load", "loads"]
+__all__ = [
+    "CompileError",
+    "Evaluation",
+    "Input",
+    "Reward",
+    "Source",
+    "from_ir",
+    "load",
+    "loads",
+    "vector_width",
+]
 
 #: A param value: a number (scalar), a bool, or N numbers (vecN).
 ParamValue: TypeAlias = float | bool | tuple[float, float, float]
@@ -113,13 +123,17 @@ class _Spec:
         )
 
 
-def _width(type_: str) -> int | None:
-    """The width of a vector type (``"vec78"`` is 78), None for scalar and bool."""
+def vector_width(type_: str) -> int | None:
+    """The width of a ``vecN`` type (``"vec78"`` is 78); None for any other type (``scalar``, ``bool``).
+
+    The one parser of type strings: the input binding and the benchmarks read widths through it. A
+    malformed ``vec`` type (which the compiler never produces) raises ``ValueError``.
+    """
     return int(type_[3:]) if type_.startswith("vec") else None
 
 
 def _shapes(type_: str) -> str:
-    w = _width(type_)
+    w = vector_width(type_)
     return "(N,) or ()" if w is None else f"(N, {w}) or ({w},)"
 
 
@@ -135,8 +149,8 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
         and value.flags.c_contiguous
         and value.flags.aligned
         and inp.type != "bool"
-        and value.shape[1:] == (() if _width(inp.type) is None else (_width(inp.type),))
-        and value.ndim == (1 if _width(inp.type) is None else 2)
+        and value.shape[1:] == (() if vector_width(inp.type) is None else (vector_width(inp.type),))
+        and value.ndim == (1 if vector_width(inp.type) is None else 2)
     ):
         return value, value.shape[0]
     if isinstance(value, np.ma.MaskedArray):
@@ -154,7 +168,7 @@ def _column(inp: Input, value: Any) -> tuple[np.ndarray, int | None]:
     elif kind not in "fiub":  # booleans are 0 and 1, as numpy converts them (MultiBinary observations)
         raise ValueError(f"input `{inp.name}` is {inp.type}: expected numbers, got an array of {a.dtype}")
     shape = a.shape
-    width = _width(inp.type)
+    width = vector_width(inp.type)
     if width is not None:
         if shape == (width,):
             rows = None

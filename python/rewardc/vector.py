@@ -35,196 +35,19 @@ observation that started the transition, never one of an earlier episode.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 
+from .binding import INPUTS_INFO_KEY, BoundInput, VectorBinding, VectorRewardMixin
 from .protocols import EvaluationLike, RewardLike
-from .wrappers import INPUTS_INFO_KEY, BoundInput, InputBinding, SourceError
 
 __all__ = ["RewardVectorWrapper"]
 
-_OBS_KINDS = ("observation", "achieved_goal", "desired_goal")
 _SUPPORTED_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
-
-
-#: Reads one input's column from `(next_obs, prev, actions, info_values)`.
-_Reader = Callable[[Any, Any, Any, Any], npt.NDArray[Any]]
-
-
-def _reader(bound: BoundInput, flat: bool, num_envs: int, space: spaces.Space[Any] | None, copy: bool) -> _Reader:
-    """What `InputBinding.read` does for `bound` on batched arrays, decided once: the entry, the columns,
-    the conversion (the same values, bit for bit). With `copy` the column is always a fresh array (the
-    inputs that also go into the infos); without, the observation's own memory when it already fits."""
-    src, width = bound.source, bound.width
-    kind, prev, scalar, boolean = src.kind, bound.prev, not bound.is_vector, bound.type == "bool"
-    f64 = np.float64
-    key = src.key
-    if kind == "info":
-
-        def column(nxt: Any, prv: Any, act: Any, info: Any) -> npt.NDArray[Any]:
-            return InputBinding._column(np.asarray(info[key], dtype=f64).reshape(num_envs, -1), bound, 0, width)
-
-        if not copy:
-            return column
-        return lambda nxt, prv, act, info: np.array(column(nxt, prv, act, info), order="C")
-    if kind in ("desired_goal", "achieved_goal"):
-        start, end, key = 0, width, kind
-    else:
-        assert src.start is not None and src.end is not None
-        start, end = src.start, src.end
-        key = None if kind == "action" or flat else "observation"
-    dim = space.shape[0] if isinstance(space, (spaces.Box, spaces.MultiBinary)) and len(space.shape) == 1 else None
-    # The columns read: all of them (no slice), one (a scalar's), or a range.
-    cols: Any = slice(None) if start == 0 and end == dim and not scalar else (start if scalar else slice(start, end))
-
-    whole = isinstance(cols, slice) and cols == slice(None)
-    asarray = np.asarray
-    # The entry the input reads (one small closure), then its columns and conversion (another).
-    pick: Callable[[Any, Any, Any], Any]
-    if kind == "action":
-        pick = lambda nxt, prv, act: act  # noqa: E731
-    elif key is None:
-        pick = (lambda nxt, prv, act: prv) if prev else (lambda nxt, prv, act: nxt)
-    else:
-        pick = (lambda nxt, prv, act: prv[key]) if prev else (lambda nxt, prv, act: nxt[key])
-    if boolean:
-        if whole:
-            return lambda nxt, prv, act, info: np.not_equal(pick(nxt, prv, act), 0)
-        return lambda nxt, prv, act, info: np.not_equal(asarray(pick(nxt, prv, act))[..., cols], 0)
-    if copy:
-        if whole:
-            return lambda nxt, prv, act, info: np.array(pick(nxt, prv, act), dtype=f64, order="C")
-        return lambda nxt, prv, act, info: np.array(asarray(pick(nxt, prv, act))[..., cols], dtype=f64, order="C")
-    if whole:
-        return lambda nxt, prv, act, info: np.ascontiguousarray(pick(nxt, prv, act), dtype=f64)
-    return lambda nxt, prv, act, info: np.ascontiguousarray(asarray(pick(nxt, prv, act))[..., cols], dtype=f64)
-
-
-class _Batch:
-    """What both wrappers share: the binding, the observations before the step, one evaluate per step."""
-
-    def __init__(
-        self,
-        reward: RewardLike,
-        observation_space: spaces.Space[Any],
-        action_space: spaces.Space[Any],
-        num_envs: int,
-        her: bool,
-    ):
-        self.reward = reward
-        self.binding = InputBinding(reward, observation_space, action_space)
-        if her:
-            self.binding.require_relabelable("rewardc.wrap(..., her=True)")
-        self.num_envs = num_envs
-        self.term_names = tuple(reward.term_names)
-        self.beyond_goals = self.binding.beyond_goals
-        self.info_inputs = tuple(b for b in self.binding.inputs if b.source.kind == "info")
-        self.flat = not isinstance(observation_space, spaces.Dict)
-        inputs = self.binding.inputs
-        # The observation entries the inputs read, after the action and (prev.NAME) before it.
-        self.next_keys = tuple(sorted({b.source.kind for b in inputs if b.source.kind in _OBS_KINDS and not b.prev}))
-        self.prev_keys = tuple(sorted({b.source.kind for b in inputs if b.source.kind in _OBS_KINDS and b.prev}))
-        #: Own copies of the observation entries before the step (the environment may reuse its buffers).
-        self.prev: Any = None
-        # One reader per input, decided here rather than on every step. The inputs beyond the goals go
-        # into the infos too, so they are read as fresh arrays (one copy, where per-env wrapping makes one).
-        beyond = {b.name for b in self.beyond_goals}
-        self.readers = tuple(
-            (b.name, _reader(b, self.flat, num_envs, self._space(b, observation_space, action_space), b.name in beyond))
-            for b in inputs
-        )
-        self.fresh_beyond = tuple(b.name for b in self.beyond_goals if b.type != "bool")
-        #: Whether each of `fresh_beyond` is a vecK (`(N, K)` rather than `(N,)`).
-        self.fresh_is_vector = tuple(b.is_vector for b in self.beyond_goals if b.type != "bool")
-        self.bool_beyond = tuple(b.name for b in self.beyond_goals if b.type == "bool")
-
-    def _space(
-        self, bound: BoundInput, observation_space: spaces.Space[Any], action_space: spaces.Space[Any]
-    ) -> spaces.Space[Any] | None:
-        """The space `bound` reads a range of (None for `info.NAME`)."""
-        kind = bound.source.kind
-        if kind == "action":
-            return action_space
-        if kind == "info":
-            return None
-        if isinstance(observation_space, spaces.Dict):
-            return observation_space.spaces.get(kind)
-        return observation_space
-
-    def _entries(self, obs: Any, keys: tuple[str, ...]) -> Any:
-        """Copies of the entries `keys` of a batched observation (the whole array for a flat one)."""
-        if self.flat:
-            return np.array(obs)
-        return {k: np.array(obs[k]) for k in keys}
-
-    def remember(self, obs: Any, rows: npt.NDArray[np.bool_] | None = None) -> None:
-        """Records `obs` as the observation before the next step, for every row or for `rows`."""
-        if not self.prev_keys:
-            return
-        if rows is None or self.prev is None:
-            self.prev = self._entries(obs, self.prev_keys)
-        else:
-            # `copyto(where=)`: a quarter of what `prev[rows] = obs[rows]` costs on a few rows.
-            where = rows.reshape(-1, 1)
-            if self.flat:
-                np.copyto(self.prev, np.asarray(obs), where=where)
-            else:
-                for k in self.prev_keys:
-                    np.copyto(self.prev[k], np.asarray(obs[k]), where=where)
-
-    def final_obs(self, obs: Any, rows: npt.NDArray[np.intp], finals: Sequence[Any]) -> Any:
-        """`obs` (the entries the inputs read) with rows `rows` replaced by the unbatched `finals`."""
-        patched = self._entries(obs, self.next_keys)
-        for i, final in zip(rows.tolist(), finals, strict=True):
-            if self.flat:
-                patched[i] = final
-            else:
-                for k in self.next_keys:
-                    patched[k][i] = final[k]
-        return patched
-
-    def evaluate(
-        self, next_obs: Any, actions: Any, info: Mapping[str, Any] | None
-    ) -> tuple[dict[str, Any], EvaluationLike]:
-        """The inputs of the `num_envs` transitions and their evaluation, in one `evaluate` call."""
-        if self.prev_keys and self.prev is None:
-            raise RuntimeError("reset() must be called before step()")
-        prev = self.prev
-        inputs = {name: read(next_obs, prev, actions, info) for name, read in self.readers}
-        return inputs, self.reward.evaluate(**inputs)
-
-    def missing_info(self, bound: BoundInput, keys: Any) -> SourceError:
-        return SourceError(
-            f"reward `{self.reward.name}` reads `info.{bound.source.key}`, which the step's info does not have "
-            f"(its keys: {sorted(str(k) for k in keys if not str(k).startswith('_'))})"
-        )
-
-
-class _WithReward:
-    """The reward and its binding, as both vector wrappers expose them (`rewardc_reward` is the name
-    `rewardc.wrap` gives it, which `RewardHerReplayBuffer` looks up)."""
-
-    _batch: _Batch
-
-    @property
-    def reward(self) -> RewardLike:
-        """The compiled reward."""
-        return self._batch.reward
-
-    @property
-    def rewardc_reward(self) -> RewardLike:
-        """The compiled reward, under the name `rewardc.wrap` uses for it."""
-        return self._batch.reward
-
-    @property
-    def binding(self) -> InputBinding:
-        """Where every input is read (built at wrap time)."""
-        return self._batch.binding
 
 
 def _autoreset_mode(env: VectorEnv[Any, Any, Any]) -> AutoresetMode:
@@ -288,7 +111,7 @@ def _put_dict(target: dict[str, Any], key: str, values: dict[str, npt.NDArray[An
     target["_" + key] = rows.mask if old_mask is None else np.logical_or(old_mask, rows.mask)
 
 
-class RewardVectorWrapper(_WithReward, VectorWrapper):
+class RewardVectorWrapper(VectorRewardMixin, VectorWrapper):
     """A gymnasium vector environment whose rewards come from a compiled rewardc `Reward`.
 
     `step` returns float64 rewards and adds, in gymnasium's vector info
@@ -303,7 +126,7 @@ class RewardVectorWrapper(_WithReward, VectorWrapper):
     def __init__(self, env: VectorEnv[Any, Any, Any], reward: RewardLike, *, her: bool = False):
         super().__init__(env)
         self._mode = _autoreset_mode(env)
-        self._batch = _Batch(reward, env.single_observation_space, env.single_action_space, env.num_envs, her)
+        self._batch = VectorBinding(reward, env.single_observation_space, env.single_action_space, env.num_envs, her)
         # NEXT_STEP: the rows whose next step is a reset, not a transition, and whether there is one.
         # `_no_rows` (read-only) stands for "none" on the steps without a done, so that they build no mask.
         self._no_rows = np.zeros(env.num_envs, dtype=np.bool_)

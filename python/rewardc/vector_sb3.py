@@ -17,9 +17,8 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from .binding import INPUTS_INFO_KEY, RelabelError, VectorBinding, VectorRewardMixin
 from .protocols import RewardLike
-from .vector import _Batch, _WithReward
-from .wrappers import INPUTS_INFO_KEY, RelabelError
 
 __all__ = ["VecRewardWrapper"]
 
@@ -39,7 +38,7 @@ def _keyed(names: tuple[str, ...]) -> Callable[[tuple[Any, ...]], dict[str, Any]
     return lambda v: dict(zip(names, v, strict=True))
 
 
-class VecRewardWrapper(_WithReward, VecEnvWrapper):
+class VecRewardWrapper(VectorRewardMixin, VecEnvWrapper):
     """A Stable-Baselines3 `VecEnv` whose rewards come from a compiled rewardc `Reward`.
 
     `step_wait` returns rewards as per-env wrapping does (float32 from a
@@ -62,7 +61,7 @@ class VecRewardWrapper(_WithReward, VecEnvWrapper):
 
     def __init__(self, venv: VecEnv, reward: RewardLike, *, her: bool = False):
         super().__init__(venv)
-        self._batch = _Batch(reward, venv.observation_space, venv.action_space, venv.num_envs, her)
+        self._batch = VectorBinding(reward, venv.observation_space, venv.action_space, venv.num_envs, her)
         self._actions: Any = None
         # What the VecEnv makes of the Python floats `rewardc.wrap`-ped sub-environments return: DummyVecEnv
         # stores them in a float32 buffer, SubprocVecEnv (and others) stack them as float64.
