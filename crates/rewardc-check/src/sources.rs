@@ -1,7 +1,7 @@
 //! `from` clauses: where a host finds an input.
 
 use rewardc_diagnostics::{suggest, Code, Diagnostic};
-use rewardc_ir::{Source, Type};
+use rewardc_ir::{MjAt, MjField, Source, Type};
 use rewardc_syntax::ast::SourceRef;
 
 const BASES: &[&str] = &[
@@ -32,6 +32,7 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
         Source::DesiredGoal => "the desired goal is the same before and after a step",
         Source::Action { .. } => "a transition holds the action of this step only",
         Source::Info { .. } => "a transition holds the info of this step only",
+        Source::Mujoco { .. } => "MuJoCo state is read from the simulator after the step",
     };
     let help = match source {
         Source::DesiredGoal => format!("write `from {source}`"),
@@ -119,14 +120,92 @@ fn resolve_after(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagn
             }),
             _ => Err(shape_error("info.NAME")),
         },
+        _ if MjField::from_name(base).is_some() => {
+            let field = MjField::from_name(base).expect("a field");
+            mujoco(src, field, ty, input, &shown, slice)
+        }
         _ => {
             let mut d = Diagnostic::new(Code::InvalidSource, format!("unknown source `{base}`"))
                 .primary(src.base.span, "not a source")
-                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`, and `prev.observation[A:B]` and `prev.achieved_goal` before the step");
-            if let Some(s) = suggest(base, BASES.iter().copied()) {
+                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`, `prev.observation[A:B]` and `prev.achieved_goal` before the step, and MuJoCo state by name (`qpos.NAME`, `sensor.NAME`, `xpos.NAME`, ...)");
+            let names = BASES
+                .iter()
+                .copied()
+                .chain(MjField::ALL.iter().map(|f| f.name()));
+            if let Some(s) = suggest(base, names) {
                 d = d.help(format!("did you mean `{s}`?"));
             }
             Err(d)
         }
+    }
+}
+
+/// `FIELD.NAME` or `FIELD[A:B]` of MuJoCo's state. A name's width is known
+/// only against a model, except where the field fixes it (a body's `xpos`
+/// is a vec3): then it is checked here; otherwise the declared type is the
+/// contract, checked when the reward is bound to an env.
+fn mujoco(
+    src: &SourceRef,
+    field: MjField,
+    ty: Type,
+    input: &str,
+    shown: &str,
+    slice: impl Fn(u64, u64, fn(usize, usize) -> Source) -> Result<Source, Diagnostic>,
+) -> Result<Source, Diagnostic> {
+    let base = field.name();
+    let forms = if field.takes_slice() {
+        format!("`{base}.NAME` or `{base}[A:B]`")
+    } else {
+        format!("`{base}.NAME`")
+    };
+    let invalid = || {
+        Diagnostic::new(
+            Code::InvalidSource,
+            format!("source `{base}` is written {forms}"),
+        )
+        .primary(src.span, "not a valid source")
+        .help(format!(
+            "write `from {base}.NAME` with the name of an element of the model"
+        ))
+    };
+    match (&src.field, src.slice) {
+        (Some(name), None) => {
+            if let Some(want) = field.element_width() {
+                if want != ty.width() {
+                    let of = match want {
+                        1 => "scalar".to_string(),
+                        _ => format!("vec{want}"),
+                    };
+                    return Err(Diagnostic::new(
+                        Code::SourceWidth,
+                        format!(
+                            "`{shown}.{}` is a {of} (width {want}), but input `{input}` is {ty} (width {})",
+                            name.name,
+                            ty.width()
+                        ),
+                    )
+                    .primary(src.span, format!("{want} values"))
+                    .help(format!("declare `input {input}: {of}`")));
+                }
+            }
+            Ok(Source::Mujoco {
+                field,
+                at: MjAt::Name {
+                    name: name.name.clone(),
+                },
+            })
+        }
+        (None, Some((a, b))) if field.takes_slice() => {
+            // `slice` checks the width and builds a placeholder; the field is
+            // put back here (a plain `fn` cannot capture it).
+            slice(a, b, |start, end| Source::Action { start, end }).map(|s| match s {
+                Source::Action { start, end } => Source::Mujoco {
+                    field,
+                    at: MjAt::Slice { start, end },
+                },
+                other => other,
+            })
+        }
+        _ => Err(invalid()),
     }
 }

@@ -45,3 +45,65 @@ fn a_slice_from_a_large_start_suggests_the_same_start() {
         ds[0].help
     );
 }
+
+fn source_of(src: &str) -> rewardc_ir::Source {
+    let source = SourceFile::new("test.reward", src);
+    let file = rewardc_syntax::parse(src).expect("parses");
+    let checked = rewardc_check::check(&file, &source)
+        .unwrap_or_else(|ds| panic!("{src}: {}", render_human(&ds[0], &source)));
+    checked.program.program().inputs[0]
+        .source
+        .clone()
+        .expect("a source")
+}
+
+#[test]
+fn mujoco_sources_by_name_and_by_slice() {
+    for (from, ty, shown) in [
+        ("qpos.hinge", "scalar", "qpos.hinge"),
+        ("qvel[0:2]", "vec2", "qvel[0:2]"),
+        ("sensor.torso_velocity", "vec3", "sensor.torso_velocity"),
+        ("xmat.pole", "vec9", "xmat.pole"),
+        ("xquat.torso", "vec4", "xquat.torso"),
+        ("site_xpos.grip", "vec3", "site_xpos.grip"),
+        ("ctrl.motor", "scalar", "ctrl.motor"),
+        ("ctrl[0:1]", "vec1", "ctrl[0:1]"),
+    ] {
+        let src = format!("reward r\ninput x: {ty} from {from}\nterm t = 1\n");
+        let s = source_of(&src);
+        assert_eq!(s.to_string(), shown);
+    }
+}
+
+#[test]
+fn a_mujoco_element_of_fixed_width_is_checked_against_the_type() {
+    let ds = errors("reward r\ninput p: scalar from xpos.torso\nterm t = p\n");
+    assert_eq!(ds[0].code, Code::SourceWidth, "{ds:?}");
+    assert!(ds[0].message.contains("vec3"), "{}", ds[0].message);
+    let ds = errors("reward r\ninput p: vec3 from xmat.torso\nterm t = p.x\n");
+    assert_eq!(ds[0].code, Code::SourceWidth, "{ds:?}");
+}
+
+#[test]
+fn mujoco_sources_in_the_wrong_shape() {
+    for from in [
+        "xpos[0:3]",
+        "qpos",
+        "prev.qpos.hinge",
+        "sensor[2:1]",
+        "qvel[0:1]",
+    ] {
+        let ds = errors(&format!(
+            "reward r\ninput p: vec2 from {from}\nterm t = p.x\n"
+        ));
+        assert!(
+            matches!(
+                ds[0].code,
+                Code::InvalidSource | Code::SourceWidth | Code::InvalidPrevSource
+            ),
+            "{from}: {ds:?}"
+        );
+    }
+    let ds = errors("reward r\ninput p: vec3 from xpso.torso\nterm t = p.x\n");
+    assert_eq!(ds[0].help.as_deref(), Some("did you mean `xpos`?"));
+}

@@ -268,6 +268,127 @@ pub enum Source {
     Info {
         key: String,
     },
+    /// MuJoCo state after the step, read from the simulator's `data` by the
+    /// name of a model element (`qpos.hinge`, `sensor.torso_velocity`,
+    /// `xmat.pole`) or by address (`qpos[0:2]`). Names are resolved against
+    /// the model when a reward is bound to an env, which also checks the
+    /// element's width against the input's declared type.
+    Mujoco {
+        field: MjField,
+        #[serde(flatten)]
+        at: MjAt,
+    },
+}
+
+/// The `mjData` array a [`Source::Mujoco`] reads, and how its rows are named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MjField {
+    /// Joint positions, by joint name (its `jnt_qposadr` and width) or address.
+    Qpos,
+    /// Joint velocities, by joint name (its `jnt_dofadr` and width) or address.
+    Qvel,
+    /// Actuator controls, by actuator name or address.
+    Ctrl,
+    /// Sensor readings (`sensordata`), by sensor name (`sensor_adr`, `sensor_dim`) or address.
+    Sensor,
+    /// A body's position in the world frame (vec3).
+    Xpos,
+    /// A body's orientation as a unit quaternion `(w, x, y, z)` (vec4).
+    Xquat,
+    /// A body's orientation matrix, row-major (vec9).
+    Xmat,
+    /// A body's centre of mass in the world frame (vec3).
+    Xipos,
+    /// A body's subtree centre of mass (vec3).
+    SubtreeCom,
+    /// A site's position (vec3).
+    SiteXpos,
+    /// A site's orientation matrix, row-major (vec9).
+    SiteXmat,
+    /// A geom's position (vec3).
+    GeomXpos,
+    /// A geom's orientation matrix, row-major (vec9).
+    GeomXmat,
+}
+
+impl MjField {
+    /// Every field, in the order the docs list them.
+    pub const ALL: [MjField; 13] = [
+        MjField::Qpos,
+        MjField::Qvel,
+        MjField::Ctrl,
+        MjField::Sensor,
+        MjField::Xpos,
+        MjField::Xquat,
+        MjField::Xmat,
+        MjField::Xipos,
+        MjField::SubtreeCom,
+        MjField::SiteXpos,
+        MjField::SiteXmat,
+        MjField::GeomXpos,
+        MjField::GeomXmat,
+    ];
+
+    /// The name written in a `from` clause (and in the IR's JSON).
+    pub fn name(self) -> &'static str {
+        match self {
+            MjField::Qpos => "qpos",
+            MjField::Qvel => "qvel",
+            MjField::Ctrl => "ctrl",
+            MjField::Sensor => "sensor",
+            MjField::Xpos => "xpos",
+            MjField::Xquat => "xquat",
+            MjField::Xmat => "xmat",
+            MjField::Xipos => "xipos",
+            MjField::SubtreeCom => "subtree_com",
+            MjField::SiteXpos => "site_xpos",
+            MjField::SiteXmat => "site_xmat",
+            MjField::GeomXpos => "geom_xpos",
+            MjField::GeomXmat => "geom_xmat",
+        }
+    }
+
+    /// The field named `name` in a `from` clause.
+    pub fn from_name(name: &str) -> Option<MjField> {
+        MjField::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// The width of one named element, when the field alone fixes it (a
+    /// body, site or geom row, an actuator); `None` where it depends on
+    /// the model (a joint's type, a sensor's dimension).
+    pub fn element_width(self) -> Option<usize> {
+        match self {
+            MjField::Qpos | MjField::Qvel | MjField::Sensor => None,
+            MjField::Ctrl => Some(1),
+            MjField::Xpos
+            | MjField::Xipos
+            | MjField::SubtreeCom
+            | MjField::SiteXpos
+            | MjField::GeomXpos => Some(3),
+            MjField::Xquat => Some(4),
+            MjField::Xmat | MjField::SiteXmat | MjField::GeomXmat => Some(9),
+        }
+    }
+
+    /// Whether `field[A:B]` reads a flat address range (the one-dimensional
+    /// arrays); the per-element arrays are read by name only.
+    pub fn takes_slice(self) -> bool {
+        matches!(
+            self,
+            MjField::Qpos | MjField::Qvel | MjField::Ctrl | MjField::Sensor
+        )
+    }
+}
+
+/// Which part of an [`MjField`] a source reads.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MjAt {
+    /// The element of the model with this name.
+    Name { name: String },
+    /// The flat addresses `start..end`.
+    Slice { start: usize, end: usize },
 }
 
 fn is_false(b: &bool) -> bool {
@@ -303,6 +424,10 @@ impl std::fmt::Display for Source {
             Source::Observation { start, end, .. } => write!(f, "observation[{start}:{end}]"),
             Source::Action { start, end } => write!(f, "action[{start}:{end}]"),
             Source::Info { key } => write!(f, "info.{key}"),
+            Source::Mujoco { field, at } => match at {
+                MjAt::Name { name } => write!(f, "{}.{name}", field.name()),
+                MjAt::Slice { start, end } => write!(f, "{}[{start}:{end}]", field.name()),
+            },
         }
     }
 }

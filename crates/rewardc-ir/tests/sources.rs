@@ -85,3 +85,40 @@ fn a_previous_state_copy_of_a_prev_source_is_invalid() {
     let json = r#"{"kind": "observation", "start": 0, "end": 3}"#;
     validate(load(&program(json, true))).expect("valid");
 }
+
+#[test]
+fn mujoco_sources_round_trip() {
+    use rewardc_ir::{MjAt, MjField};
+    for (json, source, shown) in [
+        (
+            r#"{"kind": "mujoco", "field": "qpos", "name": "hinge"}"#,
+            Source::Mujoco {
+                field: MjField::Qpos,
+                at: MjAt::Name {
+                    name: "hinge".into(),
+                },
+            },
+            "qpos.hinge",
+        ),
+        (
+            r#"{"kind": "mujoco", "field": "site_xpos", "start": 0, "end": 3}"#,
+            Source::Mujoco {
+                field: MjField::SiteXpos,
+                at: MjAt::Slice { start: 0, end: 3 },
+            },
+            "site_xpos[0:3]",
+        ),
+    ] {
+        let p = load(&program(json, false));
+        assert_eq!(p.inputs[0].source.as_ref(), Some(&source));
+        assert_eq!(source.to_string(), shown);
+        let text = serde_json::to_string(&source).expect("serializes");
+        let back: Source = serde_json::from_str(&text).expect("loads");
+        assert_eq!(back, source, "{text}");
+    }
+    for field in MjField::ALL {
+        assert_eq!(MjField::from_name(field.name()), Some(field));
+        let text = serde_json::to_string(&field).expect("serializes");
+        assert_eq!(text, format!("\"{}\"", field.name()));
+    }
+}
