@@ -54,8 +54,11 @@ class Source:
 
     ``kind`` is ``"achieved_goal"``, ``"desired_goal"``, ``"observation"``
     (``observation[start:end]``), ``"action"`` (``action[start:end]``) or
-    ``"info"`` (``info.key``). ``prev`` is true for ``prev.observation[A:B]``
-    and ``prev.achieved_goal``, read from the observation before the step.
+    ``"info"`` (``info.key``) or ``"mujoco"`` (MuJoCo state: ``field`` is
+    ``"qpos"``, ``"sensor"``, ``"xpos"``, ..., read by element ``name`` or by
+    ``start:end``; bound by :mod:`rewardc.mujoco`). ``prev`` is true for
+    ``prev.observation[A:B]`` and ``prev.achieved_goal``, read from the
+    observation before the step.
     """
 
     kind: str
@@ -63,6 +66,8 @@ class Source:
     end: int | None = None
     key: str | None = None
     prev: bool = False
+    field: str | None = None
+    name: str | None = None
 
     @property
     def is_goal(self) -> bool:
@@ -75,6 +80,9 @@ class Source:
             return f"{before}{self.kind}[{self.start}:{self.end}]"
         if self.kind == "info":
             return f"info.{self.key}"
+        if self.kind == "mujoco":
+            at = f".{self.name}" if self.name is not None else f"[{self.start}:{self.end}]"
+            return f"{self.field}{at}"
         return before + self.kind
 
 
