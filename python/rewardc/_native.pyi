@@ -57,6 +57,9 @@ class NativeReward:
         """The lints of the source, as diagnostic dicts (empty when built from IR)."""
     @property
     def ir(self) -> str: ...
+    def emit(self, target: str) -> str:
+        """The reward as a standalone Python module for ``"jax"``, ``"torch"`` or ``"numpy"``
+        (what ``rewardc emit --target TARGET`` writes); ``ValueError`` for another target."""
     def with_params(self, overrides: list[tuple[str, Any]]) -> NativeReward:
         """Raises :class:`CompileError` (E0017) for an unknown param or a value of the wrong type."""
     def evaluate_kwargs(self, /, **kwargs: Any) -> Evaluation:

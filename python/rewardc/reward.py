@@ -284,6 +284,14 @@ class Reward:
         """The checked IR as JSON, as ``rewardc ir FILE`` prints it; :func:`from_ir` reads it back."""
         return self._native.ir
 
+    def emit(self, target: str) -> str:
+        """The reward as a standalone Python module for ``"jax"``, ``"torch"`` or ``"numpy"``.
+
+        The text ``rewardc emit --target TARGET FILE`` writes (file param defaults, not this
+        reward's overrides); :func:`rewardc.jax.compile` and :func:`rewardc.torch.compile` run it.
+        """
+        return self._native.emit(target)
+
     def with_params(self, /, **overrides: Any) -> Reward:
         """A copy with new param values; the compiled code is shared, nothing is recompiled.
 

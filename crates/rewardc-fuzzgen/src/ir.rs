@@ -194,33 +194,11 @@ impl Pools {
     }
 }
 
-const UNARY: &[UnaryOp] = &UnaryOp::NUMERIC;
-const ARITH: &[BinaryOp] = &[
-    BinaryOp::Add,
-    BinaryOp::Sub,
-    BinaryOp::Mul,
-    BinaryOp::Div,
-    BinaryOp::Min,
-    BinaryOp::Max,
-    BinaryOp::Atan2,
-];
-const COMPARE: &[BinaryOp] = &[
-    BinaryOp::Lt,
-    BinaryOp::Le,
-    BinaryOp::Gt,
-    BinaryOp::Ge,
-    BinaryOp::Eq,
-    BinaryOp::Ne,
-];
-const REDUCE: &[UnaryOp] = &[
-    UnaryOp::Norm,
-    UnaryOp::Norm1,
-    UnaryOp::Sum,
-    UnaryOp::MaxOf,
-    UnaryOp::MinOf,
-    UnaryOp::Mean,
-    UnaryOp::NormInf,
-];
+// The op lists come from the op table, in its order.
+const UNARY: &[UnaryOp] = UnaryOp::NUMERIC;
+const ARITH: &[BinaryOp] = BinaryOp::ARITHMETIC;
+const COMPARE: &[BinaryOp] = BinaryOp::COMPARISONS;
+const REDUCE: &[UnaryOp] = UnaryOp::REDUCTIONS;
 
 /// A scalar, a bool or a vector of one of [`WIDTHS`].
 fn any_type(u: &mut Unstructured<'_>) -> Result<Type> {

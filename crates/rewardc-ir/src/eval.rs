@@ -7,8 +7,8 @@
 //! evaluator keeps a folded constant bit-identical to the value the
 //! interpreter (and so the JIT) computes for the same node.
 
-use crate::ops::{self, Libm, OneLane};
-use crate::{BinaryOp, Node, NodeId, Op, Type, UnaryOp, ValidProgram, Value};
+use crate::ops::{self, OneLane};
+use crate::{Node, NodeId, Op, Type, ValidProgram, Value};
 
 /// A bool lane: 1.0 or 0.0.
 pub fn lane_of(b: bool) -> f64 {
@@ -62,58 +62,8 @@ pub fn eval_node(
                 out[0] = lane_of(out[0] != 0.0);
             }
         }
-        Op::Unary { op, arg } => {
-            let a = at(*arg);
-            match op {
-                UnaryOp::Not => out[0] = lane_of(a[0] == 0.0),
-                UnaryOp::Norm => out[0] = ops::norm(l, a),
-                UnaryOp::Norm1 => out[0] = ops::norm1(l, a),
-                UnaryOp::Sum => out[0] = ops::sum(l, a),
-                UnaryOp::MaxOf => out[0] = ops::max_of(l, a),
-                UnaryOp::MinOf => out[0] = ops::min_of(l, a),
-                UnaryOp::Mean => out[0] = ops::mean(l, a),
-                UnaryOp::NormInf => out[0] = ops::norm_inf(l, a),
-                UnaryOp::Finite => out[0] = lane_of(ops::finite(l, a)),
-                UnaryOp::QuatConj => out.copy_from_slice(&ops::quat_conj(l, a)),
-                _ => {
-                    let f: fn(f64) -> f64 = match op {
-                        UnaryOp::Neg => |x| -x,
-                        UnaryOp::Abs => f64::abs,
-                        UnaryOp::Sqrt => f64::sqrt,
-                        UnaryOp::Step => ops::step,
-                        _ => {
-                            let f = ops::libm_of(*op).expect("a componentwise libm op");
-                            for (o, &x) in out.iter_mut().zip(a) {
-                                *o = f.eval(x, 0.0);
-                            }
-                            return;
-                        }
-                    };
-                    for (o, &x) in out.iter_mut().zip(a) {
-                        *o = f(x);
-                    }
-                }
-            }
-        }
-        Op::Binary { op, lhs, rhs } => {
-            let (a, b) = (at(*lhs), at(*rhs));
-            match op {
-                _ if op.is_arithmetic() => {
-                    let f = arith(*op);
-                    for (k, o) in out.iter_mut().enumerate() {
-                        *o = f(lane(a, k), lane(b, k));
-                    }
-                }
-                BinaryOp::Pow => out[0] = ops::pow(a[0], b[0]),
-                BinaryOp::And => out[0] = lane_of(a[0] != 0.0 && b[0] != 0.0),
-                BinaryOp::Or => out[0] = lane_of(a[0] != 0.0 || b[0] != 0.0),
-                BinaryOp::Dot => out[0] = ops::dot(l, a, b),
-                BinaryOp::QuatMul => out.copy_from_slice(&ops::quat_mul(l, a, b)),
-                BinaryOp::QuatRotate => out.copy_from_slice(&ops::quat_rotate(l, a, b)),
-                BinaryOp::QuatAngle => out[0] = ops::quat_angle(l, a, b),
-                _ => out[0] = lane_of(ops::compare(*op, a[0], b[0])),
-            }
-        }
+        Op::Unary { op, arg } => op.eval(at(*arg), out),
+        Op::Binary { op, lhs, rhs } => op.eval(at(*lhs), at(*rhs), out),
         Op::Select {
             cond,
             then,
@@ -155,19 +105,6 @@ pub fn eval_node(
             let p: Vec<f64> = params.iter().map(|&p| at(p)[0]).collect();
             out[0] = ops::mjpc_norm(l, *norm, at(*arg), &p);
         }
-    }
-}
-
-fn arith(op: BinaryOp) -> fn(f64, f64) -> f64 {
-    match op {
-        BinaryOp::Add => |a, b| a + b,
-        BinaryOp::Sub => |a, b| a - b,
-        BinaryOp::Mul => |a, b| a * b,
-        BinaryOp::Div => |a, b| a / b,
-        BinaryOp::Min => ops::min,
-        BinaryOp::Max => ops::max,
-        BinaryOp::Atan2 => |y, x| Libm::Atan2.eval(y, x),
-        _ => unreachable!("not lanewise: {op:?}"),
     }
 }
 
@@ -253,6 +190,7 @@ pub fn resolve_params(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::BinaryOp;
     use std::cell::Cell;
 
     fn node(ty: Type, op: Op) -> Node {

@@ -14,12 +14,15 @@ pub mod batch;
 pub mod eval;
 mod num;
 pub mod ops;
+pub mod table;
 mod validate;
 
 pub use batch::{Batch, BatchError, Column, Evaluation, Outputs};
 pub use validate::{validate, Layout, ValidProgram};
 
+use ops::{Libm, OneLane};
 use serde::{Deserialize, Serialize};
+use table::{BinaryHow, BinaryKind, Spelling, Target, UnaryHow, UnaryKind};
 
 /// The IR format version; bumped on any incompatible change.
 pub const IR_VERSION: u32 = 1;
@@ -487,162 +490,389 @@ pub struct Term {
 /// An index into [`Program::nodes`].
 pub type NodeId = u32;
 
-/// One-operand operations. Componentwise ones keep the operand's type
-/// (scalar or any vector); reductions take a vector and give a scalar.
-/// Each is defined in [`ops`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum UnaryOp {
-    /// `-x`, sign flip (scalar or componentwise).
-    Neg,
-    /// `not b`.
-    Not,
-    Abs,
-    Sqrt,
-    Exp,
-    /// Natural logarithm.
-    Log,
-    Tanh,
-    /// 1 if x > 0 else 0 (NaN gives 0).
-    Step,
-    Sin,
-    Cos,
-    Tan,
-    Asin,
-    Acos,
-    Atan,
-    Sinh,
-    Cosh,
-    /// `((x + pi) mod 2pi) - pi` with a floored modulo ([`ops::wrap_angle`]).
-    WrapAngle,
-    /// L2 norm: `sqrt(dot(v, v))`.
-    Norm,
-    /// L1 norm: the sum of `|v_i|`, left to right.
-    Norm1,
-    /// `((v0 + v1) + v2) + ...`, left to right.
-    Sum,
-    /// The largest component (NaN-propagating [`ops::max`], left to right).
-    MaxOf,
-    /// The smallest component (NaN-propagating [`ops::min`], left to right).
-    MinOf,
-    /// `sum(v) / N`.
-    Mean,
-    /// `max_of(abs(v))`.
-    NormInf,
-    /// Bool: every component of a scalar or vector is finite.
-    Finite,
-    /// Quaternion conjugate `(w, -x, -y, -z)` of a vec4.
-    QuatConj,
+/// The target spellings of a function of the target library: `jnp.NAME`,
+/// `torch.NAME`, `np.NAME` with the same name in all three.
+macro_rules! lib_fn {
+    ($name:literal, $args:literal) => {
+        table::Spelling {
+            jax: concat!("jnp.", $name, "(", $args, ")"),
+            torch: concat!("torch.", $name, "(", $args, ")"),
+            numpy: concat!("np.", $name, "(", $args, ")"),
+        }
+    };
+}
+
+crate::op_table! {
+    /// One-operand operations. Componentwise ones keep the operand's type
+    /// (scalar or any vector); reductions take a vector and give a scalar.
+    /// Each is one row: its kind, its evaluation (defined in [`ops`]) and
+    /// its spelling in each emit target.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    pub enum UnaryOp: UnaryKind => UnaryHow {
+        /// `-x`, sign flip (scalar or componentwise).
+        Neg {
+            kind: UnaryKind::Componentwise,
+            how: UnaryHow::Lane { eval: |x| -x, py: Spelling::same("-{x}") },
+        },
+        /// `not b`.
+        Not {
+            kind: UnaryKind::Other,
+            how: UnaryHow::Logic { eval: |b| !b, py: Spelling::same("~{x}") },
+        },
+        Abs {
+            kind: UnaryKind::Componentwise,
+            how: UnaryHow::Lane { eval: f64::abs, py: lib_fn!("abs", "{x}") },
+        },
+        Sqrt {
+            kind: UnaryKind::Componentwise,
+            how: UnaryHow::Lane { eval: f64::sqrt, py: lib_fn!("sqrt", "{x}") },
+        },
+        Exp { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Exp) },
+        /// Natural logarithm.
+        Log { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Log) },
+        Tanh { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Tanh) },
+        /// 1 if x > 0 else 0 (NaN gives 0).
+        Step {
+            kind: UnaryKind::Componentwise,
+            how: UnaryHow::Lane {
+                eval: ops::step,
+                py: Spelling {
+                    jax: "({x} > 0).astype({x}.dtype)",
+                    torch: "({x} > 0).to({x}.dtype)",
+                    numpy: "({x} > 0).astype({x}.dtype)",
+                },
+            },
+        },
+        Sin { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Sin) },
+        Cos { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Cos) },
+        Tan { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Tan) },
+        Asin { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Asin) },
+        Acos { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Acos) },
+        Atan { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Atan) },
+        Sinh { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Sinh) },
+        Cosh { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::Cosh) },
+        /// `((x + pi) mod 2pi) - pi` with a floored modulo ([`ops::wrap_angle`]).
+        WrapAngle { kind: UnaryKind::Componentwise, how: UnaryHow::Libm(Libm::WrapAngle) },
+        /// L2 norm: `sqrt(dot(v, v))`.
+        Norm {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::norm(&mut OneLane, v),
+                py: Spelling::same("_norm({x})"),
+            },
+        },
+        /// L1 norm: the sum of `|v_i|`, left to right.
+        Norm1 {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::norm1(&mut OneLane, v),
+                py: Spelling::same("_norm1({x})"),
+            },
+        },
+        /// `((v0 + v1) + v2) + ...`, left to right.
+        Sum {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::sum(&mut OneLane, v),
+                py: Spelling::same("_sum({x})"),
+            },
+        },
+        /// The largest component (NaN-propagating [`ops::max`], left to right).
+        MaxOf {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::max_of(&mut OneLane, v),
+                py: Spelling::same("_max_of({x})"),
+            },
+        },
+        /// The smallest component (NaN-propagating [`ops::min`], left to right).
+        MinOf {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::min_of(&mut OneLane, v),
+                py: Spelling::same("_min_of({x})"),
+            },
+        },
+        /// `sum(v) / N`.
+        Mean {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::mean(&mut OneLane, v),
+                py: Spelling::same("_mean({x})"),
+            },
+        },
+        /// `max_of(abs(v))`.
+        NormInf {
+            kind: UnaryKind::Reduction,
+            how: UnaryHow::Reduce {
+                eval: |v| ops::norm_inf(&mut OneLane, v),
+                py: Spelling::same("_norm_inf({x})"),
+            },
+        },
+        /// Bool: every component of a scalar or vector is finite.
+        Finite {
+            kind: UnaryKind::Other,
+            how: UnaryHow::Map {
+                eval: |v, out| out[0] = eval::lane_of(ops::finite(&mut OneLane, v)),
+                py: Spelling::same("_finite({x})"),
+            },
+        },
+        /// Quaternion conjugate `(w, -x, -y, -z)` of a vec4.
+        QuatConj {
+            kind: UnaryKind::Other,
+            how: UnaryHow::Map {
+                eval: |q, out| out.copy_from_slice(&ops::quat_conj(&mut OneLane, q)),
+                py: Spelling::same("_quat_conj({x})"),
+            },
+        },
+    }
+}
+
+/// The rows of `$Enum::ALL` for which `$Enum::$pred` holds, in table
+/// order, as a constant array.
+macro_rules! rows_where {
+    ($Enum:ident :: $pred:ident) => {{
+        const fn count() -> usize {
+            let (mut n, mut i) = (0, 0);
+            while i < $Enum::ALL.len() {
+                if $Enum::ALL[i].$pred() {
+                    n += 1;
+                }
+                i += 1;
+            }
+            n
+        }
+        const ROWS: [$Enum; count()] = {
+            let mut out = [$Enum::ALL[0]; count()];
+            let (mut n, mut i) = (0, 0);
+            while i < $Enum::ALL.len() {
+                if $Enum::ALL[i].$pred() {
+                    out[n] = $Enum::ALL[i];
+                    n += 1;
+                }
+                i += 1;
+            }
+            out
+        };
+        ROWS
+    }};
 }
 
 impl UnaryOp {
-    /// Every unary operation on numbers (all but `Not`), in declaration
-    /// order: the op list the generators and property tests draw from.
-    pub const NUMERIC: [UnaryOp; 16] = [
-        UnaryOp::Neg,
-        UnaryOp::Abs,
-        UnaryOp::Sqrt,
-        UnaryOp::Exp,
-        UnaryOp::Log,
-        UnaryOp::Tanh,
-        UnaryOp::Step,
-        UnaryOp::Sin,
-        UnaryOp::Cos,
-        UnaryOp::Tan,
-        UnaryOp::Asin,
-        UnaryOp::Acos,
-        UnaryOp::Atan,
-        UnaryOp::Sinh,
-        UnaryOp::Cosh,
-        UnaryOp::WrapAngle,
-    ];
-}
+    /// Every unary operation on numbers that keeps its operand's type (the
+    /// componentwise rows), in table order: the op list the generators and
+    /// property tests draw from.
+    pub const NUMERIC: &'static [UnaryOp] = &rows_where!(UnaryOp::is_componentwise);
 
-impl UnaryOp {
+    /// Every reduction (vector to scalar), in table order.
+    pub const REDUCTIONS: &'static [UnaryOp] = &rows_where!(UnaryOp::is_reduction);
+
     /// Whether the op maps each lane on its own (result type = operand type).
-    pub fn is_componentwise(self) -> bool {
-        use UnaryOp::*;
-        matches!(
-            self,
-            Neg | Abs
-                | Sqrt
-                | Exp
-                | Log
-                | Tanh
-                | Step
-                | Sin
-                | Cos
-                | Tan
-                | Asin
-                | Acos
-                | Atan
-                | Sinh
-                | Cosh
-                | WrapAngle
-        )
+    pub const fn is_componentwise(self) -> bool {
+        matches!(self.kind(), UnaryKind::Componentwise)
     }
 
     /// Whether the op takes a vector to a scalar.
-    pub fn is_reduction(self) -> bool {
-        use UnaryOp::*;
-        matches!(self, Norm | Norm1 | Sum | MaxOf | MinOf | Mean | NormInf)
+    pub const fn is_reduction(self) -> bool {
+        matches!(self.kind(), UnaryKind::Reduction)
+    }
+
+    /// The libm function it calls on each lane, if it is one of those.
+    pub const fn libm(self) -> Option<Libm> {
+        match self.how() {
+            UnaryHow::Libm(f) => Some(f),
+            _ => None,
+        }
+    }
+
+    /// The operand's lanes to the result's lanes, as the interpreter
+    /// computes them (bools as 1.0 / 0.0).
+    pub fn eval(self, a: &[f64], out: &mut [f64]) {
+        match self.how() {
+            UnaryHow::Lane { eval, .. } => {
+                for (o, &x) in out.iter_mut().zip(a) {
+                    *o = eval(x);
+                }
+            }
+            UnaryHow::Libm(f) => {
+                for (o, &x) in out.iter_mut().zip(a) {
+                    *o = f.eval(x, 0.0);
+                }
+            }
+            UnaryHow::Logic { eval, .. } => out[0] = eval::lane_of(eval(a[0] != 0.0)),
+            UnaryHow::Reduce { eval, .. } => out[0] = eval(a),
+            UnaryHow::Map { eval, .. } => eval(a, out),
+        }
+    }
+
+    /// Its spelling in `target`, over `{x}`.
+    pub fn spelling(self, target: Target) -> &'static str {
+        match self.how() {
+            UnaryHow::Lane { py, .. }
+            | UnaryHow::Logic { py, .. }
+            | UnaryHow::Reduce { py, .. }
+            | UnaryHow::Map { py, .. } => py.get(target),
+            UnaryHow::Libm(f) => f.spelling(target),
+        }
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum BinaryOp {
-    Add,
-    Sub,
-    Mul,
-    Div,
-    /// `^`, scalar `powf`.
-    Pow,
-    /// NaN-propagating minimum (IEEE 754-2019 `minimum`: -0 < +0).
-    Min,
-    /// NaN-propagating maximum (IEEE 754-2019 `maximum`).
-    Max,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Eq,
-    /// Ordered not-equal: false when either side is NaN.
-    Ne,
-    And,
-    Or,
-    /// `(a0*b0 + a1*b1) + a2*b2 + ...`, left to right, of two vectors of one width.
-    Dot,
-    /// `atan2(y, x)`, componentwise (`lhs` is `y`).
-    Atan2,
-    /// Hamilton product of two vec4 quaternions `(w, x, y, z)`.
-    QuatMul,
-    /// A vec3 rotated by a vec4 unit quaternion (`lhs` the quaternion).
-    QuatRotate,
-    /// The angle in `[0, pi]` of the rotation from quaternion `lhs` to `rhs`.
-    QuatAngle,
+crate::op_table! {
+    /// Two-operand operations, one row each (see [`UnaryOp`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(rename_all = "snake_case")]
+    pub enum BinaryOp: BinaryKind => BinaryHow {
+        Add {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: |a, b| a + b, py: Spelling::same("{a} + {b}") },
+        },
+        Sub {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: |a, b| a - b, py: Spelling::same("{a} - {b}") },
+        },
+        Mul {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: |a, b| a * b, py: Spelling::same("{a} * {b}") },
+        },
+        Div {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: |a, b| a / b, py: Spelling::same("{a} / {b}") },
+        },
+        /// `^`, scalar `powf`.
+        Pow { kind: BinaryKind::Other, how: BinaryHow::Libm(Libm::Pow) },
+        /// NaN-propagating minimum (IEEE 754-2019 `minimum`: -0 < +0).
+        Min {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: ops::min, py: Spelling::same("_minimum({a}, {b})") },
+        },
+        /// NaN-propagating maximum (IEEE 754-2019 `maximum`).
+        Max {
+            kind: BinaryKind::Arithmetic,
+            how: BinaryHow::Lane { eval: ops::max, py: Spelling::same("_maximum({a}, {b})") },
+        },
+        Lt {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare { eval: |a, b| a < b, py: Spelling::same("{a} < {b}") },
+        },
+        Le {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare { eval: |a, b| a <= b, py: Spelling::same("{a} <= {b}") },
+        },
+        Gt {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare { eval: |a, b| a > b, py: Spelling::same("{a} > {b}") },
+        },
+        Ge {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare { eval: |a, b| a >= b, py: Spelling::same("{a} >= {b}") },
+        },
+        Eq {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare { eval: |a, b| a == b, py: Spelling::same("{a} == {b}") },
+        },
+        /// Ordered not-equal: false when either side is NaN (so not `!=`).
+        #[allow(clippy::double_comparisons)]
+        Ne {
+            kind: BinaryKind::Comparison,
+            how: BinaryHow::Compare {
+                eval: |a, b| a < b || a > b,
+                py: Spelling::same("({a} < {b}) | ({a} > {b})"),
+            },
+        },
+        And {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Logic { eval: |a, b| a && b, py: Spelling::same("{a} & {b}") },
+        },
+        Or {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Logic { eval: |a, b| a || b, py: Spelling::same("{a} | {b}") },
+        },
+        /// `(a0*b0 + a1*b1) + a2*b2 + ...`, left to right, of two vectors of one width.
+        Dot {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Map {
+                eval: |a, b, out| out[0] = ops::dot(&mut OneLane, a, b),
+                py: Spelling::same("_dot({a}, {b})"),
+            },
+        },
+        /// `atan2(y, x)`, componentwise (`lhs` is `y`).
+        Atan2 { kind: BinaryKind::Arithmetic, how: BinaryHow::Libm(Libm::Atan2) },
+        /// Hamilton product of two vec4 quaternions `(w, x, y, z)`.
+        QuatMul {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Map {
+                eval: |p, q, out| out.copy_from_slice(&ops::quat_mul(&mut OneLane, p, q)),
+                py: Spelling::same("_quat_mul({a}, {b})"),
+            },
+        },
+        /// A vec3 rotated by a vec4 unit quaternion (`lhs` the quaternion).
+        QuatRotate {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Map {
+                eval: |q, v, out| out.copy_from_slice(&ops::quat_rotate(&mut OneLane, q, v)),
+                py: Spelling::same("_quat_rotate({a}, {b})"),
+            },
+        },
+        /// The angle in `[0, pi]` of the rotation from quaternion `lhs` to `rhs`.
+        QuatAngle {
+            kind: BinaryKind::Other,
+            how: BinaryHow::Map {
+                eval: |p, q, out| out[0] = ops::quat_angle(&mut OneLane, p, q),
+                py: Spelling::same("_quat_angle({a}, {b})"),
+            },
+        },
+    }
 }
 
 impl BinaryOp {
-    pub fn is_comparison(self) -> bool {
-        matches!(
-            self,
-            BinaryOp::Lt | BinaryOp::Le | BinaryOp::Gt | BinaryOp::Ge | BinaryOp::Eq | BinaryOp::Ne
-        )
+    /// Every lane-by-lane op with scalar broadcasting, in table order.
+    pub const ARITHMETIC: &'static [BinaryOp] = &rows_where!(BinaryOp::is_arithmetic);
+
+    /// Every comparison, in table order.
+    pub const COMPARISONS: &'static [BinaryOp] = &rows_where!(BinaryOp::is_comparison);
+
+    pub const fn is_comparison(self) -> bool {
+        matches!(self.kind(), BinaryKind::Comparison)
     }
 
     /// Whether the op applies lane by lane with scalar broadcasting.
-    pub fn is_arithmetic(self) -> bool {
-        matches!(
-            self,
-            BinaryOp::Add
-                | BinaryOp::Sub
-                | BinaryOp::Mul
-                | BinaryOp::Div
-                | BinaryOp::Min
-                | BinaryOp::Max
-                | BinaryOp::Atan2
-        )
+    pub const fn is_arithmetic(self) -> bool {
+        matches!(self.kind(), BinaryKind::Arithmetic)
+    }
+
+    /// The operands' lanes to the result's lanes, as the interpreter
+    /// computes them (a scalar broadcasting in the lane-by-lane ops).
+    pub fn eval(self, a: &[f64], b: &[f64], out: &mut [f64]) {
+        let lane = |v: &[f64], k: usize| if v.len() == 1 { v[0] } else { v[k] };
+        match self.how() {
+            BinaryHow::Lane { eval, .. } => {
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = eval(lane(a, k), lane(b, k));
+                }
+            }
+            BinaryHow::Libm(f) => {
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = f.eval(lane(a, k), lane(b, k));
+                }
+            }
+            BinaryHow::Compare { eval, .. } => out[0] = eval::lane_of(eval(a[0], b[0])),
+            BinaryHow::Logic { eval, .. } => {
+                out[0] = eval::lane_of(eval(a[0] != 0.0, b[0] != 0.0));
+            }
+            BinaryHow::Map { eval, .. } => eval(a, b, out),
+        }
+    }
+
+    /// Its spelling in `target`, over `{a}` and `{b}`.
+    pub fn spelling(self, target: Target) -> &'static str {
+        match self.how() {
+            BinaryHow::Lane { py, .. }
+            | BinaryHow::Compare { py, .. }
+            | BinaryHow::Logic { py, .. }
+            | BinaryHow::Map { py, .. } => py.get(target),
+            BinaryHow::Libm(f) => f.spelling(target),
+        }
     }
 }
 

@@ -70,124 +70,156 @@ pub fn wrap_angle(x: f64) -> f64 {
     m - PI
 }
 
-/// The functions the backends share from one libm: the interpreter calls
-/// [`Libm::eval`], generated code calls [`Libm::address`] (the same Rust
-/// function with the C ABI), one call per lane.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Libm {
-    Exp,
-    Log,
-    Tanh,
-    Sin,
-    Cos,
-    Tan,
-    Asin,
-    Acos,
-    Atan,
-    Sinh,
-    Cosh,
-    Acosh,
-    Atanh,
-    WrapAngle,
-    Pow,
-    Atan2,
+/// Declares [`Libm`] from rows `Name { symbol, arity, eval, py }`: the
+/// enum, `ALL`, and per function its arity, its evaluation, the C symbol
+/// and address of its [`extern_c`] entry point, and its spelling in each
+/// emit target. Every field is required.
+macro_rules! libm_table {
+    ($(
+        $(#[$doc:meta])*
+        $Var:ident { symbol: $sym:ident, arity: $arity:literal, eval: $eval:expr, py: $py:expr $(,)? }
+    ),* $(,)?) => {
+        /// The functions the backends share from one libm: the interpreter
+        /// calls [`Libm::eval`], generated code calls [`Libm::address`]
+        /// (the same Rust function with the C ABI), one call per lane; the
+        /// emitted Python calls the target library's function
+        /// ([`Libm::spelling`]), which agrees within the bound
+        /// `docs/backends.md` states.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Libm {
+            $( $(#[$doc])* $Var, )*
+        }
+
+        impl Libm {
+            pub const ALL: [Libm; [$( Libm::$Var, )*].len()] = [ $( Libm::$Var, )* ];
+
+            /// 1 or 2.
+            pub const fn arity(self) -> usize {
+                match self {
+                    $( Libm::$Var => $arity, )*
+                }
+            }
+
+            /// The function on one lane (`y` is ignored by one-argument functions).
+            #[inline]
+            pub fn eval(self, x: f64, y: f64) -> f64 {
+                match self {
+                    $( Libm::$Var => {
+                        let f: fn(f64, f64) -> f64 = $eval;
+                        f(x, y)
+                    } )*
+                }
+            }
+
+            /// The symbol generated code imports it under.
+            pub fn symbol(self) -> &'static str {
+                match self {
+                    $( Libm::$Var => stringify!($sym), )*
+                }
+            }
+
+            /// The address of its `extern "C"` entry point.
+            pub fn address(self) -> *const u8 {
+                match self {
+                    $( Libm::$Var => extern_c::$sym as *const u8, )*
+                }
+            }
+
+            /// Its spelling in `target`: over `{x}` (one argument) or
+            /// `{a}`, `{b}` (two).
+            pub fn spelling(self, target: crate::table::Target) -> &'static str {
+                let py: crate::table::Spelling = match self {
+                    $( Libm::$Var => $py, )*
+                };
+                py.get(target)
+            }
+        }
+
+        /// Entry points for generated code: the [`Libm`] functions with the
+        /// C ABI. Every entry takes two arguments so one signature serves
+        /// all; the one-argument functions ignore the second.
+        pub mod extern_c {
+            use super::Libm;
+            $(
+                pub extern "C" fn $sym(x: f64, y: f64) -> f64 {
+                    Libm::$Var.eval(x, y)
+                }
+            )*
+        }
+    };
 }
 
-impl Libm {
-    pub const ALL: [Libm; 16] = [
-        Libm::Exp,
-        Libm::Log,
-        Libm::Tanh,
-        Libm::Sin,
-        Libm::Cos,
-        Libm::Tan,
-        Libm::Asin,
-        Libm::Acos,
-        Libm::Atan,
-        Libm::Sinh,
-        Libm::Cosh,
-        Libm::Acosh,
-        Libm::Atanh,
-        Libm::WrapAngle,
-        Libm::Pow,
-        Libm::Atan2,
-    ];
-
-    /// 1 or 2.
-    pub fn arity(self) -> usize {
-        match self {
-            Libm::Pow | Libm::Atan2 => 2,
-            _ => 1,
+/// `jnp.NAME_JAX`, `torch.NAME_TORCH`, `np.NAME_NUMPY` over `{x}`.
+macro_rules! unary_fn {
+    ($jax:literal, $torch:literal, $numpy:literal) => {
+        crate::table::Spelling {
+            jax: concat!("jnp.", $jax, "({x})"),
+            torch: concat!("torch.", $torch, "({x})"),
+            numpy: concat!("np.", $numpy, "({x})"),
         }
-    }
+    };
+}
 
-    /// The function on one lane (`y` is ignored by one-argument functions).
-    #[inline]
-    pub fn eval(self, x: f64, y: f64) -> f64 {
-        match self {
-            Libm::Exp => x.exp(),
-            Libm::Log => x.ln(),
-            Libm::Tanh => x.tanh(),
-            Libm::Sin => x.sin(),
-            Libm::Cos => x.cos(),
-            Libm::Tan => x.tan(),
-            Libm::Asin => x.asin(),
-            Libm::Acos => x.acos(),
-            Libm::Atan => x.atan(),
-            Libm::Sinh => x.sinh(),
-            Libm::Cosh => x.cosh(),
-            Libm::Acosh => x.acosh(),
-            Libm::Atanh => x.atanh(),
-            Libm::WrapAngle => wrap_angle(x),
-            Libm::Pow => x.powf(y),
-            Libm::Atan2 => x.atan2(y),
-        }
-    }
-
-    /// The symbol generated code imports it under.
-    pub fn symbol(self) -> &'static str {
-        match self {
-            Libm::Exp => "rewardc_exp",
-            Libm::Log => "rewardc_log",
-            Libm::Tanh => "rewardc_tanh",
-            Libm::Sin => "rewardc_sin",
-            Libm::Cos => "rewardc_cos",
-            Libm::Tan => "rewardc_tan",
-            Libm::Asin => "rewardc_asin",
-            Libm::Acos => "rewardc_acos",
-            Libm::Atan => "rewardc_atan",
-            Libm::Sinh => "rewardc_sinh",
-            Libm::Cosh => "rewardc_cosh",
-            Libm::Acosh => "rewardc_acosh",
-            Libm::Atanh => "rewardc_atanh",
-            Libm::WrapAngle => "rewardc_wrap_angle",
-            Libm::Pow => "rewardc_pow",
-            Libm::Atan2 => "rewardc_atan2",
-        }
-    }
-
-    /// The address of its `extern "C"` entry point.
-    pub fn address(self) -> *const u8 {
-        use extern_c::*;
-        match self {
-            Libm::Exp => rewardc_exp as *const u8,
-            Libm::Log => rewardc_log as *const u8,
-            Libm::Tanh => rewardc_tanh as *const u8,
-            Libm::Sin => rewardc_sin as *const u8,
-            Libm::Cos => rewardc_cos as *const u8,
-            Libm::Tan => rewardc_tan as *const u8,
-            Libm::Asin => rewardc_asin as *const u8,
-            Libm::Acos => rewardc_acos as *const u8,
-            Libm::Atan => rewardc_atan as *const u8,
-            Libm::Sinh => rewardc_sinh as *const u8,
-            Libm::Cosh => rewardc_cosh as *const u8,
-            Libm::Acosh => rewardc_acosh as *const u8,
-            Libm::Atanh => rewardc_atanh as *const u8,
-            Libm::WrapAngle => rewardc_wrap_angle as *const u8,
-            Libm::Pow => rewardc_pow as *const u8,
-            Libm::Atan2 => rewardc_atan2 as *const u8,
-        }
-    }
+libm_table! {
+    Exp { symbol: rewardc_exp, arity: 1, eval: |x, _| x.exp(), py: unary_fn!("exp", "exp", "exp") },
+    Log { symbol: rewardc_log, arity: 1, eval: |x, _| x.ln(), py: unary_fn!("log", "log", "log") },
+    Tanh {
+        symbol: rewardc_tanh, arity: 1, eval: |x, _| x.tanh(),
+        py: unary_fn!("tanh", "tanh", "tanh"),
+    },
+    Sin { symbol: rewardc_sin, arity: 1, eval: |x, _| x.sin(), py: unary_fn!("sin", "sin", "sin") },
+    Cos { symbol: rewardc_cos, arity: 1, eval: |x, _| x.cos(), py: unary_fn!("cos", "cos", "cos") },
+    Tan { symbol: rewardc_tan, arity: 1, eval: |x, _| x.tan(), py: unary_fn!("tan", "tan", "tan") },
+    Asin {
+        symbol: rewardc_asin, arity: 1, eval: |x, _| x.asin(),
+        py: unary_fn!("arcsin", "asin", "arcsin"),
+    },
+    Acos {
+        symbol: rewardc_acos, arity: 1, eval: |x, _| x.acos(),
+        py: unary_fn!("arccos", "acos", "arccos"),
+    },
+    Atan {
+        symbol: rewardc_atan, arity: 1, eval: |x, _| x.atan(),
+        py: unary_fn!("arctan", "atan", "arctan"),
+    },
+    Sinh {
+        symbol: rewardc_sinh, arity: 1, eval: |x, _| x.sinh(),
+        py: unary_fn!("sinh", "sinh", "sinh"),
+    },
+    Cosh {
+        symbol: rewardc_cosh, arity: 1, eval: |x, _| x.cosh(),
+        py: unary_fn!("cosh", "cosh", "cosh"),
+    },
+    Acosh {
+        symbol: rewardc_acosh, arity: 1, eval: |x, _| x.acosh(),
+        py: unary_fn!("arccosh", "acosh", "arccosh"),
+    },
+    Atanh {
+        symbol: rewardc_atanh, arity: 1, eval: |x, _| x.atanh(),
+        py: unary_fn!("arctanh", "atanh", "arctanh"),
+    },
+    /// [`wrap_angle`]; the emitted module's `_wrap_angle` writes it with
+    /// the target's `fmod`, as exact as Rust's `%`.
+    WrapAngle {
+        symbol: rewardc_wrap_angle, arity: 1, eval: |x, _| wrap_angle(x),
+        py: crate::table::Spelling::same("_wrap_angle({x})"),
+    },
+    Pow {
+        symbol: rewardc_pow, arity: 2, eval: |x, y| x.powf(y),
+        py: crate::table::Spelling {
+            jax: "jnp.power({a}, {b})",
+            torch: "torch.pow({a}, {b})",
+            numpy: "np.power({a}, {b})",
+        },
+    },
+    Atan2 {
+        symbol: rewardc_atan2, arity: 2, eval: |x, y| x.atan2(y),
+        py: crate::table::Spelling {
+            jax: "jnp.arctan2({a}, {b})",
+            torch: "torch.atan2({a}, {b})",
+            numpy: "np.arctan2({a}, {b})",
+        },
+    },
 }
 
 #[inline]
@@ -210,24 +242,10 @@ pub fn tanh(x: f64) -> f64 {
     Libm::Tanh.eval(x, 0.0)
 }
 
-/// The libm function a componentwise unary op calls, if it is one.
+/// The libm function a componentwise unary op calls, if it is one (its
+/// row's [`crate::UnaryOp::libm`]).
 pub fn libm_of(op: crate::UnaryOp) -> Option<Libm> {
-    use crate::UnaryOp as U;
-    Some(match op {
-        U::Exp => Libm::Exp,
-        U::Log => Libm::Log,
-        U::Tanh => Libm::Tanh,
-        U::Sin => Libm::Sin,
-        U::Cos => Libm::Cos,
-        U::Tan => Libm::Tan,
-        U::Asin => Libm::Asin,
-        U::Acos => Libm::Acos,
-        U::Atan => Libm::Atan,
-        U::Sinh => Libm::Sinh,
-        U::Cosh => Libm::Cosh,
-        U::WrapAngle => Libm::WrapAngle,
-        _ => return None,
-    })
+    op.libm()
 }
 
 /// The lane operations the compound ops below are written in. The
@@ -779,55 +797,13 @@ pub fn mjpc_norm<L: Lanes>(l: &mut L, norm: crate::MjpcNorm, r: &[L::F], params:
     }
 }
 
-/// Ordered comparisons: every comparison with NaN is false, `!=` included.
-#[allow(
-    clippy::double_comparisons,
-    reason = "`a != b` is true for NaN; this is ordered not-equal"
-)]
+/// Ordered comparisons: every comparison with NaN is false, `!=` included
+/// (each comparison's row in [`crate::BinaryOp`]).
 #[inline]
 pub fn compare(op: crate::BinaryOp, a: f64, b: f64) -> bool {
-    use crate::BinaryOp::*;
-    match op {
-        Lt => a < b,
-        Le => a <= b,
-        Gt => a > b,
-        Ge => a >= b,
-        Eq => a == b,
-        Ne => a < b || a > b,
+    match op.how() {
+        crate::table::BinaryHow::Compare { eval, .. } => eval(a, b),
         _ => unreachable!("not a comparison: {op:?}"),
-    }
-}
-
-/// Entry points for generated code: the [`Libm`] functions with the C ABI.
-pub mod extern_c {
-    use super::Libm;
-
-    macro_rules! entry {
-        ($($name:ident => $f:ident),* $(,)?) => {
-            $(pub extern "C" fn $name(x: f64, y: f64) -> f64 {
-                Libm::$f.eval(x, y)
-            })*
-        };
-    }
-    // Every entry takes two arguments so one signature serves all; the
-    // one-argument functions ignore the second.
-    entry! {
-        rewardc_exp => Exp,
-        rewardc_log => Log,
-        rewardc_tanh => Tanh,
-        rewardc_sin => Sin,
-        rewardc_cos => Cos,
-        rewardc_tan => Tan,
-        rewardc_asin => Asin,
-        rewardc_acos => Acos,
-        rewardc_atan => Atan,
-        rewardc_sinh => Sinh,
-        rewardc_cosh => Cosh,
-        rewardc_acosh => Acosh,
-        rewardc_atanh => Atanh,
-        rewardc_wrap_angle => WrapAngle,
-        rewardc_pow => Pow,
-        rewardc_atan2 => Atan2,
     }
 }
 

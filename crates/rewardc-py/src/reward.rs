@@ -1009,6 +1009,17 @@ impl NativeReward {
         self.program().to_json_pretty()
     }
 
+    /// The reward as a standalone Python module for `target` (`"jax"`,
+    /// `"torch"` or `"numpy"`): what `rewardc emit --target TARGET` writes.
+    fn emit(&self, target: &str) -> PyResult<String> {
+        let target = rewardc::emit::Target::from_name(target).ok_or_else(|| {
+            pyo3::exceptions::PyValueError::new_err(format!(
+                "unknown emit target {target:?} (expected \"jax\", \"torch\" or \"numpy\")"
+            ))
+        })?;
+        Ok(rewardc::emit::emit(self.inner.program(), target))
+    }
+
     /// A copy with `overrides` (`(name, value)` pairs) applied on top of
     /// the current ones: same compiled code, no recompilation.
     fn with_params(

@@ -21,6 +21,8 @@ pub use params::{
 pub use reward::{Backend, Reward};
 pub use rewardc_check::{Checked, SourceMap};
 pub use rewardc_diagnostics::{self as diagnostics, Code, Diagnostic, Severity, SourceFile, Span};
+/// The source backends: a validated program as a JAX, PyTorch or NumPy module.
+pub use rewardc_emit as emit;
 pub use rewardc_ir::{self as ir, Evaluation, Program, ValidProgram};
 pub use threads::{default_threads, parse_threads, MAX_THREADS, PARALLEL_MIN_ROWS, THREADS_VAR};
 

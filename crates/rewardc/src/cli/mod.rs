@@ -14,6 +14,7 @@ macro_rules! outln {
 
 mod bench;
 mod check;
+mod emit;
 mod eval;
 mod fmt;
 mod ranges;
@@ -36,6 +37,24 @@ struct Cli {
 pub enum Format {
     Human,
     Json,
+}
+
+/// The `--target` of `rewardc emit`.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EmitTarget {
+    Jax,
+    Torch,
+    Numpy,
+}
+
+impl EmitTarget {
+    fn target(self) -> crate::emit::Target {
+        match self {
+            EmitTarget::Jax => crate::emit::Target::Jax,
+            EmitTarget::Torch => crate::emit::Target::Torch,
+            EmitTarget::Numpy => crate::emit::Target::Numpy,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -88,6 +107,16 @@ enum Command {
     Lsp,
     /// Print the checked IR of a reward as JSON.
     Ir { file: PathBuf },
+    /// Write a reward as a standalone Python module for JAX, PyTorch or NumPy.
+    Emit {
+        /// The array library the module uses.
+        #[arg(long, value_enum)]
+        target: EmitTarget,
+        file: PathBuf,
+        /// Write the module here instead of to standard output.
+        #[arg(short = 'o', value_name = "OUT.py")]
+        out: Option<PathBuf>,
+    },
     /// Explain a diagnostic code (e.g. E0003).
     Explain { code: String },
     /// Measure compile time and evaluation speed of every backend.
@@ -144,6 +173,7 @@ where
             format,
             params,
         } => ranges::run(&file, format, &params),
+        Command::Emit { target, file, out } => emit::run(&file, target.target(), out.as_ref()),
         Command::Ir { file } => match load(&file) {
             Ok(compiled) => {
                 outln!("{}", compiled.program().program().to_json_pretty());

@@ -1,0 +1,949 @@
+//! Source backends: a [`ValidProgram`] written as a standalone Python
+//! module for JAX, PyTorch or NumPy.
+//!
+//! Like naga's `back::{wgsl, msl}`, a backend takes the validated program
+//! and nothing else, and writes text; it re-implements no type rule. The
+//! module it writes imports only its array library (`jax.numpy`, `torch`
+//! or `numpy`) and the standard library's `typing`, and defines
+//!
+//! ```python
+//! def reward(inputs, params=None) -> Output   # Output(total, terms, success)
+//! ```
+//!
+//! over arrays with any leading batch shape (including none). Its
+//! docstring lists the inputs with their widths, the params with their
+//! defaults, the terms and whether there is a success condition.
+//!
+//! How each op is written comes from the op table
+//! ([`rewardc_ir::table`]): each unary and binary op's row and each libm
+//! function's row carry a spelling per [`Target`]. What is not an op
+//! (constants, inputs, params, selects, components, slices, vectors,
+//! `tolerance` and the mjpc norms) is written by [`Emitter::node`], whose
+//! `match` names every kind of node. `tolerance` and the mjpc norms are
+//! written by running their one definition in [`rewardc_ir::ops`] on
+//! [`Writer`], a [`Lanes`] that writes each lane operation as a Python
+//! statement: the emitted module performs the interpreter's operations in
+//! the interpreter's order.
+
+use std::fmt::Write as _;
+
+use rewardc_ir::ops::{self, Lanes, Libm};
+use rewardc_ir::{BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram, Value};
+
+pub use rewardc_ir::table::Target;
+use rewardc_ir::table::{BinaryHow, UnaryHow};
+
+/// The Python module for `program` in `target`.
+pub fn emit(program: &ValidProgram, target: Target) -> String {
+    let mut e = Emitter {
+        target,
+        program: program.program(),
+        body: Vec::new(),
+        next_temp: 0,
+        done: vec![false; program.program().nodes.len()],
+        exprs: Vec::new(),
+    };
+    e.function(program);
+    let mut out = String::new();
+    out.push_str(&docstring(program.program(), target));
+    out.push_str(prelude(target));
+    out.push('\n');
+    out.push_str(&tables(program.program()));
+    out.push_str(
+        "\n\ndef reward(inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Output:\n",
+    );
+    out.push_str(
+        "    \"\"\"The reward of the transitions in `inputs` (see the module's docstring).\"\"\"\n",
+    );
+    for line in &e.body {
+        out.push_str("    ");
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}
+
+/// A Python float literal that reads back as `x`, bit for bit.
+fn float(x: f64) -> String {
+    if x.is_nan() {
+        "float(\"nan\")".into()
+    } else if x.is_infinite() {
+        if x > 0.0 {
+            "float(\"inf\")".into()
+        } else {
+            "float(\"-inf\")".into()
+        }
+    } else {
+        // Rust's `{:?}` is the shortest text that round-trips, and Python
+        // reads every form it writes (`1.0`, `1e-300`, `-0.0`).
+        format!("{x:?}")
+    }
+}
+
+/// A Python string literal.
+fn string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\x{:02x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// A value as a Python literal: a float, a bool, or a tuple of floats.
+fn literal(v: &Value) -> String {
+    match v {
+        Value::Scalar(x) => float(*x),
+        Value::Bool(b) => (if *b { "True" } else { "False" }).into(),
+        Value::Vec(lanes) => {
+            let items: Vec<String> = lanes.iter().map(|&x| float(x)).collect();
+            format!("({},)", items.join(", "))
+        }
+    }
+}
+
+/// The shape of an array holding one value of `ty` per transition.
+fn shape(ty: Type) -> String {
+    match ty {
+        Type::Scalar | Type::Bool => "(...)".into(),
+        Type::Vec(n) => format!("(..., {n})"),
+    }
+}
+
+fn docstring(p: &Program, target: Target) -> String {
+    let library = match target {
+        Target::Jax => "JAX (`jax.numpy`)",
+        Target::Torch => "PyTorch",
+        Target::Numpy => "NumPy",
+    };
+    let mut d = String::new();
+    let _ = writeln!(
+        d,
+        "\"\"\"The reward `{}`, written for {library} by `rewardc emit --target {}`.",
+        p.name.replace('"', "'"),
+        target.name()
+    );
+    d.push_str(
+        "
+Call `reward(inputs, params=None)`. `inputs` maps each input's name to an
+array; every array has the same leading batch shape `...` (possibly empty:
+one transition), followed by the input's width for a vector. Bool inputs
+are true where non-zero. The result is `Output(total, terms, success)`:
+`total` and each of `terms[NAME]` have shape `...`, and `success` is a bool
+array of shape `...` (None when the reward declares no success).
+
+Everything is computed in the floating dtype of the inputs (float64 when
+none is floating); constants and params are cast to it. Params default to
+the values below; `params` maps a param's name to an array (a scalar, or a
+vector of the param's width) that replaces its default, and params defined
+from it follow. Overrides are not range- or domain-checked here.
+
+Inputs:
+",
+    );
+    for input in &p.inputs {
+        let _ = write!(d, "    {}: {} {}", input.name, input.ty, shape(input.ty));
+        if let Some(k) = input.prev_of {
+            let of = &p.inputs[k as usize].name;
+            let _ = write!(d, ", `{of}` before the step");
+        } else if let Some(source) = &input.source {
+            let _ = write!(d, ", from {source}");
+        }
+        if let Some(r) = &input.range {
+            let _ = write!(d, ", in {} .. {}", r.lo, r.hi);
+        }
+        d.push('\n');
+    }
+    d.push_str("\nParams (defaults):\n");
+    if p.params.is_empty() {
+        d.push_str("    (none)\n");
+    }
+    for param in &p.params {
+        let _ = writeln!(d, "    {}: {} = {}", param.name, param.ty, param.default);
+    }
+    d.push_str("\nTerms (`total` is their sum, in this order):\n");
+    if p.terms.is_empty() {
+        d.push_str("    (none: `total` is 0)\n");
+    }
+    for term in &p.terms {
+        let shaping = if term.potential.is_some() {
+            " (shaping: gamma * PHI(next) - PHI(prev), from the `prev.` inputs)"
+        } else {
+            ""
+        };
+        let _ = writeln!(d, "    {}{shaping}", term.name);
+    }
+    let _ = writeln!(
+        d,
+        "\nSuccess: {}",
+        if p.success.is_some() {
+            "declared"
+        } else {
+            "none (`success` is None)"
+        }
+    );
+    d.push_str("\"\"\"\n\n");
+    d.replace('\\', "\\\\")
+}
+
+/// The module-level tables: input widths (0 for a scalar, -1 for a bool),
+/// param defaults, term names.
+fn tables(p: &Program) -> String {
+    let mut t = String::new();
+    t.push_str("#: Each input's width: 0 for a scalar, -1 for a bool, N for a vecN.\nINPUTS: dict[str, int] = {\n");
+    for input in &p.inputs {
+        let w = match input.ty {
+            Type::Scalar => 0,
+            Type::Bool => -1,
+            Type::Vec(n) => n as i64,
+        };
+        let _ = writeln!(t, "    {}: {w},", string(&input.name));
+    }
+    t.push_str("}\n#: Each param's default, as the source's constant folding computes it.\nPARAMS: dict[str, Any] = {\n");
+    for param in &p.params {
+        let _ = writeln!(
+            t,
+            "    {}: {},",
+            string(&param.name),
+            literal(&param.default)
+        );
+    }
+    t.push_str("}\n#: The terms, in the order `total` sums them.\nTERMS: tuple[str, ...] = (");
+    for term in &p.terms {
+        let _ = write!(t, "{}, ", string(&term.name));
+    }
+    t.push_str(")\n");
+    let _ = writeln!(
+        t,
+        "HAS_SUCCESS: bool = {}",
+        if p.success.is_some() { "True" } else { "False" }
+    );
+    t
+}
+
+/// What each target's module defines before `reward`: imports, the result
+/// type, and the helpers the op table's spellings call. The reductions and
+/// quaternion helpers perform the operations of `rewardc_ir::ops` in its
+/// order (sums left to right; no fused multiply-add is written).
+fn prelude(target: Target) -> &'static str {
+    match target {
+        Target::Jax => PRELUDE_JAX,
+        Target::Torch => PRELUDE_TORCH,
+        Target::Numpy => PRELUDE_NUMPY,
+    }
+}
+
+/// The helpers that read the same in every target, given `where`,
+/// `isnan`, `signbit`, `sqrt`, `abs`, `atan2`, `fmod`, `stack` and `all`
+/// under the target's names (substituted by `common!`).
+macro_rules! common {
+    ($xp:literal, $stack:literal, $all:literal, $atan2:literal) => {
+        concat!(
+            "
+def _minimum(a: Any, b: Any) -> Any:
+    # IEEE 754-2019 minimum: NaN propagates, -0 is below +0.
+    return ",
+            $xp,
+            ".where(",
+            $xp,
+            ".isnan(a) | ((a == b) & ",
+            $xp,
+            ".signbit(a)), a, ",
+            $xp,
+            ".where(a < b, a, b))
+
+
+def _maximum(a: Any, b: Any) -> Any:
+    # IEEE 754-2019 maximum: NaN propagates, +0 is above -0.
+    return ",
+            $xp,
+            ".where(",
+            $xp,
+            ".isnan(a) | ((a == b) & ~",
+            $xp,
+            ".signbit(a)), a, ",
+            $xp,
+            ".where(a > b, a, b))
+
+
+def _sum(v: Any) -> Any:
+    # ((v0 + v1) + v2) + ..., left to right.
+    acc = v[..., 0]
+    for k in range(1, v.shape[-1]):
+        acc = acc + v[..., k]
+    return acc
+
+
+def _max_of(v: Any) -> Any:
+    acc = v[..., 0]
+    for k in range(1, v.shape[-1]):
+        acc = _maximum(acc, v[..., k])
+    return acc
+
+
+def _min_of(v: Any) -> Any:
+    acc = v[..., 0]
+    for k in range(1, v.shape[-1]):
+        acc = _minimum(acc, v[..., k])
+    return acc
+
+
+def _dot(a: Any, b: Any) -> Any:
+    return _sum(a * b)
+
+
+def _norm(v: Any) -> Any:
+    return ",
+            $xp,
+            ".sqrt(_sum(v * v))
+
+
+def _norm1(v: Any) -> Any:
+    return _sum(",
+            $xp,
+            ".abs(v))
+
+
+def _norm_inf(v: Any) -> Any:
+    return _max_of(",
+            $xp,
+            ".abs(v))
+
+
+def _mean(v: Any) -> Any:
+    return _sum(v) / v.shape[-1]
+
+
+def _finite(v: Any) -> Any:
+    # x - x == 0 exactly when x is finite, for every lane.
+    return ",
+            $xp,
+            ".",
+            $all,
+            "
+
+
+def _wrap_angle(x: Any) -> Any:
+    # ((x + pi) mod 2pi) - pi with a floored modulo: fmod is exact, and a
+    # negative remainder moves up by 2pi (a zero one gives -pi either way).
+    m = ",
+            $xp,
+            ".fmod(x + 3.141592653589793, 6.283185307179586)
+    m = ",
+            $xp,
+            ".where(m < 0, m + 6.283185307179586, m)
+    return m - 3.141592653589793
+
+
+def _quat_conj(q: Any) -> Any:
+    return ",
+            $xp,
+            ".",
+            $stack,
+            "([q[..., 0], -q[..., 1], -q[..., 2], -q[..., 3]])
+
+
+def _quat_mul(p: Any, q: Any) -> Any:
+    # The Hamilton product as MuJoCo's mju_mulQuat writes it.
+    p0, p1, p2, p3 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
+    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return _stack([
+        p0 * q0 - p1 * q1 - p2 * q2 - p3 * q3,
+        p0 * q1 + p1 * q0 + p2 * q3 - p3 * q2,
+        p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
+        p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0,
+    ])
+
+
+def _cross(a: Any, b: Any) -> Any:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _quat_rotate(q: Any, v: Any) -> Any:
+    # v + 2 (u x t) with t = w v + u x v.
+    u = [q[..., 1], q[..., 2], q[..., 3]]
+    w = [v[..., 0], v[..., 1], v[..., 2]]
+    uv = _cross(u, w)
+    t = [q[..., 0] * w[k] + uv[k] for k in range(3)]
+    ut = _cross(u, t)
+    return _stack([w[k] + 2.0 * ut[k] for k in range(3)])
+
+
+def _quat_angle(p: Any, q: Any) -> Any:
+    # 2 atan2(|r_xyz|, |r_w|) with r = conj(p) q.
+    r = _quat_mul(_quat_conj(p), q)
+    n = ",
+            $xp,
+            ".sqrt(r[..., 1] * r[..., 1] + r[..., 2] * r[..., 2] + r[..., 3] * r[..., 3])
+    return 2.0 * ",
+            $atan2,
+            "(n, ",
+            $xp,
+            ".abs(r[..., 0]))
+"
+        )
+    };
+}
+
+const PRELUDE_JAX: &str = concat!(
+    "from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+
+
+class Output(NamedTuple):
+    \"\"\"The reward of each transition: a pytree.\"\"\"
+
+    total: Any
+    terms: dict[str, Any]
+    success: Any
+
+
+def _dtype(arrays: list[Any]) -> Any:
+    dtype = jnp.result_type(*arrays) if arrays else jnp.result_type(float)
+    if not jnp.issubdtype(dtype, jnp.floating):
+        dtype = jnp.result_type(float)
+    return dtype
+
+
+def _stack(parts: list[Any]) -> Any:
+    return jnp.stack(jnp.broadcast_arrays(*parts), axis=-1)
+
+
+def _concat(parts: list[Any]) -> Any:
+    batch = jnp.broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return jnp.concatenate([jnp.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
+
+",
+    common!("jnp", "stack", "all(v - v == 0, axis=-1)", "jnp.arctan2"),
+    "
+
+def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
+    arrays = {name: jnp.asarray(inputs[name]) for name in INPUTS}
+    floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
+    dtype = _dtype(floats)
+    batch = jnp.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
+
+    def const(x: Any) -> Any:
+        return jnp.asarray(x, dtype=jnp.bool_ if isinstance(x, bool) else dtype)
+
+    return arrays, dtype, (batch, const)
+
+
+def _float(x: Any, dtype: Any) -> Any:
+    return jnp.asarray(x, dtype=dtype)
+
+
+def _broadcast(x: Any, batch: Any) -> Any:
+    return jnp.broadcast_to(x, batch)
+"
+);
+
+const PRELUDE_TORCH: &str = concat!(
+    "from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import reduce
+from typing import Any, NamedTuple
+
+import torch
+
+
+class Output(NamedTuple):
+    \"\"\"The reward of each transition.\"\"\"
+
+    total: Any
+    terms: dict[str, Any]
+    success: Any
+
+
+def _dtype(arrays: list[Any]) -> Any:
+    dtype = reduce(torch.promote_types, [a.dtype for a in arrays]) if arrays else torch.float64
+    if not dtype.is_floating_point:
+        dtype = torch.get_default_dtype()
+    return dtype
+
+
+def _stack(parts: list[Any]) -> Any:
+    return torch.stack(torch.broadcast_tensors(*parts), dim=-1)
+
+
+def _concat(parts: list[Any]) -> Any:
+    batch = torch.broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return torch.cat([torch.broadcast_to(p, batch + p.shape[-1:]) for p in parts], dim=-1)
+
+",
+    common!("torch", "stack", "all(v - v == 0, dim=-1)", "torch.atan2"),
+    "
+
+def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
+    arrays = {name: torch.as_tensor(inputs[name]) for name in INPUTS}
+    floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
+    dtype = _dtype(floats)
+    device = next(iter(arrays.values())).device if arrays else None
+    batch = torch.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
+
+    def const(x: Any) -> Any:
+        return torch.tensor(x, dtype=torch.bool if isinstance(x, bool) else dtype, device=device)
+
+    return arrays, dtype, (batch, const)
+
+
+def _float(x: Any, dtype: Any) -> Any:
+    return torch.as_tensor(x, dtype=dtype)
+
+
+def _broadcast(x: Any, batch: Any) -> Any:
+    return torch.broadcast_to(x, batch)
+"
+);
+
+const PRELUDE_NUMPY: &str = concat!(
+    "from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import numpy as np
+
+
+class Output(NamedTuple):
+    \"\"\"The reward of each transition.\"\"\"
+
+    total: Any
+    terms: dict[str, Any]
+    success: Any
+
+
+def _dtype(arrays: list[Any]) -> Any:
+    dtype = np.result_type(*arrays) if arrays else np.float64
+    if not np.issubdtype(dtype, np.floating):
+        dtype = np.float64
+    return dtype
+
+
+def _stack(parts: list[Any]) -> Any:
+    return np.stack(np.broadcast_arrays(*parts), axis=-1)
+
+
+def _concat(parts: list[Any]) -> Any:
+    batch = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return np.concatenate([np.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
+
+",
+    common!("np", "stack", "all(v - v == 0, axis=-1)", "np.arctan2"),
+    "
+
+def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
+    arrays = {name: np.asarray(inputs[name]) for name in INPUTS}
+    floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
+    dtype = _dtype(floats)
+    batch = np.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
+
+    def const(x: Any) -> Any:
+        return np.asarray(x, dtype=np.bool_ if isinstance(x, bool) else dtype)
+
+    return arrays, dtype, (batch, const)
+
+
+def _float(x: Any, dtype: Any) -> Any:
+    return np.asarray(x, dtype=dtype)
+
+
+def _broadcast(x: Any, batch: Any) -> Any:
+    return np.broadcast_to(x, batch)
+"
+);
+
+/// Writes the body of `reward`.
+struct Emitter<'p> {
+    target: Target,
+    program: &'p Program,
+    body: Vec<String>,
+    next_temp: usize,
+    /// Nodes already assigned to their variable.
+    done: Vec<bool>,
+    /// The Python expressions a [`Writer`]'s lanes name (lanes are `Copy` handles).
+    exprs: Vec<String>,
+}
+
+/// The variable holding node `id`.
+fn var(id: NodeId) -> String {
+    format!("v{id}")
+}
+
+/// `template` with `{x}` (or `{a}`, `{b}`) replaced by operand names.
+fn fill(template: &str, subs: &[(&str, &str)]) -> String {
+    let mut out = template.to_string();
+    for (key, value) in subs {
+        out = out.replace(key, value);
+    }
+    out
+}
+
+impl Emitter<'_> {
+    fn line(&mut self, text: String) {
+        self.body.push(text);
+    }
+
+    fn ty(&self, id: NodeId) -> Type {
+        self.program.nodes[id as usize].ty
+    }
+
+    /// Operand `id` of a node of type `result`: a scalar used in a vector
+    /// op gets a lane axis so it broadcasts over the lanes.
+    fn operand(&self, id: NodeId, result: Type) -> String {
+        if result.is_vec() && self.ty(id) == Type::Scalar {
+            format!("{}[..., None]", var(id))
+        } else {
+            var(id)
+        }
+    }
+
+    fn function(&mut self, valid: &ValidProgram) {
+        let p = self.program;
+        self.line("params = {} if params is None else params".into());
+        self.line("arrays, dtype, (batch, const) = _start(inputs)".into());
+        for (i, input) in p.inputs.iter().enumerate() {
+            let read = match input.ty {
+                Type::Bool => format!("arrays[{}] != 0", string(&input.name)),
+                _ => format!("_float(arrays[{}], dtype)", string(&input.name)),
+            };
+            self.line(format!("i{i} = {read}"));
+        }
+        // Params in order: each one's default expression (constants and
+        // earlier params), then the override if one is given.
+        for (i, param) in p.params.iter().enumerate() {
+            self.cone(param.value);
+            let name = string(&param.name);
+            self.line(format!(
+                "p{i} = _float(params[{name}], dtype) if {name} in params else {}",
+                var(param.value)
+            ));
+        }
+        let live = &valid.layout().live;
+        for (i, &needed) in live.iter().enumerate() {
+            if needed {
+                self.assign(i as NodeId);
+            }
+        }
+        let mut total = None::<String>;
+        for term in &p.terms {
+            let v = var(term.value);
+            total = Some(match total {
+                None => v,
+                Some(t) => format!("{t} + {v}"),
+            });
+        }
+        let total = total.unwrap_or_else(|| "const(0.0)".into());
+        self.line(format!("total = _broadcast({total}, batch)"));
+        let terms: Vec<String> = p
+            .terms
+            .iter()
+            .map(|t| format!("{}: _broadcast({}, batch)", string(&t.name), var(t.value)))
+            .collect();
+        self.line(format!("terms = {{{}}}", terms.join(", ")));
+        let success = match p.success {
+            Some(s) => format!("_broadcast({}, batch)", var(s)),
+            None => "None".into(),
+        };
+        self.line(format!("return Output(total, terms, {success})"));
+    }
+
+    /// Assigns every node `id` depends on, then `id`, in arena order.
+    fn cone(&mut self, id: NodeId) {
+        let mut needed = std::collections::BTreeSet::new();
+        let mut stack = vec![id];
+        while let Some(i) = stack.pop() {
+            if self.done[i as usize] || !needed.insert(i) {
+                continue;
+            }
+            stack.extend(self.program.nodes[i as usize].op.operands());
+        }
+        for i in needed {
+            self.assign(i);
+        }
+    }
+
+    fn assign(&mut self, id: NodeId) {
+        if self.done[id as usize] {
+            return;
+        }
+        self.done[id as usize] = true;
+        let value = self.node(id);
+        self.line(format!("{} = {value}", var(id)));
+    }
+
+    /// The expression of node `id` (its operands already assigned).
+    fn node(&mut self, id: NodeId) -> String {
+        let p = self.program;
+        let node = &p.nodes[id as usize];
+        let t = self.target;
+        match &node.op {
+            Op::Const { value } => format!("const({})", literal(value)),
+            Op::Input { index } => format!("i{index}"),
+            Op::Param { index } => match node.ty {
+                // A bool param is true where its value is not zero (NaN included).
+                Type::Bool => format!("p{index} != 0"),
+                _ => format!("p{index}"),
+            },
+            Op::Unary { op, arg } => {
+                let x = match op.how() {
+                    UnaryHow::Reduce { .. } | UnaryHow::Map { .. }
+                        if self.ty(*arg) == Type::Scalar =>
+                    {
+                        format!("{}[..., None]", var(*arg))
+                    }
+                    _ => var(*arg),
+                };
+                fill(op.spelling(t), &[("{x}", &x)])
+            }
+            Op::Binary { op, lhs, rhs } => {
+                let (a, b) = (self.operand(*lhs, node.ty), self.operand(*rhs, node.ty));
+                fill(op.spelling(t), &[("{a}", &a), ("{b}", &b)])
+            }
+            Op::Select {
+                cond,
+                then,
+                otherwise,
+            } => {
+                // A vector's arms need the condition's lane axis.
+                let c = if node.ty.is_vec() {
+                    format!("{}[..., None]", var(*cond))
+                } else {
+                    var(*cond)
+                };
+                format!(
+                    "{}.where({c}, {}, {})",
+                    module(t),
+                    var(*then),
+                    var(*otherwise)
+                )
+            }
+            Op::Component { arg, axis } => format!("{}[..., {axis}]", var(*arg)),
+            Op::MakeVec3 { x, y, z } => {
+                format!("_stack([{}, {}, {}])", var(*x), var(*y), var(*z))
+            }
+            Op::Slice { arg, start, end } => format!("{}[..., {start}:{end}]", var(*arg)),
+            Op::Concat { parts } => {
+                let parts: Vec<String> =
+                    parts.iter().map(|&q| self.operand(q, Type::VEC3)).collect();
+                format!("_concat([{}])", parts.join(", "))
+            }
+            Op::Tolerance {
+                sigmoid,
+                x,
+                lo,
+                hi,
+                margin,
+                value_at_margin,
+            } => {
+                let [x, lo, hi, m, v] = [*x, *lo, *hi, *margin, *value_at_margin]
+                    .map(|o| self.operand(o, node.ty))
+                    .map(|text| self.expr(text));
+                let mut w = Writer { e: self };
+                let out = ops::tolerance(&mut w, *sigmoid, x, lo, hi, m, v);
+                self.exprs[out.0].clone()
+            }
+            Op::Norm { norm, arg, params } => {
+                let lanes: Vec<Expr> = match self.ty(*arg) {
+                    Type::Vec(n) => (0..n)
+                        .map(|k| self.expr(format!("{}[..., {k}]", var(*arg))))
+                        .collect(),
+                    _ => vec![self.expr(var(*arg))],
+                };
+                let params: Vec<Expr> = params.iter().map(|&q| self.expr(var(q))).collect();
+                let mut w = Writer { e: self };
+                let out = ops::mjpc_norm(&mut w, *norm, &lanes, &params);
+                self.exprs[out.0].clone()
+            }
+        }
+    }
+
+    /// A handle on the Python expression `text`.
+    fn expr(&mut self, text: String) -> Expr {
+        self.exprs.push(text);
+        Expr(self.exprs.len() - 1)
+    }
+
+    /// A fresh temporary holding `value`, as a handle.
+    fn temp(&mut self, value: String) -> Expr {
+        let name = format!("t{}", self.next_temp);
+        self.next_temp += 1;
+        self.line(format!("{name} = {value}"));
+        self.expr(name)
+    }
+}
+
+/// The target's array module as the emitted code names it.
+fn module(t: Target) -> &'static str {
+    match t {
+        Target::Jax => "jnp",
+        Target::Torch => "torch",
+        Target::Numpy => "np",
+    }
+}
+
+/// [`Lanes`] that writes each lane operation as a statement of the
+/// emitted function, spelled as the op table spells the op. A lane is a
+/// whole array (every lane of a vector at once: the operations are lane by
+/// lane).
+struct Writer<'e, 'p> {
+    e: &'e mut Emitter<'p>,
+}
+
+/// A lane of [`Writer`]: the index of a Python expression in [`Emitter::exprs`].
+#[derive(Debug, Clone, Copy)]
+struct Expr(usize);
+
+impl Writer<'_, '_> {
+    fn text(&self, x: Expr) -> &str {
+        &self.e.exprs[x.0]
+    }
+
+    fn unary(&mut self, op: UnaryOp, x: Expr) -> Expr {
+        let text = fill(op.spelling(self.e.target), &[("{x}", self.text(x))]);
+        self.e.temp(text)
+    }
+
+    fn binary(&mut self, op: BinaryOp, a: Expr, b: Expr) -> Expr {
+        let text = fill(
+            op.spelling(self.e.target),
+            &[("{a}", self.text(a)), ("{b}", self.text(b))],
+        );
+        self.e.temp(text)
+    }
+}
+
+impl Lanes for Writer<'_, '_> {
+    type F = Expr;
+    type M = Expr;
+    fn constant(&mut self, x: f64) -> Expr {
+        self.e.expr(format!("const({})", float(x)))
+    }
+    fn add(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Add, a, b)
+    }
+    fn sub(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Sub, a, b)
+    }
+    fn mul(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Mul, a, b)
+    }
+    fn div(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Div, a, b)
+    }
+    fn min(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Min, a, b)
+    }
+    fn max(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::Max, a, b)
+    }
+    fn neg(&mut self, a: Expr) -> Expr {
+        self.unary(UnaryOp::Neg, a)
+    }
+    fn abs(&mut self, a: Expr) -> Expr {
+        self.unary(UnaryOp::Abs, a)
+    }
+    fn sqrt(&mut self, a: Expr) -> Expr {
+        self.unary(UnaryOp::Sqrt, a)
+    }
+    fn compare(&mut self, op: BinaryOp, a: Expr, b: Expr) -> Expr {
+        debug_assert!(matches!(op.how(), BinaryHow::Compare { .. }));
+        self.binary(op, a, b)
+    }
+    fn and(&mut self, a: Expr, b: Expr) -> Expr {
+        self.binary(BinaryOp::And, a, b)
+    }
+    fn select(&mut self, c: Expr, t: Expr, o: Expr) -> Expr {
+        let text = format!(
+            "{}.where({}, {}, {})",
+            module(self.e.target),
+            self.text(c),
+            self.text(t),
+            self.text(o)
+        );
+        self.e.temp(text)
+    }
+    fn call(&mut self, f: Libm, x: Expr, y: Expr) -> Expr {
+        let spelling = f.spelling(self.e.target);
+        let text = if f.arity() == 1 {
+            fill(spelling, &[("{x}", self.text(x))])
+        } else {
+            fill(spelling, &[("{a}", self.text(x)), ("{b}", self.text(y))])
+        };
+        self.e.temp(text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every op of the table has a spelling in every target, with the
+    /// placeholders its operands fill.
+    #[test]
+    fn every_op_has_a_spelling_for_every_target() {
+        for &t in &Target::ALL {
+            for &op in UnaryOp::ALL {
+                let s = op.spelling(t);
+                assert!(s.contains("{x}"), "{op:?} in {}: {s:?}", t.name());
+            }
+            for &op in BinaryOp::ALL {
+                let s = op.spelling(t);
+                assert!(
+                    s.contains("{a}") && s.contains("{b}"),
+                    "{op:?} in {}: {s:?}",
+                    t.name()
+                );
+            }
+            for f in Libm::ALL {
+                let s = f.spelling(t);
+                let ok = if f.arity() == 1 {
+                    s.contains("{x}")
+                } else {
+                    s.contains("{a}") && s.contains("{b}")
+                };
+                assert!(ok, "{f:?} in {}: {s:?}", t.name());
+            }
+        }
+    }
+
+    #[test]
+    fn floats_read_back_bit_for_bit() {
+        assert_eq!(float(0.1), "0.1");
+        assert_eq!(float(-0.0), "-0.0");
+        assert_eq!(float(1e-300), "1e-300");
+        assert_eq!(float(f64::NAN), "float(\"nan\")");
+        assert_eq!(float(f64::NEG_INFINITY), "float(\"-inf\")");
+        assert_eq!(float(5e-324), "5e-324");
+    }
+
+    #[test]
+    fn a_module_names_its_inputs_params_and_terms() {
+        let text = "input grip: vec3 from achieved_goal\ninput goal: vec3 from desired_goal\nparam w: scalar = 2.0\nterm reach = -w * norm(grip - goal)\nsuccess = norm(grip - goal) < 0.05\n";
+        let source = rewardc_diagnostics::SourceFile::new("reach.reward", text);
+        let file = rewardc_syntax::parse(text).expect("parses");
+        let checked = rewardc_check::check(&file, &source).expect("checks");
+        for t in Target::ALL {
+            let py = emit(&checked.program, t);
+            assert!(
+                py.contains("    grip: vec3 (..., 3), from achieved_goal"),
+                "{py}"
+            );
+            assert!(py.contains("    w: scalar = 2"), "{py}");
+            assert!(py.contains("def reward(inputs"), "{py}");
+            assert!(!py.contains("rewardc\n") && !py.contains("import rewardc"));
+        }
+    }
+}
