@@ -17,8 +17,10 @@ NVIM ?= nvim
 
 .PHONY: editors-setup test-editors test-tree-sitter-corpus tree-sitter-generate nvim-parser
 
+# Built unoptimized (--debug): 5.4 CPU-minutes instead of 12.6 for the release
+# build, measured on this machine; generating this grammar takes 1.5 s instead of 0.8 s.
 $(TREE_SITTER):
-	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --root $(TOOLS)
+	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --debug --root $(TOOLS)
 
 # Debian's neovim (0.7.2 on bookworm), and the node and gcc that generate and
 # compile the parser, installed by `make setup-system` when missing.

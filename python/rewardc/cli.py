@@ -39,9 +39,9 @@ def lazy(module: str, function: str = "main") -> Subcommand:
 
 #: Subcommands implemented in Python, by name; everything else goes to the Rust command line.
 SUBCOMMANDS: dict[str, Subcommand] = {
-    "train": lazy("rewardc.train"),
-    "sweep": lazy("rewardc.sweep"),
-    "report": lazy("rewardc.report"),
+    "train": lazy("rewardc.studies.train"),
+    "sweep": lazy("rewardc.studies.sweep"),
+    "report": lazy("rewardc.studies.report"),
 }
 
 

@@ -38,6 +38,7 @@ __all__ = [
     "Input",
     "Reward",
     "Source",
+    "extension_path",
     "from_ir",
     "load",
     "loads",
@@ -432,6 +433,11 @@ def _restore(ir: str, overrides: list[tuple[str, ParamValue]], backend: str) -> 
 def _bind(native: _native.NativeReward, params: Mapping[str, Any] | None) -> Reward:
     reward = Reward(native)
     return reward.with_params(**params) if params else reward
+
+
+def extension_path() -> Path:
+    """The file of the compiled extension that holds the kernels, for tools that inspect the build (the benchmarks)."""
+    return Path(str(_native.__file__))
 
 
 def load(

@@ -1,4 +1,4 @@
-"""Shared fixtures for the gymnasium, HER and training tests: real Fetch environments and the paper's rewards.
+"""Shared fixtures of the runtime and studies tests: the paper's rewards, and Fetch environments for the modules that make them.
 
 `reference` holds independent numpy implementations of the paper's rewards,
 written from the `.reward` files (not from rewardc), in the same operation
@@ -19,13 +19,19 @@ REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "rewards" / "paper"
 PAPER_REWARDS = ("vanilla", "z_priority", "axes_priority", "manhattan")
 
-# gymnasium-robotics prints an unrelated warning about Adroit rewards when it registers its envs.
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    import gymnasium as gym
-    import gymnasium_robotics
 
-    gym.register_envs(gymnasium_robotics)
+def register_fetch() -> None:
+    """Registers Gymnasium-Robotics' environments (Fetch), for the test modules that make them.
+
+    gymnasium-robotics prints an unrelated warning about Adroit rewards when it registers its envs.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import gymnasium as gym
+        import gymnasium_robotics
+
+        gym.register_envs(gymnasium_robotics)
+
 
 try:  # the training tests run on 2 shared cores: more torch threads only spin-wait
     import torch

@@ -17,7 +17,7 @@
 # Not translatable to SB3 (so this is close to, not the same as, the paper's learner):
 # action_l2 1.0 (a penalty on the actor's action magnitude), clip_return, and the per-cycle (rather
 # than per-step) target-network update. random_eps 0.3 (a uniformly random action 30 % of the time)
-# is now `random_eps: 0.3` (rewardc.algos.EpsilonRandomDDPG); studies/fetchpickandplace-v4 ran
+# is now `random_eps: 0.3` (rewardc.studies.algos.EpsilonRandomDDPG); studies/fetchpickandplace-v4 ran
 # without it, with this file as it is. The paper-scale study is studies/fetchpickandplace-v4-paper/study.toml.
 batch_size: 256
 buffer_size: 1000000

@@ -216,9 +216,9 @@ def _measure_contenders(res: Results, root: Path, rewards: Sequence[str], pools:
         for key in list(firsts):
             if key not in ("numba", "jax", "torch_compile"):
                 del firsts[key]
-    from rewardc import _native
+    from rewardc.reward import extension_path
 
-    res.extension_threads = threads_knob(Path(_native.__file__)) and THREADS_ENV not in os.environ
+    res.extension_threads = threads_knob(extension_path()) and THREADS_ENV not in os.environ
 
 
 def _measure_rust(res: Results, root: Path, rewards: Sequence[str], binary: Path) -> None:
@@ -303,7 +303,7 @@ def _measure_her(res: Results, root: Path) -> None:
         kwargs = dict(batches=(256, 2048), steps=10_000, runs=7, calls=200)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res.her = _section(res, "her", ["rewardc._bench_her"], "bench_her", path, **kwargs)
+        res.her = _section(res, "her", ["rewardc.bench.her"], "bench_her", path, **kwargs)
 
 
 def _measure_vector(res: Results, root: Path) -> None:
@@ -323,15 +323,13 @@ def _measure_vector(res: Results, root: Path) -> None:
         kwargs: dict[str, Any] = dict(num_envs=2, steps=5, repeats=2)
     else:
         kwargs = dict(num_envs=16, steps=VECTOR_STEPS, repeats=7)
-    res.vector = _section(
-        res, "vector", ["rewardc._bench_vector", "rewardc.vector"], "bench_vector", make_env, reward, **kwargs
-    )
+    res.vector = _section(res, "vector", ["rewardc.bench.vector"], "bench_vector", make_env, reward, **kwargs)
 
 
 def _measure_evaluate(res: Results, root: Path, rewards: Sequence[str]) -> None:
     paths = [root / "rewards" / "paper" / f"{name}.reward" for name in rewards]
     kwargs: dict[str, Any] = dict(sizes=(1, 256), runs=3, calls=200) if res.quick else dict(sizes=(1, 256))
-    found = _section(res, "evaluate", ["rewardc._bench_evaluate"], "bench_evaluate", paths, **kwargs)
+    found = _section(res, "evaluate", ["rewardc.bench.evaluate"], "bench_evaluate", paths, **kwargs)
     res.evaluate = [] if found is None else list(found)
 
 

@@ -38,7 +38,7 @@ LABELS = {
     "rewardc_jit": "rewardc JIT `evaluate`",
     "rewardc_into": "rewardc JIT `evaluate_into` (preallocated)",
     "floor": "memory floor: numpy `sum` of the inputs",
-    "evaluate": "`rewardc._bench_evaluate`",
+    "evaluate": "`rewardc.bench.evaluate`",
     "rust": "`rewardc bench` (Rust)",
     "threads": "threads at N = 10^6",
     "her": "HER sampling",

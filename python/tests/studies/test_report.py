@@ -1,0 +1,313 @@
+"""`rewardc report` on a synthetic sweep whose curves, and so whose convergence table, are known by hand.
+
+Also the trajectory helpers: the far-goal reset on a real FetchReach env, and
+the per-axis reach frames on hand-made paths.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import register_fetch
+from rewardc.studies import report as rep
+from rewardc.studies import trajectories as tr
+
+register_fetch()
+
+STEPS = [0, 500, 1000, 1500, 2000, 2500, 3000]
+# reward -> per seed: success rates at STEPS, and (by hand) the timestep from which they stay >= 0.9
+CURVES = {
+    "vanilla": [
+        ([0, 0, 0.5, 0.9, 1, 1, 1], 1500),
+        ([0, 0, 0, 0.5, 0.95, 1, 1], 2000),
+        ([0, 0.9, 0.2, 0.6, 0.9, 0.8, 1.0], 3000),  # reaches 0.9 at 500 but does not keep it until 3000
+    ],
+    "fast": [
+        ([0, 0.9, 1, 1, 1, 1, 1], 500),
+        ([0, 0.5, 0.9, 1, 1, 1, 1], 1000),
+        ([0, 0.5, 0.9, 1, 1, 1, 1], 1000),
+    ],
+    "two": [
+        ([0, 1, 1, 1, 1, 1, 1], 500),
+        ([0, 0, 0, 0.9, 1, 1, 1], 1500),
+    ],
+    "never": [
+        ([0.5] * 7, math.inf),
+        ([0, 0, 0, 0, 0, 0.9, 0.8], math.inf),  # ends below the threshold
+    ],
+}
+
+
+def wall(t: float) -> float:
+    """The fabricated wall clock: 5 s of start-up, then 100 steps/s."""
+    return 5.0 + t / 100.0
+
+
+def make_sweep(root: Path) -> Path:
+    for reward, seeds in CURVES.items():
+        for seed, (success, _) in enumerate(seeds):
+            d = root / "runs" / reward / f"seed_{seed}"
+            d.mkdir(parents=True)
+            with (d / "evaluations.csv").open("w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(["timesteps", "success_rate", "mean_reward", "std_reward", "mean_ep_length", "wall_time"])
+                for t, s in zip(STEPS, success, strict=True):
+                    w.writerow([t, s, -50 * (1 - s), 0.0, 50, wall(t)])
+            (d / "run.json").write_text(
+                json.dumps({"timesteps": 3000, "wall_time": wall(3000), "env": "FetchReach-v4", "algo": "sac"})
+            )
+    (root / "sweep.json").write_text(
+        json.dumps({"env": "FetchReach-v4", "algo": "sac", "order": ["fast", "vanilla", "two", "never"]})
+    )
+    return root
+
+
+# With a hold of 3 evaluations (the default), by hand: the first index from which 3 evaluations in a row are >= 0.9.
+HOLD3 = {
+    "vanilla": [1500, 2000, math.inf],  # seed 2: 0.9 at 2000 and 1.0 at 3000, with 0.8 between
+    "fast": [500, 1000, 1000],
+    "two": [500, 1500],
+    "never": [math.inf, math.inf],
+}
+
+
+@pytest.mark.parametrize(
+    ("success", "expected"),
+    [(s, t) for name, seeds in CURVES.items() for (s, _), t in zip(seeds, HOLD3[name], strict=True)],
+)
+def test_steps_to_converge_holds_for_three_evaluations(success, expected):
+    assert rep.steps_to_converge(STEPS, success, 0.9) == expected
+
+
+def test_steps_to_converge_hold_cases():
+    # hold 1 is "first reaches"; a run that reaches the threshold on its last evaluation does not hold 3
+    assert rep.steps_to_converge([0, 1, 2], [0, 0, 1], 0.9, hold=1) == 2
+    assert rep.steps_to_converge([0, 1, 2], [0, 0, 1], 0.9, hold=3) == math.inf
+    assert rep.steps_to_converge([0, 1, 2, 3], [0, 1, 1, 1], 0.9, hold=3) == 1
+    assert rep.steps_to_converge([0, 1, 2, 3], [1, 1, 0, 1], 0.9, hold=2) == 0
+    assert rep.steps_to_converge([], [], 0.9) == math.inf
+
+
+def test_aggregate_matches_hand_computation(tmp_path):
+    names, runs = rep.load_runs(make_sweep(tmp_path))
+    assert names == ["vanilla", "fast", "two", "never"]  # vanilla first, then the sweep's order
+    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
+
+    v = rows["vanilla"]
+    assert v.steps == [1500, 2000, 3000] and v.censored == [False, False, True] and v.converged == 2
+    assert v.score == pytest.approx([1 - 1500 / 3000, 1 - 2000 / 3000, 0.0])
+    aucs = [rep.success_auc(STEPS, s) for s, _ in CURVES["vanilla"]]
+    assert v.auc == pytest.approx(aucs)
+    # IQM of 3 values trims nothing (25% of 3 rounds down to 0): the mean
+    assert v.iqm_auc == pytest.approx(np.mean(aucs)) and v.mean_auc == pytest.approx(np.mean(aucs))
+    assert min(aucs) <= v.ci_iqm_auc[0] <= v.iqm_auc <= v.ci_iqm_auc[1] <= max(aucs)
+    assert v.poi_auc is None and v.paired_wins is None
+
+    f = rows["fast"]
+    assert f.steps == [500, 1000, 1000] and not any(f.censored)
+    # fast's every run has a larger AUC than every vanilla run: P(fast > vanilla) = 1, and 3 of 3 paired wins
+    assert f.poi_auc == pytest.approx(1.0) and f.paired_wins == (3, 0, 0)
+    d = np.array(f.auc) - np.array(v.auc)
+    assert f.paired_diff_auc == pytest.approx(d.mean()) and f.ci_paired_diff_auc[0] > 0
+    assert f.paired_censored == 1 and f.paired_diff_steps is None  # vanilla seed 2 is censored
+
+    t = rows["two"]
+    assert t.seeds == [0, 1] and t.paired_censored == 0
+    assert t.paired_diff_steps == pytest.approx(((500 - 1500) + (1500 - 2000)) / 2)
+
+    n = rows["never"]
+    assert n.converged == 0 and n.steps == [3000, 3000] and n.score == [0.0, 0.0] and n.iqm_score == 0.0
+    # P(X > Y), by hand: the share of (never run, vanilla run) pairs in which never's AUC is larger (ties count half)
+    pairs = [(a > b) + 0.5 * (a == b) for a in n.auc for b in v.auc]
+    assert n.poi_auc == pytest.approx(sum(pairs) / len(pairs)) and 0 < n.poi_auc < 0.5
+
+
+def _run_json(d: Path, reward: str, commit: str | None = "a" * 40, ir: str = "same", dirty: bool = False) -> None:
+    record = {
+        "timesteps": 3000,
+        "wall_time": wall(3000),
+        "env": "FetchReach-v4",
+        "algo": "sac",
+        "status": "finished",
+        "reward": {"name": reward, "ir": {"program": ir}, "params": {}},
+        "normalization": {"observations": True, "reward": False},
+    }
+    if commit is not None:
+        record["provenance"] = {"git": {"commit": commit, "dirty": dirty}}
+    (d / "run.json").write_text(json.dumps(record))
+
+
+def test_report_refuses_runs_of_different_commits_unless_allowed(tmp_path, capsys):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name)
+    _run_json(sweep / "runs" / "fast" / "seed_1", "fast", commit="b" * 40)
+    with pytest.raises(rep.MixedRunsError, match=r"git commits differ: aaaaaaaaaaaa .*bbbbbbbbbbbb \(fast/1\)"):
+        rep.report(sweep, trajectories=False, resamples=200, verbose=False)
+    assert not (sweep / "report" / "report.md").exists()
+    assert rep.main([str(sweep), "--no-trajectories", "--resamples", "200", "-q"]) == 2
+    assert "git commits differ" in capsys.readouterr().err
+    md = rep.report(sweep, trajectories=False, resamples=200, verbose=False, allow_mixed=True)
+    assert "Mixed runs (aggregated with `--allow-mixed`)" in md.read_text()
+
+
+def test_report_refuses_a_reward_whose_ir_differs_between_seeds(tmp_path):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name)
+    _run_json(sweep / "runs" / "vanilla" / "seed_2", "vanilla", ir="edited")
+    with pytest.raises(
+        rep.MixedRunsError, match="reward `vanilla`: the IR or params differ between seeds \\[0 1\\], \\[2\\]"
+    ):
+        rep.report(sweep, trajectories=False, resamples=200, verbose=False)
+
+
+def test_report_lists_runs_from_a_dirty_tree(tmp_path):
+    sweep = make_sweep(tmp_path)
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name, dirty=d.parent.name == "two" and d.name == "seed_1")
+    text = rep.report(sweep, trajectories=False, resamples=200, verbose=False).read_text()
+    assert "**from a dirty tree**: two/1" in text
+    assert "Training reward not normalized" in text
+
+
+def _nontrivial_png(path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    assert path.exists() and path.stat().st_size > 10_000, path
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] > 300 and img.shape[1] > 300
+    assert len(np.unique(img.reshape(-1, img.shape[-1])[:, :3], axis=0)) > 50  # more than a blank canvas
+
+
+def test_report_writes_table_curves_and_markdown(tmp_path):
+    import pandas as pd
+
+    sweep = make_sweep(tmp_path)
+    md = rep.report(sweep, trajectories=False, resamples=2000, verbose=False)
+    out = sweep / "report"
+    for name in ("learning_curves.png", "aggregates.png", "performance_profile.png", "probability_of_improvement.png"):
+        _nontrivial_png(out / name)
+    text = md.read_text()
+    assert "![learning curves](learning_curves.png)" in text and "![aggregates](aggregates.png)" in text
+    assert "| vanilla | 2/3 | 1,500 2,000 ≥3,000 |" in text
+    assert "| never | 0/2 | ≥3,000 ≥3,000 |" in text
+    assert "With 3 paired seeds no two-sided paired test can reach p < 0.05" in text
+    table = pd.read_csv(out / "convergence.csv").set_index("reward")
+    assert table.loc["fast", "paired_wins"] == 3 and table.loc["fast", "poi_auc"] == pytest.approx(1.0)
+    assert table.loc["never", "converged"] == 0
+    runs = pd.read_csv(out / "runs.csv")
+    assert len(runs) == 10 and runs["censored"].sum() == 3
+
+
+def test_reach_frames_by_hand():
+    goal = np.array([[1.0, 1.0, 1.0]])
+    path = np.zeros((1, 5, 3))
+    path[0, :, 0] = [0.0, 0.5, 0.99, 1.0, 1.0]  # x within 2 cm from frame 2
+    path[0, :, 1] = [0.0, 0.0, 0.0, 0.0, 0.985]  # y from frame 4
+    path[0, :, 2] = [0.0, 0.0, 0.0, 0.0, 0.0]  # z never
+    frames = tr.reach_frames(path, goal, tolerance=0.02)
+    assert frames[0, 0] == 2 and frames[0, 1] == 4 and np.isnan(frames[0, 2])
+
+
+def test_far_goal_reset_is_far_on_every_axis_and_reproducible():
+    import gymnasium as gym
+
+    env = gym.make("FetchReach-v4")
+    try:
+        goals = []
+        for seed in range(5):
+            obs, info = tr.far_goal_reset(env, seed, margin=0.06)
+            grip, goal = obs["observation"][:3], obs["desired_goal"]
+            assert np.all(np.abs(goal - grip) > 0.06)
+            assert np.array_equal(goal, env.unwrapped.goal)
+            assert info["goal_draws"] >= 1
+            goals.append(goal)
+        again, _ = tr.far_goal_reset(env, 0, margin=0.06)
+        assert np.array_equal(again["desired_goal"], goals[0])
+        with pytest.raises(RuntimeError, match="no goal farther"):
+            tr.far_goal_reset(env, 0, margin=0.5, max_tries=50)  # FetchReach goals are within 15 cm per axis
+    finally:
+        env.close()
+
+
+def test_trajectory_figures_from_recorded_episodes(tmp_path):
+    """The figure code on recorded episodes of a scripted policy (no training needed)."""
+
+    class Toward:
+        """Moves along one axis at a time: x first, then z, then y (a Manhattan-like path)."""
+
+        def __init__(self, order):
+            self.order = order
+
+        def predict(self, obs, deterministic=True):
+            d = obs["desired_goal"][0] - obs["observation"][0, :3]
+            action = np.zeros((1, 4), dtype=np.float32)
+            for axis in self.order:
+                if abs(d[axis]) > 0.01:
+                    action[0, axis] = np.clip(d[axis] * 20, -1, 1)
+                    break
+            return action, None
+
+    recorded = {
+        "manhattan": [tr.record_episodes(Toward((0, 2, 1)), "FetchReach-v4", episodes=3)],
+        "straight": [tr.record_episodes(Toward((1, 0, 2)), "FetchReach-v4", episodes=3)],
+    }
+    t = recorded["manhattan"][0]
+    assert t.grip.shape == (3, 51, 3) and t.goal.shape == (3, 3)
+    frames = t.reach_frames(0.02)
+    reached = ~np.isnan(frames).any(axis=1)
+    assert reached.sum() >= 2
+    ok = frames[reached]
+    assert np.all(ok[:, 0] < ok[:, 2]) and np.all(ok[:, 2] < ok[:, 1])  # x, then z, then y
+    rep.plot_trajectories_3d(list(recorded), recorded, tmp_path / "t3d.png", env="FetchReach-v4")
+    rep.plot_axis_frames(list(recorded), recorded, tmp_path / "frames.png", env="FetchReach-v4", tolerance=0.02)
+    _nontrivial_png(tmp_path / "t3d.png")
+    _nontrivial_png(tmp_path / "frames.png")
+    t.save(tmp_path / "t.npz", episodes=3)
+    loaded, meta = tr.Trajectories.load(tmp_path / "t.npz")
+    assert meta == {"episodes": 3} and np.array_equal(loaded.grip, t.grip)
+
+
+def test_success_auc_by_hand():
+    assert rep.success_auc([0, 500, 1000], [0, 1, 1]) == pytest.approx((0.5 * 500 + 1 * 500) / 1000)
+    assert rep.success_auc([0, 1000], [1, 1]) == 1.0
+    assert rep.success_auc([0], [0.5]) == 0.5
+
+
+def test_report_draws_trajectories_from_recorded_episodes_without_models(tmp_path):
+    """A committed study has `trajectories.npz` but no `model.zip`: the report still draws Fig. 6 and 7."""
+    sweep = make_sweep(tmp_path)
+    rng = np.random.default_rng(0)
+    for reward in ("vanilla", "fast"):
+        for seed in range(3):
+            goal = rng.uniform(1.2, 1.4, size=(10, 3))
+            start = goal + 0.105
+            path = start[:, None, :] + (goal - start)[:, None, :] * np.linspace(0, 1, 51)[None, :, None]
+            t = tr.Trajectories(grip=path, achieved=path, goal=goal, success=np.ones(10, bool))
+            t.save(
+                sweep / "runs" / reward / f"seed_{seed}" / tr.CACHE,
+                episodes=10,
+                margin=[0.05] * 3,
+                track="grip",
+                episode_seed=tr.EPISODE_SEED,
+                model_mtime=123.0,
+            )
+    rep.report(sweep, resamples=500, verbose=False)
+    out = sweep / "report"
+    _nontrivial_png(out / "trajectories_3d.png")
+    _nontrivial_png(out / "axis_reach_frames.png")
+    text = (out / "report.md").read_text()
+    assert "| vanilla | " in text.split("## Trajectories")[1]
+    assert "No model for: two seed 0, two seed 1, never seed 0, never seed 1." in text
+    with (out / "axis_reach_frames.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 * 3 * 10
+    # straight lines from 10.5 cm away on every axis: within 2 cm once 0.105 * (1 - k / 50) <= 0.02, k >= 40.5
+    assert {r["frame_x"] for r in rows} == {"41"}
