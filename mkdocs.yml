@@ -24,6 +24,7 @@ theme:
 
 nav:
   - Home: index.md
+  - Tutorial: tutorial.md
   - Language reference: language.md
   - Gymnasium guide: gymnasium.md
   - Python guide: python.md

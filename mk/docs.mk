@@ -5,7 +5,7 @@
 #                   serve it with `python3 -m http.server -d site`
 #   make vsix       target/vscode/rewardc-VERSION.vsix from editors/vscode/ (no npm)
 #   make test-docs  the site built strictly, three pages checked in headless
-#                   Chromium, the .vsix built
+#                   Chromium, every command of docs/tutorial.md run, the .vsix built
 #
 # Setup on a fresh machine, idempotent and fast when done: the docs pins
 # into .venv (python/requirements-docs.txt on top of requirements.txt), and
@@ -13,7 +13,7 @@
 
 DOCS_STAMP := $(VENV)/.docs-installed
 
-.PHONY: docs vsix test-docs test-docs-site
+.PHONY: docs vsix test-docs test-docs-site test-docs-tutorial
 
 APT_PACKAGES += chromium
 
@@ -33,6 +33,10 @@ vsix: $(VENV)/.installed
 test-docs-site: docs setup-system
 	$(PY) -m pytest python/docs_tests/test_site_browser.py -q
 
-test-docs: test-docs-site vsix
+# Every command of docs/tutorial.md, with a short training budget.
+test-docs-tutorial: build venv
+	$(PY) -m pytest python/docs_tests/test_tutorial.py -q
+
+test-docs: test-docs-site test-docs-tutorial vsix
 
 TEST_EXTRA += test-docs
