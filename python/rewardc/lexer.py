@@ -60,6 +60,22 @@ DECLARATIONS = ("input", "param", "let", "term", "shaping")
 TYPES = ("scalar", "bool")
 #: Where an input is read from (`from SOURCE`, optionally after ``prev.``).
 SOURCES = ("achieved_goal", "desired_goal", "observation", "action", "info")
+#: MuJoCo state read by name or address (`from qpos.NAME`, `from sensor[A:B]`).
+MUJOCO_SOURCES = (
+    "qpos",
+    "qvel",
+    "ctrl",
+    "sensor",
+    "xpos",
+    "xquat",
+    "xmat",
+    "xipos",
+    "subtree_com",
+    "site_xpos",
+    "site_xmat",
+    "geom_xpos",
+    "geom_xmat",
+)
 #: The built-in functions of the registry; ``vecN(...)`` (``vec3``, ``vec78``) is matched by pattern.
 BUILTINS = (
     "abs",
@@ -138,7 +154,7 @@ class RewardLexer(RegexLexer):
                 _groups(Punctuation, Whitespace, Keyword.Type),
             ),
             (
-                rf"\b(from)(\s+)(?:(prev)(\s*)(\.)(\s*))?({'|'.join(SOURCES)})\b",
+                rf"\b(from)(\s+)(?:(prev)(\s*)(\.)(\s*))?({'|'.join(SOURCES + MUJOCO_SOURCES)})\b",
                 _groups(
                     Keyword, Whitespace, Name.Builtin.Pseudo, Whitespace, Punctuation, Whitespace, Name.Builtin.Pseudo
                 ),

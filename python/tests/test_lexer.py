@@ -138,6 +138,13 @@ def test_sources_are_the_checkers() -> None:
     bases = re.search(r"const BASES: &\[&str\] = &\[(.*?)\];", text, re.S)
     assert bases
     assert set(lexer.SOURCES) == set(re.findall(r'"([a-z_]+)"', bases.group(1)))
+    # The MuJoCo fields a source may name (rewardc_ir::MjField).
+    ir = (ROOT / "crates/rewardc-ir/src/lib.rs").read_text()
+    fields = set(re.findall(r'MjField::[A-Za-z]+ => "([a-z_]+)"', ir))
+    assert {"qpos", "sensor", "site_xpos"} <= fields
+    assert set(lexer.MUJOCO_SOURCES) == fields
+    got = kinds("input h: scalar from qpos.hinge\ninput s: vec3 from sensor[0:3]")
+    assert got["qpos"] == got["sensor"] == Name.Builtin.Pseudo and got["hinge"] == Name.Attribute
 
 
 def test_constants_and_types_are_the_checkers() -> None:
