@@ -2,6 +2,7 @@
 //! computed front to back over the arena (operands precede their users).
 
 use crate::interval::{BoolSet, Interval};
+use rewardc_check::Partial;
 use rewardc_ir::ops::{self, Lanes, Libm};
 use rewardc_ir::{BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram, Value};
 
@@ -269,7 +270,20 @@ pub fn analyze(program: &ValidProgram) -> Ranges {
 
 /// Analyzes `program` with the params as `params` says.
 pub fn analyze_with(program: &ValidProgram, params: ParamValues<'_>) -> Ranges {
-    let p = program.program();
+    run(program.program(), params)
+}
+
+/// Analyzes what the checker knows of a file with errors, with the params
+/// at their defaults: the same rules over the declarations that checked,
+/// so a let that checked has the range it would have in the file without
+/// the error (or a wider one, where an input's range had the error).
+pub fn analyze_partial(partial: &Partial) -> Ranges {
+    run(partial.program(), ParamValues::Defaults)
+}
+
+/// The analysis over IR whose nodes are well formed: validated, or built
+/// by the checker (a [`Partial`]).
+fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
     let param = |index: usize| -> AbstractValue {
         let decl = &p.params[index];
         match params {

@@ -26,7 +26,9 @@ pub mod lints;
 mod suppress;
 mod usage;
 
-pub use analysis::{analyze, analyze_with, input_range, AbstractValue, ParamValues, Ranges};
+pub use analysis::{
+    analyze, analyze_partial, analyze_with, input_range, AbstractValue, ParamValues, Ranges,
+};
 pub use context::Context;
 pub use interval::{BoolSet, Interval};
 pub use lints::{Lint, LINTS};

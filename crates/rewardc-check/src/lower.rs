@@ -7,7 +7,7 @@
 //! declaration that lowered without error reached the IR.
 
 use crate::builtins::{self, Lowering, Shape};
-use crate::{sources, SourceMap};
+use crate::{sources, Known, Partial, Slot, SourceMap};
 use rewardc_diagnostics::{suggest, Code, Diagnostic, ErrorGuaranteed, Sink, Span};
 use rewardc_ir::{self as ir, ops, BinaryOp, Node, NodeId, Op, Program, Type, UnaryOp, Value};
 use rewardc_syntax::{ast, KEYWORDS};
@@ -130,11 +130,16 @@ struct Lowerer<'f> {
     suggestions: usize,
 }
 
-/// Lowers a file to (unvalidated, uncompacted) IR, or returns every error.
+/// What each declaration gives: its type and IR slot, or the proof of an
+/// error (its own or one it reads).
+type Facts = Result<Known, ErrorGuaranteed>;
+
+/// Lowers a file to (unvalidated, uncompacted) IR with what is known of
+/// each declaration, or returns every error and what is known anyway.
 pub fn lower<'f>(
     file: &'f ast::File,
     line_of: &'f dyn Fn(Span) -> usize,
-) -> Result<(Program, SourceMap), Vec<Diagnostic>> {
+) -> Result<(Program, SourceMap, Vec<Known>), (Vec<Diagnostic>, Partial)> {
     let mut all_names = HashMap::new();
     for d in &file.decls {
         if let Some(n) = d.kind.name() {
@@ -171,9 +176,12 @@ pub fn lower<'f>(
         suggestions: 0,
     };
     let mut results = Vec::with_capacity(file.decls.len());
+    let mut facts = Vec::with_capacity(file.decls.len());
     for (order, decl) in file.decls.iter().enumerate() {
         l.order = order;
-        results.push(l.decl(decl));
+        let (result, known) = l.decl(decl);
+        results.push(result);
+        facts.push(known);
     }
     if file.decls.iter().all(|d| {
         !matches!(
@@ -193,13 +201,69 @@ pub fn lower<'f>(
     for d in unlowered(file, &l.program, &results) {
         l.error(d);
     }
-    l.sink.finish()?;
     let ranges = std::mem::take(&mut l.ranges);
     let mut program = l.program;
     program.nodes = l.nodes;
     l.map.nodes = l.node_spans;
-    evaluate_ranges(&mut program, &ranges)?;
-    Ok((program, l.map))
+    let partial = |mut program: Program, map: SourceMap, decls: Vec<Facts>| {
+        bound_inputs(&mut program, &ranges);
+        Partial {
+            program,
+            source_map: map,
+            decls,
+        }
+    };
+    if let Err(errors) = l.sink.finish() {
+        return Err((errors, partial(program, l.map, facts)));
+    }
+    // No error was reported, so every declaration is known.
+    let known: Vec<Known> = match facts.iter().copied().collect() {
+        Ok(known) => known,
+        Err(_) => {
+            let d = internal_error(
+                file.name.span,
+                "a declaration carries the proof of an error that was not reported",
+            );
+            return Err((vec![d], partial(program, l.map, facts)));
+        }
+    };
+    match evaluate_ranges(&mut program, &ranges) {
+        Ok(()) => Ok((program, l.map, known)),
+        // A range error leaves every declaration's type and slot known.
+        Err(errors) => {
+            let decls = known.into_iter().map(Ok).collect();
+            Err((errors, partial(program, l.map, decls)))
+        }
+    }
+}
+
+/// For a [`Partial`]: sets each input's range from its bound nodes where
+/// they evaluate (with the params at their defaults) to a range that is not
+/// empty and has no NaN bound. An input whose range has an error, or whose
+/// bounds read a param with one, stays unbounded, which the interval
+/// analysis reads soundly as "any value of its type".
+fn bound_inputs(program: &mut Program, ranges: &[(usize, Typed, Typed, Span)]) {
+    let params = &program.params;
+    let default = |k: usize| params.get(k).map(|p| &p.default);
+    let mut found = Vec::new();
+    for &(index, lo, hi, _) in ranges {
+        let lo = ir::eval::eval_constant_with(&program.nodes, &default, lo.node);
+        let hi = ir::eval::eval_constant_with(&program.nodes, &default, hi.node);
+        let (Some(lo), Some(hi)) = (lo, hi) else {
+            continue;
+        };
+        let ok = lo
+            .lanes()
+            .into_iter()
+            .zip(hi.lanes())
+            .all(|(a, b)| !a.is_nan() && !b.is_nan() && a <= b);
+        if ok {
+            found.push((index, ir::Range { lo, hi }));
+        }
+    }
+    for (index, range) in found {
+        program.inputs[index].range = Some(range);
+    }
 }
 
 /// An internal compiler error: the checker broke one of its own rules.
@@ -398,8 +462,11 @@ impl<'f> Lowerer<'f> {
         Ok(())
     }
 
-    /// Lowers one declaration; `Ok` means it reached the IR.
-    fn decl(&mut self, decl: &'f ast::Decl) -> Result<(), ErrorGuaranteed> {
+    /// Lowers one declaration: `Ok` means it reached the IR without error;
+    /// beside it, what the declaration gives the ones after it (an input
+    /// with a bad source still has its type, and so on).
+    fn decl(&mut self, decl: &'f ast::Decl) -> (Result<(), ErrorGuaranteed>, Facts) {
+        let known = |ty: Type, slot: Slot| Known { ty, slot };
         match &decl.kind {
             ast::DeclKind::Input {
                 name,
@@ -410,8 +477,9 @@ impl<'f> Lowerer<'f> {
             ast::DeclKind::Param { name, value } => {
                 let what = format!("param `{}`", name.name);
                 let v = self.expr(value, Context::Constant { what: &what });
+                let index = self.program.params.len();
                 let typed = v.map(|v| {
-                    let index = self.program.params.len() as u32;
+                    let index = index as u32;
                     // The default is computed once all params are known; see `finish_params`.
                     self.program.params.push(ir::Param {
                         name: name.name.clone(),
@@ -423,12 +491,15 @@ impl<'f> Lowerer<'f> {
                     self.emit(v.ty, Op::Param { index }, name.span)
                 });
                 let declared = self.declare(name, Kind::Param, typed);
-                typed?;
-                self.finish_param(name.span)?;
-                declared
+                let facts = typed.and_then(|t| {
+                    self.finish_param(name.span)?;
+                    Ok(known(t.ty, Slot::Param(index)))
+                });
+                (facts.and(declared), facts)
             }
             ast::DeclKind::Let { name, value } => {
                 let v = self.expr(value, Context::Transition);
+                let index = self.program.lets.len();
                 if let Ok(v) = v {
                     self.program.lets.push(ir::Let {
                         name: name.name.clone(),
@@ -438,8 +509,8 @@ impl<'f> Lowerer<'f> {
                     self.map.lets.push(name.span);
                 }
                 let declared = self.declare(name, Kind::Let { expr: value }, v);
-                v?;
-                declared
+                let facts = v.map(|v| known(v.ty, Slot::Let(index)));
+                (facts.and(declared), facts)
             }
             ast::DeclKind::Term { name, value } => {
                 let v = self.expr(value, Context::Transition);
@@ -465,22 +536,24 @@ impl<'f> Lowerer<'f> {
                         .help(help),
                     ))
                 });
+                let index = self.program.terms.len();
                 if let Ok(v) = v {
                     self.push_term(name, v, None);
                 }
                 let declared = self.declare(name, Kind::Term { expr: value }, v);
-                v?;
-                declared
+                let facts = self.term_facts(v, index, declared);
+                (facts.and(declared), facts)
             }
             ast::DeclKind::Shaping { name, value } => {
+                let index = self.program.terms.len();
                 let v = self.shaping(name, value);
                 let declared = self.declare(name, Kind::Shaping, v);
-                v?;
-                declared
+                let facts = self.term_facts(v, index, declared);
+                (facts.and(declared), facts)
             }
             ast::DeclKind::Success { value } => {
                 if let Some((first, ..)) = self.success {
-                    return Err(self.error(
+                    let e = self.error(
                         Diagnostic::new(
                             Code::DuplicateSuccess,
                             "`success` is declared more than once",
@@ -490,7 +563,8 @@ impl<'f> Lowerer<'f> {
                         .help(
                             "combine the conditions with `and` / `or` in one `success` declaration",
                         ),
-                    ));
+                    );
+                    return (Err(e), Err(e));
                 }
                 let v = self.expr(value, Context::Transition);
                 let v = v.and_then(|v| {
@@ -512,8 +586,33 @@ impl<'f> Lowerer<'f> {
                 }
                 self.success = Some((decl.keyword_span, v, self.order));
                 self.success_expr = Some(value);
-                v.map(|_| ())
+                (v.map(|_| ()), v.map(|v| known(v.ty, Slot::Success)))
             }
+        }
+    }
+
+    /// What a term that lowered to `v` gives: it is `program.terms[index]`
+    /// when `push_term` put it there, which it does unless the name was
+    /// already declared (an error `declared` holds).
+    fn term_facts(
+        &mut self,
+        v: Lowered,
+        index: usize,
+        declared: Result<(), ErrorGuaranteed>,
+    ) -> Facts {
+        let v = v?;
+        if self.program.terms.len() > index {
+            return Ok(Known {
+                ty: v.ty,
+                slot: Slot::Term(index),
+            });
+        }
+        match declared {
+            Err(e) => Err(e),
+            Ok(()) => Err(self.error(internal_error(
+                self.map.header,
+                "a term that checked is missing from the compiled reward",
+            ))),
         }
     }
 
@@ -539,7 +638,7 @@ impl<'f> Lowerer<'f> {
         ty: &ast::Ident,
         range: Option<&(ast::Expr, ast::Expr)>,
         source: Option<&ast::SourceRef>,
-    ) -> Result<(), ErrorGuaranteed> {
+    ) -> (Result<(), ErrorGuaranteed>, Facts) {
         // Errors that leave the input usable (a bad source or range).
         let mut status = Ok(());
         let t = match parse_type(&ty.name) {
@@ -635,9 +734,11 @@ impl<'f> Lowerer<'f> {
             )
         });
         let declared = self.declare(name, Kind::Input { index }, value);
-        value?;
-        declared?;
-        status
+        let facts = value.map(|v| Known {
+            ty: v.ty,
+            slot: Slot::Input(index),
+        });
+        (facts.and(declared).and(status), facts)
     }
 
     fn unknown_name(&mut self, name: &ast::Ident) -> ErrorGuaranteed {
@@ -1865,7 +1966,7 @@ mod tests {
         let file = rewardc_syntax::parse(text).unwrap();
         let source = SourceFile::new("r.reward", text);
         let line_of = |span: Span| source.line_col(span.start).line;
-        let (mut program, _) = lower(&file, &line_of).unwrap();
+        let (mut program, _, _) = lower(&file, &line_of).unwrap();
         let ok = vec![Ok(()); file.decls.len()];
         assert!(unlowered(&file, &program, &ok).is_empty());
         program.terms.retain(|t| t.name != "b");

@@ -536,7 +536,7 @@ fn hover(doc: &Document, offset: usize) -> Option<Hover> {
             }
         }
         if d.keyword == "param" {
-            if let Some(v) = doc.param_default(&d.name) {
+            if let Some(v) = doc.param_default(d) {
                 out.push_str(&format!("\ndefault: `{v}`\n"));
             }
         }
