@@ -3,7 +3,7 @@
 //! It runs the compiler's own pipeline (the function `rewardc check` uses,
 //! handed in as [`Compile`]) on every open file, so the editor shows
 //! exactly what `rewardc check` prints: errors and lints with their codes,
-//! each linked to its explanation page (a copy in the user's cache, see
+//! each linked to its explanation page on the documentation site (see
 //! `pages`). On top of the tokens (`rewardc_fmt::lex`) and the parser's
 //! declarations it answers hover
 //! (declaration, type and width, source, declared and computed ranges,
@@ -175,7 +175,7 @@ pub fn serve(connection: &Connection, compile: Compile) -> Result<(), Box<dyn st
         compile,
         docs: HashMap::new(),
         pending: HashMap::new(),
-        pages: Pages::in_user_cache(),
+        pages: Pages::on_site(),
     };
     loop {
         let next = server.pending.values().map(|p| p.3 + DEBOUNCE).min();

@@ -16,8 +16,8 @@ struct Client {
     next_id: i64,
     /// Notifications read while waiting for something else.
     seen: Vec<Value>,
-    /// The server's cache directory (`XDG_CACHE_HOME`), where it writes
-    /// the explanation pages it links.
+    /// The server's cache directory (`XDG_CACHE_HOME`), a fresh one: the
+    /// server links its pages on the documentation site, writing nothing here.
     cache: PathBuf,
 }
 
@@ -201,23 +201,6 @@ fn check_json(text: &str) -> Vec<Value> {
     serde_json::from_slice::<Vec<Value>>(&out.stdout).expect("check's JSON")
 }
 
-/// `text` with its `%XX` escapes decoded.
-fn percent_decode(text: &str) -> String {
-    let mut bytes = Vec::new();
-    let mut rest = text.as_bytes();
-    while let Some((&b, tail)) = rest.split_first() {
-        if b == b'%' && tail.len() >= 2 {
-            let hex = std::str::from_utf8(&tail[..2]).expect("ASCII");
-            bytes.push(u8::from_str_radix(hex, 16).expect("a %XX escape"));
-            rest = &tail[2..];
-        } else {
-            bytes.push(b);
-            rest = tail;
-        }
-    }
-    String::from_utf8(bytes).expect("UTF-8")
-}
-
 #[test]
 fn an_editing_session() {
     let mut c = Client::start();
@@ -247,29 +230,28 @@ fn an_editing_session() {
         unknown["message"].as_str().unwrap().contains("`gaol`"),
         "{unknown}"
     );
-    // The code links its page wherever the binary runs: a copy of the page
-    // compiled into it, written to the cache directory (not the sources the
-    // binary was built from), the same text as `rewardc explain`.
+    // The code links its page on the documentation site, the address
+    // `rewardc explain` prints under the page; nothing is written to the
+    // server's cache directory.
     let code = unknown["code"].as_str().unwrap();
     let href = unknown["codeDescription"]["href"]
         .as_str()
         .expect("a link to the page");
-    let page = PathBuf::from(percent_decode(
-        href.strip_prefix("file://").expect("a file: URI"),
-    ));
-    assert!(page.starts_with(&c.cache), "{href}");
-    assert_eq!(page.file_name().unwrap(), &*format!("{code}.md"), "{href}");
+    assert_eq!(
+        href,
+        format!("{}codes/{code}.html", rewardc::diagnostics::DOCS_URL)
+    );
     let explain = Command::new(env!("CARGO_BIN_EXE_rewardc"))
         .args(["explain", code])
         .output()
         .expect("run rewardc explain");
     assert!(explain.status.success());
-    assert_eq!(
-        std::fs::read_to_string(&page)
-            .expect("the linked page")
-            .trim_end(),
-        String::from_utf8(explain.stdout).unwrap().trim_end()
+    let explain = String::from_utf8(explain.stdout).unwrap();
+    assert!(
+        explain.trim_end().ends_with(&format!(" {href}")),
+        "{explain}"
     );
+    assert!(!c.cache.exists(), "the server wrote to its cache directory");
 
     // Fixed by an edit: the errors go (debounced), the lints of `check` remain.
     c.notify(

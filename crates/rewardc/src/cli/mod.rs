@@ -184,6 +184,7 @@ where
         Command::Explain { code } => match crate::diagnostics::lookup(&code) {
             Some(c) => {
                 outln!("{}", c.info().explanation.trim_end());
+                outln!("\nThis page on the documentation site: {}", c.info().url());
                 EXIT_OK
             }
             None => {
