@@ -141,7 +141,7 @@ pub fn check(file: &ast::File, source: &SourceFile) -> Result<Checked, Vec<Diagn
 pub fn check_with_partial(
     file: &ast::File,
     source: &SourceFile,
-) -> Result<Checked, (Vec<Diagnostic>, Partial)> {
+) -> Result<Checked, (Vec<Diagnostic>, Box<Partial>)> {
     let line_of = |span: Span| source.line_col(span.start).line;
     let (program, source_map, decls) = lower::lower(file, &line_of)?;
     let (program, source_map) = compact::compact(program, source_map);
@@ -159,7 +159,7 @@ pub fn check_with_partial(
                 file.name.span,
                 &format!("lowering produced invalid IR: {e}"),
             ));
-            let partial = Partial::nothing_known(file, source_map.header, proof);
+            let partial = Box::new(Partial::nothing_known(file, source_map.header, proof));
             Err((sink.finish().expect_err("an error was emitted"), partial))
         }
     }

@@ -134,12 +134,13 @@ struct Lowerer<'f> {
 /// error (its own or one it reads).
 type Facts = Result<Known, ErrorGuaranteed>;
 
+/// A lowered file and what is known of each declaration, or every error
+/// and what is known anyway.
+type LoweredFile = Result<(Program, SourceMap, Vec<Known>), (Vec<Diagnostic>, Box<Partial>)>;
+
 /// Lowers a file to (unvalidated, uncompacted) IR with what is known of
 /// each declaration, or returns every error and what is known anyway.
-pub fn lower<'f>(
-    file: &'f ast::File,
-    line_of: &'f dyn Fn(Span) -> usize,
-) -> Result<(Program, SourceMap, Vec<Known>), (Vec<Diagnostic>, Partial)> {
+pub fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize) -> LoweredFile {
     let mut all_names = HashMap::new();
     for d in &file.decls {
         if let Some(n) = d.kind.name() {
@@ -207,11 +208,11 @@ pub fn lower<'f>(
     l.map.nodes = l.node_spans;
     let partial = |mut program: Program, map: SourceMap, decls: Vec<Facts>| {
         bound_inputs(&mut program, &ranges);
-        Partial {
+        Box::new(Partial {
             program,
             source_map: map,
             decls,
-        }
+        })
     };
     if let Err(errors) = l.sink.finish() {
         return Err((errors, partial(program, l.map, facts)));

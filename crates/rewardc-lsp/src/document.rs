@@ -259,7 +259,7 @@ fn partial(file: &File, name: &str, text: &str) -> Option<Knowledge> {
             }
             Err((_, partial)) => {
                 let ranges = analyze_partial(&partial);
-                Knowledge::Partial(partial, ranges)
+                Knowledge::Partial(*partial, ranges)
             }
         }
     };

@@ -8,7 +8,10 @@
 //! declarations it answers hover
 //! (declaration, type and width, source, declared and computed ranges,
 //! built-in signatures), go to definition, references, rename, completion,
-//! formatting (`rewardc fmt`) and semantic tokens.
+//! formatting (`rewardc fmt`) and semantic tokens. In a file with errors,
+//! types and computed ranges come from what the checker knows of it
+//! (`rewardc_check::Partial`): every declaration that neither has an error
+//! nor reads one keeps them, as in the file without the error.
 
 mod document;
 mod pages;
