@@ -29,6 +29,7 @@ nav:
   - Gymnasium guide: gymnasium.md
   - Python guide: python.md
   - Python API: api.md
+  - MuJoCo Playground: playground.md
   - Editors: editors.md
   - Diagnostics:
       - codes/index.md

@@ -1,0 +1,1 @@
+"""Tests of the MuJoCo Playground / MJX / Brax integration (make test-playground)."""

@@ -1,0 +1,109 @@
+"""One `.reward` that reads MuJoCo state by name, bound to both simulators: a Gymnasium MuJoCo
+env's ``MjData`` (CPU, the interpreter) and an ``mjx.Data`` of the same model (JAX, jitted)."""
+
+from __future__ import annotations
+
+import pathlib
+
+import gymnasium as gym
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+import rewardc
+from rewardc import mujoco as rmujoco
+
+from .interp import compile as interp_compile
+
+FILE = pathlib.Path(__file__).with_name("inverted_pendulum_named.reward")
+
+
+def test_gymnasium_env_reward_from_named_state() -> None:
+    reward = rewardc.load(FILE)
+    env = gym.make("InvertedPendulum-v5")
+    bound = rmujoco.bind(reward, env.unwrapped.model)
+    assert bound.names == ("angle", "qpos", "qvel")
+    env.reset(seed=0)
+    seen = set()
+    for t in range(300):
+        _, r, terminated, truncated, _ = env.step(env.action_space.sample())
+        values = bound.read(env.unwrapped.data)
+        assert values["angle"] == env.unwrapped.data.qpos[1]
+        ev = reward.evaluate(**values)
+        assert float(ev.total[0]) == r, t
+        seen.add(r)
+        if terminated or truncated:
+            env.reset(seed=t)
+    assert seen == {0, 1}, "the rollout never terminated: the test would not tell 0 from 1"
+
+
+def test_mjx_data_reward_from_named_state_in_jit() -> None:
+    reward = rewardc.load(FILE)
+    model = gym.make("InvertedPendulum-v5").unwrapped.model
+    bound = rmujoco.bind(reward, model)
+    f = interp_compile(reward)
+    mx = mjx.put_model(model, impl="jax")
+
+    def run(qpos0: jax.Array) -> tuple[jax.Array, jax.Array]:
+        d = mjx.make_data(mx).replace(qpos=qpos0)
+
+        def body(d: mjx.Data, _: None) -> tuple[mjx.Data, tuple[jax.Array, jax.Array]]:
+            d = mjx.step(mx, d.replace(ctrl=jnp.ones(mx.nu)))
+            return d, (f(bound.read(d)).total, d.qpos[1])
+
+        _, ys = jax.lax.scan(body, d, None, length=100)
+        return ys
+
+    qpos0 = jnp.array([[0.0, 0.05], [0.0, -0.1], [0.0, 0.19]])
+    totals, angles = jax.jit(jax.vmap(run))(qpos0)
+    expected = (np.abs(np.asarray(angles)) <= 0.2).astype(np.float32)
+    np.testing.assert_array_equal(np.asarray(totals), expected)
+    assert 0 < expected.mean() < 1, "the pole must both stay up and fall in these rollouts"
+    # The reads keep the batch axis and the element's width.
+    d = jax.vmap(lambda q: mjx.make_data(mx).replace(qpos=q))(qpos0)
+    values = bound.read(d)
+    assert values["angle"].shape == (3,) and values["qpos"].shape == (3, 2)
+    np.testing.assert_array_equal(np.asarray(values["angle"]), np.asarray(qpos0[:, 1]))
+
+
+def test_body_rows_read_from_both_data_layouts() -> None:
+    # mjData keeps xmat as (nbody, 9), mjx.Data as (nbody, 3, 3): both read as one vec9.
+    xml = """<mujoco><worldbody><body name="arm" pos="0.1 0.2 0.3" euler="0 0 30">
+      <joint name="j" type="hinge"/><geom size=".1" mass="1"/><site name="tip" pos="0 0 .5"/></body>
+      </worldbody><sensor><framepos name="tip_pos" objtype="site" objname="tip"/></sensor></mujoco>"""
+    reward = rewardc.loads(
+        "reward rows\ninput m: vec9 from xmat.arm\ninput p: vec3 from site_xpos.tip\n"
+        "input s: vec3 from sensor.tip_pos\ninput q: vec4 from xquat.arm\nterm t = m[1] + p.z + s.z + q.x\n"
+    )
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    data.qpos[0] = 0.4
+    mujoco.mj_forward(model, data)
+    bound = rmujoco.bind(reward, model)
+    cpu = bound.read(data)
+    np.testing.assert_array_equal(cpu["m"], data.xmat[1])
+    np.testing.assert_array_equal(cpu["p"], data.site_xpos[0])
+    np.testing.assert_array_equal(cpu["s"], data.sensordata[0:3])
+    np.testing.assert_array_equal(cpu["q"], data.xquat[1])
+    mx = mjx.put_model(model, impl="jax")
+    d = mjx.forward(mx, mjx.make_data(mx).replace(qpos=jnp.array([0.4])))
+    gpu = bound.read(d)
+    for k in cpu:
+        np.testing.assert_allclose(np.asarray(gpu[k]), cpu[k], rtol=1e-5, atol=1e-6)
+
+
+def test_an_unknown_name_names_the_nearest() -> None:
+    reward = rewardc.loads("reward r\ninput a: scalar from qpos.hinj\nterm t = a\n")
+    model = gym.make("InvertedPendulum-v5").unwrapped.model
+    with pytest.raises(rmujoco.MujocoSourceError, match="no joint `hinj`; nearest: `hinge`"):
+        rmujoco.bind(reward, model)
+
+
+def test_a_width_other_than_the_declared_type_is_an_error_at_bind() -> None:
+    reward = rewardc.loads("reward r\ninput a: vec3 from qpos.hinge\nterm t = a.x\n")
+    model = gym.make("InvertedPendulum-v5").unwrapped.model
+    with pytest.raises(rmujoco.MujocoSourceError, match="has 1 values, but input `a` is vec3"):
+        rmujoco.bind(reward, model)
