@@ -240,11 +240,10 @@ fn prelude(target: Target) -> &'static str {
     }
 }
 
-/// The helpers that read the same in every target, given `where`,
-/// `isnan`, `signbit`, `sqrt`, `abs`, `atan2`, `fmod`, `stack` and `all`
-/// under the target's names (substituted by `common!`).
+/// The helpers that read the same in every target: `$xp` is the target's
+/// module, `$all` its `all` over the lane axis, `$atan2` its `atan2`.
 macro_rules! common {
-    ($xp:literal, $stack:literal, $all:literal, $atan2:literal) => {
+    ($xp:literal, $all:literal, $atan2:literal) => {
         concat!(
             "
 def _minimum(a: Any, b: Any) -> Any:
@@ -343,11 +342,7 @@ def _wrap_angle(x: Any) -> Any:
 
 
 def _quat_conj(q: Any) -> Any:
-    return ",
-            $xp,
-            ".",
-            $stack,
-            "([q[..., 0], -q[..., 1], -q[..., 2], -q[..., 3]])
+    return _stack([q[..., 0], -q[..., 1], -q[..., 2], -q[..., 3]])
 
 
 def _quat_mul(p: Any, q: Any) -> Any:
@@ -425,7 +420,7 @@ def _concat(parts: list[Any]) -> Any:
     return jnp.concatenate([jnp.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
 
 ",
-    common!("jnp", "stack", "all(v - v == 0, axis=-1)", "jnp.arctan2"),
+    common!("jnp", "all(v - v == 0, axis=-1)", "jnp.arctan2"),
     "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
@@ -483,7 +478,7 @@ def _concat(parts: list[Any]) -> Any:
     return torch.cat([torch.broadcast_to(p, batch + p.shape[-1:]) for p in parts], dim=-1)
 
 ",
-    common!("torch", "stack", "all(v - v == 0, dim=-1)", "torch.atan2"),
+    common!("torch", "all(v - v == 0, dim=-1)", "torch.atan2"),
     "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
@@ -541,7 +536,7 @@ def _concat(parts: list[Any]) -> Any:
     return np.concatenate([np.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
 
 ",
-    common!("np", "stack", "all(v - v == 0, axis=-1)", "np.arctan2"),
+    common!("np", "all(v - v == 0, axis=-1)", "np.arctan2"),
     "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
@@ -931,7 +926,7 @@ mod tests {
 
     #[test]
     fn a_module_names_its_inputs_params_and_terms() {
-        let text = "input grip: vec3 from achieved_goal\ninput goal: vec3 from desired_goal\nparam w: scalar = 2.0\nterm reach = -w * norm(grip - goal)\nsuccess = norm(grip - goal) < 0.05\n";
+        let text = "reward reach\ninput grip: vec3 from achieved_goal\ninput goal: vec3 from desired_goal\nparam w = 2.0\nterm reach = -w * norm(grip - goal)\nsuccess norm(grip - goal) < 0.05\n";
         let source = rewardc_diagnostics::SourceFile::new("reach.reward", text);
         let file = rewardc_syntax::parse(text).expect("parses");
         let checked = rewardc_check::check(&file, &source).expect("checks");

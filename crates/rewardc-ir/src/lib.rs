@@ -772,11 +772,10 @@ crate::op_table! {
             how: BinaryHow::Compare { eval: |a, b| a == b, py: Spelling::same("{a} == {b}") },
         },
         /// Ordered not-equal: false when either side is NaN (so not `!=`).
-        #[allow(clippy::double_comparisons)]
         Ne {
             kind: BinaryKind::Comparison,
             how: BinaryHow::Compare {
-                eval: |a, b| a < b || a > b,
+                eval: ops::ordered_ne,
                 py: Spelling::same("({a} < {b}) | ({a} > {b})"),
             },
         },

@@ -797,6 +797,17 @@ pub fn mjpc_norm<L: Lanes>(l: &mut L, norm: crate::MjpcNorm, r: &[L::F], params:
     }
 }
 
+/// Ordered not-equal: `a < b || a > b`, false when either is NaN (Rust's
+/// `!=` is unordered, true with NaN).
+#[allow(
+    clippy::double_comparisons,
+    reason = "`a != b` is true for NaN; this is ordered not-equal"
+)]
+#[inline]
+pub fn ordered_ne(a: f64, b: f64) -> bool {
+    a < b || a > b
+}
+
 /// Ordered comparisons: every comparison with NaN is false, `!=` included
 /// (each comparison's row in [`crate::BinaryOp`]).
 #[inline]
