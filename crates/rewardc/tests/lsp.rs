@@ -219,6 +219,28 @@ fn an_editing_session() {
             .collect()
     };
     assert_eq!(codes(&diags, "code"), codes(&expected, "code"), "{diags:?}");
+    // Around the error, what checked keeps its type (a param its default,
+    // an input its type on a use); the let with the error has none.
+    let mut hover = |line: u32, character: u32| -> String {
+        let v = c.request("textDocument/hover", at(line, character));
+        v["contents"]["value"]
+            .as_str()
+            .expect("markdown")
+            .to_string()
+    };
+    let text = hover(3, 8);
+    assert!(
+        text.contains("param `threshold`: `scalar` (width 1)")
+            && text.contains("default: `{\"scalar\":0.05}`"),
+        "{text}"
+    );
+    let text = hover(4, 15);
+    assert!(
+        text.contains("input `achieved`: `vec3` (width 3)"),
+        "{text}"
+    );
+    let text = hover(4, 4);
+    assert!(text.ends_with("let `d`\n"), "{text}");
     let unknown = &diags[0];
     assert_eq!(unknown["severity"], 1);
     assert_eq!(unknown["source"], "rewardc");
