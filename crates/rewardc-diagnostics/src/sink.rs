@@ -90,6 +90,8 @@ mod tests {
     #[test]
     fn a_sink_without_errors_may_be_dropped() {
         let mut sink = Sink::new();
+        sink.diagnostics
+            .push(Diagnostic::new(Code::UnusedLet, "unused").with_severity(Severity::Warning));
         assert_eq!(sink.error_count(), 0);
         drop(sink);
     }
@@ -101,7 +103,10 @@ mod tests {
             let mut sink = Sink::new();
             let _ = sink.emit_error(Diagnostic::new(Code::UnknownName, "x"));
         });
-        let message = *dropped.expect_err("the drop must panic").downcast::<String>().unwrap();
+        let message = *dropped
+            .expect_err("the drop must panic")
+            .downcast::<String>()
+            .unwrap();
         assert!(message.contains("dropped without `finish()`"), "{message}");
     }
 }

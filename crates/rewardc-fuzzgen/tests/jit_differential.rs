@@ -8,9 +8,17 @@
 //! tails and empty batches are covered too. The `jit_vs_interp` fuzz target
 //! runs the same generators under libFuzzer.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use rewardc_fuzzgen::{ir, seeded, values, Unstructured};
 
-fn check(data: &[u8], max_steps: usize) {
+/// How many cases of each test reached both backends (a case whose bytes
+/// draw no program or no batch is skipped): a test that compared nothing
+/// must fail, not pass.
+static SHORT: AtomicUsize = AtomicUsize::new(0);
+static LONG: AtomicUsize = AtomicUsize::new(0);
+
+fn check(data: &[u8], max_steps: usize, ran: &AtomicUsize) {
     let mut u = Unstructured::new(data);
     let Ok(program) = ir::program(&mut u, max_steps) else {
         return;
@@ -19,15 +27,33 @@ fn check(data: &[u8], max_steps: usize) {
         return;
     };
     values::assert_backends_agree(&program, &params, n, &data);
+    ran.fetch_add(1, Ordering::Relaxed);
+}
+
+/// At least half of the seeded cases must have been compared.
+fn assert_ran(ran: &AtomicUsize, cases: usize) {
+    let ran = ran.load(Ordering::Relaxed);
+    assert!(
+        ran * 2 >= cases,
+        "only {ran} of {cases} cases drew a program and a batch: the generators changed"
+    );
 }
 
 #[test]
 fn jit_matches_interpreter() {
-    seeded("differential", |d| check(d, 40), 0xd1ff, 4000, 1500);
+    seeded("differential", |d| check(d, 40, &SHORT), 0xd1ff, 4000, 1500);
+    assert_ran(&SHORT, 4000);
 }
 
 /// Long programs: deep nesting and more live values than registers.
 #[test]
 fn jit_matches_interpreter_on_long_programs() {
-    seeded("differential-long", |d| check(d, 250), 0x1049, 300, 6000);
+    seeded(
+        "differential-long",
+        |d| check(d, 250, &LONG),
+        0x1049,
+        300,
+        6000,
+    );
+    assert_ran(&LONG, 300);
 }
