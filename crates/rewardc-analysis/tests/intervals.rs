@@ -184,7 +184,7 @@ fn random_program(rng: &mut Rng) -> Program {
         let ty_of = |id: NodeId| p.nodes[id as usize].ty;
         let made: Option<(Type, Op)> = match rng.below(9) {
             0 | 1 => num(rng).map(|a| {
-                let op = rng.pick(&UnaryOp::NUMERIC);
+                let op = rng.pick(UnaryOp::NUMERIC);
                 (ty_of(a), Op::Unary { op, arg: a })
             }),
             2 | 3 => num(rng).and_then(|a| {

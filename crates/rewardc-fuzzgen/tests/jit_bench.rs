@@ -1,6 +1,6 @@
 //! Throwaway throughput figures for the axes_priority shape (a measurement,
 //! not a timed test): run with
-//! `cargo test --release -p rewardc-jit --test bench -- --ignored --nocapture`.
+//! `cargo test --release -p rewardc-fuzzgen --test jit_bench -- --ignored --nocapture`.
 
 mod common;
 
@@ -145,7 +145,7 @@ type Collision = (usize, usize, i64);
 /// the three inputs and four outputs of axes_priority at random page
 /// offsets (8-byte aligned, as an allocator may) and prints the spread of
 /// ns/row at N = 256 over many layouts. Run with
-/// `cargo test --release -p rewardc-jit --test bench -- --ignored --nocapture layouts`.
+/// `cargo test --release -p rewardc-fuzzgen --test jit_bench -- --ignored --nocapture layouts`.
 #[test]
 #[ignore = "a measurement, run by hand in release"]
 fn layouts() {
