@@ -162,7 +162,11 @@ def _module(path: Path, target: str) -> tuple[rewardc.Reward, Any]:
 KNOWN_DEVIATIONS: dict[tuple[str, str, str], str] = {
     ("float64", "CheetahRun", "jax"): "eager jax differs from the interpreter by one ulp on one row of the total",
     ("float64", "tolerance_sigmoids", "jax"): "eager jax differs by one ulp on one row of `tanh_squared`",
-    ("float64", "power_edges", "numpy"): "numpy gives NaN where the interpreter gives inf in `sqrt_pow` on one edge row",
+    (
+        "float64",
+        "power_edges",
+        "numpy",
+    ): "numpy gives NaN where the interpreter gives inf in `sqrt_pow` on one edge row",
     ("float32", "total_order", "numpy"): "float32 total-order comparisons give 0 where the interpreter gives +-2",
     ("float32", "total_order", "jax"): "float32 total-order comparisons give 0 where the interpreter gives +-2",
     ("float32", "total_order", "torch"): "float32 total-order comparisons give 0 where the interpreter gives +-2",
