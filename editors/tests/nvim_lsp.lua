@@ -25,15 +25,11 @@ local function say(line)
 end
 
 local failures = 0
--- A check named `PENDING ...` is printed like the others but not counted
--- in the exit status: it states what the server does not do yet.
 local function check(name, ok, detail)
   if ok then
     say("ok   " .. name)
   else
-    if not name:find("^PENDING") then
-      failures = failures + 1
-    end
+    failures = failures + 1
     say("FAIL " .. name .. (detail and (" | " .. vim.inspect(detail):gsub("\n%s*", " ")) or ""))
   end
   return ok
@@ -207,7 +203,7 @@ run(function()
     return #ds == 1 and ds[1].code == "E0003"
   end)
   text = hover_at(4, 5)
-  check("PENDING hover-in-file-with-errors: hover on a correct `let` shows its type and range",
+  check("hover on the let `gap` (file with an error) shows its type and computed range",
     contains(text, "`vec4` (width 4)") and contains(text, "computed range"), text)
 
   ---------------------------------------------------------------- lints

@@ -1,10 +1,7 @@
 """Neovim (Debian's 0.7.2, headless) as the client of `rewardc lsp`, through editors/nvim.
 
 editors/tests/nvim_lsp.lua drives the editor and prints one line per check;
-each check is a test here. The check named ``PENDING hover-in-file-with-errors``
-states what the server does not do yet (hover on a correct `let` of a file
-with an error shows no type): it is expected to fail, strictly, so that it
-is noticed when it starts to pass.
+each check is a test here.
 """
 
 from __future__ import annotations
@@ -30,6 +27,7 @@ CHECKS = [
     "E0003 `gaol` is an error under `gaol` (line 6, columns 24-27)",
     "hover on the built-in `dist` shows its signature and doc line",
     "hover on the input `achieved` (file with errors) shows its declaration and source",
+    "hover on the let `gap` (file with an error) shows its type and computed range",
     "the lints of `rewardc check` (codes and ranges)",
     "W0001 on the term `axes` is a warning on its line",
     "tree-sitter parses the file without errors",
@@ -47,7 +45,6 @@ CHECKS = [
     "a typo typed into the buffer is reported where it is",
     "fixing it clears the error, and the lints are back",
 ]
-PENDING = "PENDING hover-in-file-with-errors: hover on a correct `let` shows its type and range"
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +58,8 @@ def report() -> dict[str, str]:
         m = re.match(r"(ok  |FAIL) (.*?)(?: \| .*)?$", line)
         if m:
             lines[m.group(2)] = line
-    failed = [line for line in done.stdout.splitlines() if line.startswith("FAIL") and PENDING not in line]
-    # The exit status counts the failures, PENDING excluded.
+    failed = [line for line in done.stdout.splitlines() if line.startswith("FAIL")]
+    # The exit status counts the failures.
     assert done.returncode == len(failed), (done.returncode, done.stdout, done.stderr)
     assert "the script stopped" not in done.stdout, done.stdout
     return lines
@@ -74,10 +71,5 @@ def test_neovim_sees(report: dict[str, str], name: str) -> None:
     assert report[name].startswith("ok"), report[name]
 
 
-@pytest.mark.xfail(strict=True, reason="hover in a file with errors, being made to work in crates/rewardc-lsp")
-def test_pending_hover_on_a_let_in_a_file_with_an_error(report: dict[str, str]) -> None:
-    assert report[PENDING].startswith("ok"), report[PENDING]
-
-
 def test_the_script_reports_every_check_it_makes(report: dict[str, str]) -> None:
-    assert sorted(report) == sorted([*CHECKS, PENDING])
+    assert sorted(report) == sorted(CHECKS)
