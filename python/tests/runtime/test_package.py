@@ -129,4 +129,5 @@ def test_a_type_checker_sees_the_lazy_names_with_their_types(tmp_path: Path) -> 
     assert "Overload(def (env: gymnasium.vector" in revealed[0], revealed[0]
     assert "rewardc.her.RewardHerReplayBuffer" in revealed[1], revealed[1]
     assert "rewardc.binding.SourceError" in revealed[2], revealed[2]
-    assert "Any" not in "".join(revealed[1:]), revealed
+    # Not `Any` (what an untyped lazy attribute is); gymnasium's own `Space[Any]` may appear inside.
+    assert not [line for line in revealed if line.endswith('Revealed type is "Any"')], revealed
