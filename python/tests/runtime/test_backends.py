@@ -29,14 +29,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import jax
 import numpy as np
 import pytest
+import torch
 
 import rewardc
 from conftest import REPO
 
-jax = pytest.importorskip("jax")
-torch = pytest.importorskip("torch")
 jax.config.update("jax_enable_x64", True)
 import jax.numpy as jnp  # noqa: E402
 
@@ -469,7 +469,6 @@ def _read(inp: rewardc.Input, obs: Any, prev_obs: Any, action: Any) -> Any:
 
 @pytest.mark.parametrize("env_id", GYM_ENVS)
 def test_torch_reward_equals_the_envs_on_numpy_to_torch(env_id: str) -> None:
-    pytest.importorskip("array_api_compat")  # what gymnasium's NumpyToTorch converts with
     import gymnasium as gym
     from gymnasium.wrappers.vector import NumpyToTorch
 
