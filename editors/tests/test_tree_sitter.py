@@ -271,7 +271,7 @@ def test_the_types_are_the_ir_types() -> None:
 
 
 def test_the_constants_are_the_predeclared_names() -> None:
-    lower = (ROOT / "crates/rewardc-check/src/lower.rs").read_text()
+    lower = (ROOT / "crates/rewardc-check/src/lower/mod.rs").read_text()
     body = lower.split("fn predeclared(name: &str)", 1)[1].split("\n}\n", 1)[0]
     assert any_of("constant.builtin", '"pi"') == re.findall(r'"(\w+)" =>', body)
 

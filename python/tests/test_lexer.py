@@ -148,11 +148,11 @@ def test_sources_are_the_checkers() -> None:
 
 
 def test_constants_and_types_are_the_checkers() -> None:
-    text = (CHECK / "lower.rs").read_text()
+    text = (CHECK / "lower/mod.rs").read_text()
     predeclared = re.search(r"fn predeclared\(.*?\n\}", text, re.S)
     assert predeclared
     assert set(lexer.CONSTANTS) == set(re.findall(r'"([a-z_]+)" =>', predeclared.group(0)))
-    listed = re.search(r'"the types are ([^"]*)"', text)
+    listed = re.search(r'"the types are ([^"]*)"', (CHECK / "lower/decls.rs").read_text())
     assert listed
     named = set(re.findall(r"`([a-z]+)`", listed.group(1)))
     assert named - {"vecN", "vec3"} == set(lexer.TYPES)
