@@ -73,6 +73,7 @@ lint: lint-rust lint-python
 
 lint-rust: fmt-check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
+	CARGO=$(CARGO) $(PYTHON) scripts/one_build.py
 
 lint-python: $(VENV)/.installed
 	$(VENV)/bin/ruff check
@@ -93,6 +94,9 @@ package-check:
 # Each fragment in mk/ adds its own targets and appends the test targets
 # `make test` runs to TEST_EXTRA (editors, docs, backends).
 TEST_EXTRA :=
+# What the two lanes of `make test` add (see `test` below).
+ENV_LANE :=
+RUST_LANE :=
 # System packages the tests need (fragments append to APT_PACKAGES), installed
 # with one apt-get run, only when one of them is missing.
 APT_PACKAGES :=
@@ -105,11 +109,18 @@ setup-system:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 
-# The phases in the order that fails fastest, each timed (scripts/phases.sh
-# prints a table at the end): set up, build once, lint, test.
-PHASES := setup-system $(VENV)/.installed build venv lint test-rust test-python package-check $(TEST_EXTRA)
+# `make test` runs in two lanes at once, then the rest (scripts/phases.sh
+# times each phase and prints a table at the end). The first lane downloads
+# and installs (Debian's packages, the pinned Python environment, the
+# extension); the second compiles and tests the Rust side (one release
+# build, clippy, the tests, the packages, the tools fragments append), so
+# the downloads overlap the compiles. Then the Python side, in the order
+# that fails fastest. Fragments append to ENV_LANE, RUST_LANE, TEST_EXTRA.
+ENV_LANE := setup-system $(VENV)/.installed $(ENV_LANE) venv
+RUST_LANE := build lint-rust test-rust package-check $(RUST_LANE)
+PHASES := lint-python test-python $(TEST_EXTRA)
 test:
-	@scripts/phases.sh $(PHASES)
+	@scripts/phases.sh --lane "$(ENV_LANE)" --lane "$(RUST_LANE)" -- $(PHASES)
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000

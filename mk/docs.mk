@@ -12,6 +12,8 @@
 # Debian's chromium (APT_PACKAGES, installed by setup-system when missing).
 
 DOCS_STAMP := $(VENV)/.docs-installed
+# Installed in `make test`'s environment lane, beside the main pins.
+ENV_LANE += $(DOCS_STAMP)
 
 .PHONY: docs vsix test-docs test-docs-site test-docs-tutorial
 

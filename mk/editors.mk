@@ -19,6 +19,9 @@ NVIM ?= nvim
 
 # Built unoptimized (--debug): 5.4 CPU-minutes instead of 12.6 for the release
 # build, measured on this machine; generating this grammar takes 1.5 s instead of 0.8 s.
+# Both in `make test`'s environment lane, which mostly waits on downloads:
+# the CLI's compile there uses a core the Rust lane leaves free.
+ENV_LANE += $(TREE_SITTER) $(VENV)/.editors-installed
 $(TREE_SITTER):
 	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --debug --root $(TOOLS)
 

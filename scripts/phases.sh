@@ -1,26 +1,68 @@
 #!/usr/bin/env bash
-# Runs each make target in turn, prints its wall time as it ends, and a table
-# of all of them at the end, so a slow phase shows where the time went.
-# Stops at the first target that fails (and says which).
+# Runs make targets in phases, prints each phase's wall time as it ends and a
+# table of all of them at the end, so a slow phase shows where the time went.
+#
+#   phases.sh [--lane "T1 T2 ..."]... [--] T3 T4 ...
+#
+# Each --lane is a list of targets run one after another; all lanes run at
+# the same time (their output prefixed with the lane's number), then the
+# remaining targets run one after another. A lane that downloads (the
+# Python environment) thus overlaps one that compiles (the Rust build and
+# tests). Stops at the first target that fails, and says which.
 set -uo pipefail
 make_cmd=${MAKE:-make}
-rows=()
-status=0
+rows_file=$(mktemp)
+trap 'rm -f "$rows_file"' EXIT
 total_start=$SECONDS
-for target in "$@"; do
-  start=$SECONDS
-  echo "==> phase $target (started $(date -u +%H:%M:%S))"
-  "$make_cmd" --no-print-directory "$target"
-  status=$?
-  took=$((SECONDS - start))
-  verdict=ok
-  [ "$status" -eq 0 ] || verdict="FAILED (exit $status)"
-  echo "==> phase $target: ${took} s, $verdict"
-  rows+=("$(printf '%-22s %6d s  %s' "$target" "$took" "$verdict")")
-  [ "$status" -eq 0 ] || break
+
+# run_targets LABEL TARGET...: the targets in turn; returns the first failure's status.
+run_targets() {
+  local label=$1 target start took status verdict
+  shift
+  for target in "$@"; do
+    start=$SECONDS
+    echo "==> phase $target (started $(date -u +%H:%M:%S))"
+    "$make_cmd" --no-print-directory "$target"
+    status=$?
+    took=$((SECONDS - start))
+    verdict=ok
+    [ "$status" -eq 0 ] || verdict="FAILED (exit $status)"
+    echo "==> phase $target: ${took} s, $verdict"
+    printf '%-6s %-24s %6d s  %s\n' "$label" "$target" "$took" "$verdict" >>"$rows_file"
+    [ "$status" -eq 0 ] || return "$status"
+  done
+}
+
+lanes=()
+while [ $# -gt 0 ]; do
+  case $1 in
+    --lane) lanes+=("$2"); shift 2 ;;
+    --) shift; break ;;
+    *) break ;;
+  esac
 done
+
+status=0
+if [ ${#lanes[@]} -gt 0 ]; then
+  pids=()
+  for i in "${!lanes[@]}"; do
+    label="lane$((i + 1))"
+    # shellcheck disable=SC2086 # a lane is a space-separated list of targets
+    ( run_targets "$label" ${lanes[$i]} 2>&1 | sed -u "s/^/[$label] /"; exit "${PIPESTATUS[0]}" ) &
+    pids+=($!)
+  done
+  for pid in "${pids[@]}"; do
+    wait "$pid" || status=$?
+  done
+  printf '%-6s %-24s %6d s\n' "" "(the lanes together)" $((SECONDS - total_start)) >>"$rows_file"
+fi
+if [ "$status" -eq 0 ]; then
+  run_targets "" "$@"
+  status=$?
+fi
 echo
-echo "phase                  wall time"
-printf '%s\n' "${rows[@]}"
-printf '%-22s %6d s\n' "total" $((SECONDS - total_start))
+printf '%-6s %-24s %s\n' "lane" "phase" "wall time"
+cat "$rows_file"
+printf '%-6s %-24s %6d s\n' "" "total" $((SECONDS - total_start))
+[ "$status" -eq 0 ] || echo "make test failed"
 exit "$status"
