@@ -192,7 +192,6 @@ class SweepRecord(_Record):
     #: the sweep's copy of `--hyperparams`, and its `--hp` overrides
     hyperparams: str | None = None
     hp: list[str] = Field(default_factory=list)
-    epoch_steps: int | None = None
     norm_reward: bool | None = None
     rewards: dict[str, SweepReward] = Field(default_factory=dict)
     order: list[str] = Field(default_factory=list)

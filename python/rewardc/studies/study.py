@@ -34,8 +34,10 @@ batch_size = 256
 
 [report]
 text = "report.md"            # prose for the report (a file next to this one), optional
-epoch_steps = 2500            # steps in one of the paper's epochs, for the epoch axis
 ```
+
+The report's epoch axis is not set here: it is derived from the learner each run recorded
+(`rewardc.studies.epochs`), and left out for a learner that has no baselines epoch (SAC).
 
 Paths are relative to the study file. `Study.load` checks the file
 (unknown keys are errors, so a typo does not silently fall back to a default).
@@ -51,12 +53,9 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-__all__ = ["EPOCH_STEPS", "STUDY_FILE", "Budget", "Evaluation", "ReportSettings", "Study", "StudyError"]
+__all__ = ["STUDY_FILE", "Budget", "Evaluation", "ReportSettings", "Study", "StudyError"]
 
 STUDY_FILE = "study.toml"
-#: Environment steps in one epoch of the paper (baselines HER: 50 cycles x 2 episodes x 50 steps, one
-#: worker): the epoch axis of a report, for a study file that does not say and for a sweep without one.
-EPOCH_STEPS = 2500
 
 
 class StudyError(ValueError):
@@ -83,8 +82,8 @@ class Budget(_Strict):
 
 class ReportSettings(_Strict):
     text: str | None = None
-    epoch_steps: int = Field(EPOCH_STEPS, ge=1)
-    #: the paper's epochs to convergence by reward, if the study compares with it
+    #: the paper's epochs to convergence by reward, if the study compares with it (drawn on the
+    #: epoch axis, which only a learner with a baselines epoch has)
     paper_epochs: dict[str, float] = Field(default_factory=dict)
 
 

@@ -54,10 +54,8 @@ from . import checkpoint as _ckpt
 from . import records, runfiles
 from .records import SUMMARY_COLUMNS, RecordError
 from .runfiles import RunFileError
-from .study import EPOCH_STEPS
 
 __all__ = [
-    "EPOCH_STEPS",
     "SUMMARY_COLUMNS",
     "RunSpec",
     "main",
@@ -407,7 +405,6 @@ def plan(
         checkpoint_freq=checkpoint_freq,
         hyperparams=hp_file,
         hp=list(hp),
-        epoch_steps=EPOCH_STEPS,
         norm_reward=bool(norm_reward),
         rewards=known,
         order=list(dict.fromkeys([*meta.get("order", []), *names])),
@@ -503,9 +500,7 @@ def summarize(
     for r in runs:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     summary = {
-        "sweep": {
-            k: meta.get(k) for k in ("env", "algo", "timesteps", "seeds", "eval_freq", "eval_episodes", "epoch_steps")
-        },
+        "sweep": {k: meta.get(k) for k in ("env", "algo", "timesteps", "seeds", "eval_freq", "eval_episodes")},
         "rewards": meta.get("order", []),
         "counts": counts,
         "updated": datetime.now(UTC).isoformat(),

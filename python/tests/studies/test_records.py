@@ -163,7 +163,6 @@ def _sweep_data() -> dict[str, object]:
         "checkpoint_freq": 1000,
         "hyperparams": None,
         "hp": ["gamma=0.98"],
-        "epoch_steps": 2500,
         "norm_reward": False,
         "rewards": {
             "vanilla": {

@@ -4,6 +4,9 @@ Also the trajectory helpers: the far-goal reset on a real FetchReach env, and
 the per-axis reach frames on hand-made paths.
 """
 
+# The reproducibility tests drive numpy's global generator on purpose: it is what rliable reads.
+# ruff: noqa: NPY002
+
 from __future__ import annotations
 
 import csv
@@ -311,3 +314,194 @@ def test_report_draws_trajectories_from_recorded_episodes_without_models(tmp_pat
     assert len(rows) == 2 * 3 * 10
     # straight lines from 10.5 cm away on every axis: within 2 cm once 0.105 * (1 - k / 50) <= 0.02, k >= 40.5
     assert {r["frame_x"] for r in rows} == {"41"}
+
+
+# -- reproducible intervals ------------------------------------------------------------------------
+
+
+def _finished(sweep: Path) -> Path:
+    for d in sorted((sweep / "runs").glob("*/seed_*")):
+        _run_json(d, d.parent.name)
+    return sweep
+
+
+def test_two_report_runs_print_identical_intervals(tmp_path):
+    """rliable 1.2 resamples from numpy's global generator: the report seeds it, whatever state the caller left."""
+    import shutil
+
+    sweep = _finished(make_sweep(tmp_path / "a"))
+    printed, restored = [], []
+    for caller_seed in (1, 2):  # two processes whose global generators are in different states
+        np.random.seed(caller_seed)
+        before = np.random.get_state()
+        rep.report(sweep, trajectories=False, resamples=200, verbose=False)
+        after = np.random.get_state()
+        restored.append(after[0] == before[0] and np.array_equal(after[1], before[1]) and after[2:] == before[2:])
+        printed.append(
+            ((sweep / "report" / "report.md").read_text(), (sweep / "report" / "convergence.csv").read_text())
+        )
+        shutil.rmtree(sweep / "report")
+    assert printed[0][0] == printed[1][0]
+    assert printed[0][1] == printed[1][1]
+    # the caller's global state comes back as it was: the report leaks no RNG state
+    assert restored == [True, True]
+    # and they are bootstrap intervals with a width, which an unseeded bootstrap moves between runs
+    import io
+
+    import pandas as pd
+
+    table = pd.read_csv(io.StringIO(printed[0][1])).set_index("reward")
+    assert table.loc["vanilla", "iqm_auc_low"] < table.loc["vanilla", "iqm_auc_high"]
+
+
+def test_seeded_bootstrap_reproduces_rliable_and_restores_the_callers_state():
+    from rewardc.studies.report import statistics as st
+
+    library, _, _ = st.rliable()
+
+    scores = {"x": np.array([[0.1], [0.5], [0.2], [0.9], [0.4]])}
+    mean = lambda s: np.array([np.mean(s)])  # noqa: E731
+    ends = []
+    for caller_seed in (3, 4):
+        np.random.seed(caller_seed)
+        expected_next = np.random.random()  # what the caller would draw next
+        np.random.seed(caller_seed)
+        with st.seeded_bootstrap():
+            ends.append(library.get_interval_estimates(scores, mean, reps=300)[1]["x"].ravel().tolist())
+        assert np.random.random() == expected_next
+    assert ends[0] == ends[1]
+    # unseeded, rliable's `random_state` alone does not fix the resamples (what the report relied on before)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+        np.random.seed(5)
+        a = library.get_interval_estimates(scores, mean, reps=300, random_state=np.random.RandomState(0))[1]["x"]
+        np.random.seed(6)
+        b = library.get_interval_estimates(scores, mean, reps=300, random_state=np.random.RandomState(0))[1]["x"]
+    assert not np.array_equal(a, b)
+
+
+# -- t-intervals of paired differences -------------------------------------------------------------
+
+# Student t quantiles t(0.975, df), from a t table (not from the code under test)
+T975 = {1: 12.706204736174698, 2: 4.302652729749464, 4: 2.7764451051977987}
+
+
+def test_t_interval_by_hand():
+    from rewardc.studies.report import statistics as st
+
+    # 1..5: mean 3, sd sqrt(2.5), se sqrt(2.5 / 5) = sqrt(0.5); half width 2.776445 * 0.707107 = 1.963243
+    lo, hi = st.t_interval([1, 2, 3, 4, 5])
+    assert lo == pytest.approx(3 - T975[4] * math.sqrt(0.5)) and lo == pytest.approx(1.036757, abs=1e-6)
+    assert hi == pytest.approx(4.963243, abs=1e-6)
+    # two values 0 and 1: mean 0.5, sd sqrt(0.5), se 0.5; half width 12.7062 * 0.5
+    assert st.t_interval([0.0, 1.0]) == pytest.approx((0.5 - 6.353102, 0.5 + 6.353102), abs=1e-6)
+    assert st.t_interval([0.2, 0.2, 0.2]) == (0.2, 0.2)  # no spread
+    assert all(math.isnan(v) for v in st.t_interval([0.3]))  # one value: no interval
+    assert st.t_interval([1, float("nan"), 2, 3, 4, 5]) == st.t_interval([1, 2, 3, 4, 5])  # NaNs left out
+
+
+def test_paired_differences_have_a_t_interval_wider_than_the_bootstrap(tmp_path):
+    names, runs = rep.load_runs(make_sweep(tmp_path))
+    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
+    v, f, t = rows["vanilla"], rows["fast"], rows["two"]
+    d = np.array(f.auc) - np.array(v.auc)
+    half = T975[2] * np.std(d, ddof=1) / math.sqrt(3)
+    assert f.t_paired_diff_auc == pytest.approx((d.mean() - half, d.mean() + half))
+    assert f.t_paired_diff_auc[0] < f.ci_paired_diff_auc[0] and f.ci_paired_diff_auc[1] < f.t_paired_diff_auc[1]
+    assert v.t_paired_diff_auc is None
+    assert f.t_paired_diff_steps is None  # vanilla seed 2 is censored
+    # "two" has seeds 0 and 1, both converged: steps 500 - 1500 = -1000 and 1500 - 2000 = -500
+    assert t.t_paired_diff_steps == pytest.approx((-750 - T975[1] * 250, -750 + T975[1] * 250))
+
+
+def test_report_states_the_t_interval_and_rests_its_conclusions_on_it(tmp_path):
+    import pandas as pd
+
+    sweep = _finished(make_sweep(tmp_path))
+    text = rep.report(sweep, trajectories=False, resamples=2000, verbose=False).read_text()
+    names, runs = rep.load_runs(sweep)
+    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
+    f = rows["fast"]
+    lo, hi = f.t_paired_diff_auc
+    assert "mean Δ AUC (95% t-interval; bootstrap)" in text
+    assert f"3/0/0, {f.paired_diff_auc:+.3f} ({lo:,.3f} to {hi:,.3f}; " in text
+    assert "**the conclusions below rest on the t-interval**" in text
+    verdict = (
+        "higher success AUC than vanilla"
+        if lo > 0
+        else "lower success AUC than vanilla"
+        if hi < 0
+        else "not detectable with this setup (the interval includes 0)"
+    )
+    assert f"- `fast`: Δ AUC {f.paired_diff_auc:+.3f}, t-interval {lo:,.3f} to {hi:,.3f}: {verdict}" in text
+    table = pd.read_csv(sweep / "report" / "convergence.csv").set_index("reward")
+    assert table.loc["fast", "paired_diff_auc_t_low"] == pytest.approx(lo)
+    assert table.loc["fast", "paired_diff_auc_t_high"] == pytest.approx(hi)
+
+
+# -- baselines epochs ------------------------------------------------------------------------------
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def _record(**fields):
+    from rewardc.studies.records import RunRecord
+
+    return RunRecord.model_validate({"env": "FetchReach-v4", "algo": "ddpg", "her": True, **fields})
+
+
+def test_baselines_epoch_from_the_learners_configuration():
+    from rewardc.studies.epochs import baselines_epoch
+
+    # FetchReach: baselines' n_cycles 10; 2 episodes a cycle (rollout_batch_size 2, one worker); T = 50
+    epoch = baselines_epoch(_record(hyperparams={"train_freq": [2, "episode"]}))
+    assert epoch is not None and (epoch.cycles, epoch.episodes, epoch.episode_steps) == (10, 2, 50)
+    assert epoch.steps == 1000 and epoch.describe() == "1,000 steps: 10 cycles x 2 episodes x 50 steps"
+    # other tasks: n_cycles 50; one episode a cycle, as baselines.run with one env
+    pick = baselines_epoch(_record(env="FetchPickAndPlace-v4", hyperparams={"train_freq": [1, "episode"]}))
+    assert pick is not None and pick.steps == 50 * 1 * 50
+    # the model's own keyword arguments win over the hyperparameters they came from
+    built = baselines_epoch(
+        _record(hyperparams={"train_freq": [2, "episode"]}, model_kwargs={"train_freq": [4, "episode"]})
+    )
+    assert built is not None and built.steps == 10 * 4 * 50
+    # no baselines epoch: SAC, DDPG trained every N steps, DDPG without HER
+    assert baselines_epoch(_record(algo="sac", hyperparams={"train_freq": [2, "episode"]})) is None
+    assert baselines_epoch(_record(hyperparams={"train_freq": 1})) is None
+    assert baselines_epoch(_record(hyperparams={"train_freq": [100, "step"]})) is None
+    assert baselines_epoch(_record(her=False, hyperparams={"train_freq": [2, "episode"]})) is None
+
+
+def test_the_committed_studies_epochs_come_from_their_run_records():
+    from rewardc.studies.epochs import baselines_epoch
+    from rewardc.studies.records import RunRecord, read_record
+
+    ddpg = read_record(REPO / "studies/fetchreach-v4-ddpg/runs/vanilla/seed_0/run.json", RunRecord)
+    sac = read_record(REPO / "studies/fetchreach-v4-sac/runs/vanilla/seed_0/run.json", RunRecord)
+    epoch = baselines_epoch(ddpg)
+    assert epoch is not None and epoch.steps == 1000  # not the 5,000 the study file used to say
+    assert baselines_epoch(sac) is None
+
+
+def test_report_draws_the_epoch_axis_only_for_a_learner_with_baselines_epochs(tmp_path):
+    import matplotlib.image as mpimg
+
+    widths = {}
+    for algo, train_freq in (("ddpg", [2, "episode"]), ("sac", 1)):
+        sweep = _finished(make_sweep(tmp_path / algo))
+        for path in (sweep / "runs").glob("*/seed_*/run.json"):
+            record = json.loads(path.read_text())
+            record.update(algo=algo, her=True, hyperparams={"train_freq": train_freq})
+            path.write_text(json.dumps(record))
+        text = rep.report(sweep, trajectories=False, resamples=200, verbose=False).read_text()
+        widths[algo] = mpimg.imread(sweep / "report" / "learning_curves.png").shape[1]
+        if algo == "ddpg":  # budget 3,000 steps = 3 epochs of 1,000
+            assert (
+                "budget 3,000 timesteps (3.00 baselines epochs of 1,000 steps: 10 cycles x 2 episodes x 50 steps)"
+                in text
+            )
+        else:
+            assert "budget 3,000 timesteps (no epoch axis: the learner does not train in baselines' cycles" in text
+    assert widths["sac"] < 0.6 * widths["ddpg"]  # one panel (timesteps) against two

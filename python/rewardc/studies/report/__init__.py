@@ -4,12 +4,12 @@
 
 Reads a `rewardc sweep` directory (`DIR/runs/REWARD/seed_S/{run.json,evaluations.csv}`,
 `model.zip` or `trajectories.npz` for the trajectories) and, if there is one,
-its study file `DIR/study.toml` (threshold, hold, baseline reward, epoch
-length and the study's own prose, `[report] text`), and writes `DIR/report/`:
+its study file `DIR/study.toml` (threshold, hold, baseline reward and the
+study's own prose, `[report] text`), and writes `DIR/report/`:
 
 | file | what |
 | --- | --- |
-| `learning_curves.png` | evaluation success rate, mean over seeds with a 95 % bootstrap band, against timesteps and epochs |
+| `learning_curves.png` | evaluation success rate, mean over seeds with a 95 % bootstrap band, against timesteps and, for a learner with one, baselines' epochs |
 | `convergence.csv`, `runs.csv` | per reward / per run: convergence, success AUC, convergence score, comparisons with the baseline |
 | `aggregates.png` | IQM and mean of the success AUC and of the convergence score, 95 % stratified-bootstrap CIs (rliable) |
 | `performance_profile.png` | the fraction of runs whose success AUC exceeds each tau, with CIs (rliable) |
@@ -36,10 +36,21 @@ run of X with every run of Y (a Mann-Whitney statistic). The runs are also
 *paired by seed*: every reward's seed S shares the network initialization,
 the first actions and the evaluation goals, so the report gives, per
 reward, the seed-by-seed differences to the baseline (wins/ties/losses and
-the mean paired difference with a bootstrap CI). With 5 seeds, no
+the mean paired difference with two 95 % intervals: Student's t-interval
+over the per-seed differences and the percentile bootstrap). Over a handful
+of seeds the bootstrap is too narrow, so the report's conclusions on a
+paired difference rest on the t-interval, and it says so. With 5 seeds, no
 two-sided paired test can reach p < 0.05 (5 of 5 wins has p = 0.0625 by a
 sign test): an interval that excludes 0 is the strongest statement the
 data allow, and one that includes it means "not detectable with this setup".
+Every bootstrap is seeded, so a report recomputed from the same files
+prints the same intervals.
+
+Epochs. For a DDPG+HER learner that trains in cycles of episodes, the
+learning curves are also drawn against OpenAI baselines' epochs of that
+learner, derived from each run's `run.json` (`rewardc.studies.epochs`:
+FetchReach with 2 episodes a cycle, 10 x 2 x 50 = 1,000 steps); a learner
+without such epochs (SAC) gets the timestep axis only.
 
 Consistency. The report refuses to aggregate runs that ran different code
 (a different git commit in their `run.json`), a reward whose IR differs
@@ -60,8 +71,8 @@ from typing import Any
 
 import numpy as np
 
+from ..epochs import BaselinesEpoch, baselines_epoch
 from ..records import RecordError, SweepRecord, read_record
-from ..study import EPOCH_STEPS
 from .figures import (
     plot_aggregates,
     plot_axis_frames,
@@ -72,7 +83,7 @@ from .figures import (
 )
 from .runs import MixedRunsError, Run, check_consistency, load_runs
 from .statistics import HOLD, RESAMPLES, RewardStats, aggregate, axis_frame_stats, steps_to_converge, success_auc
-from .tables import axis_order, fmt, paired_power, provenance_md, table_md, tables
+from .tables import axis_order, conclusions_md, fmt, paired_power, provenance_md, table_md, tables
 
 __all__ = [
     "MixedRunsError",
@@ -100,6 +111,14 @@ def _study(sweep_dir: Path) -> Any:
         if recorded and Path(recorded).exists():
             return Study.load(recorded, check_rewards=False)
     return None
+
+
+def _epoch_note(budget: int, epoch: BaselinesEpoch | None, *, mixed: bool) -> str:
+    if epoch is not None:
+        return f" ({budget / epoch.steps:.2f} baselines epochs of {epoch.describe()})"
+    if mixed:
+        return " (no epoch axis: the runs' learners have different baselines epochs)"
+    return " (no epoch axis: the learner does not train in baselines' cycles of episodes)"
 
 
 def report(
@@ -131,7 +150,6 @@ def report(
     if hold is None:
         hold = study.evaluation.hold if study else HOLD
     baseline = vanilla or (study.baseline if study else "vanilla")
-    epoch_steps = study.report.epoch_steps if study else EPOCH_STEPS
     paper_epochs = dict(study.report.paper_epochs) if study else {}
     names, runs = load_runs(sweep_dir, unfinished=unfinished, baseline=baseline)
     if not runs:
@@ -149,6 +167,9 @@ def report(
     env = str(meta.env or runs[0].record.env or "?")
     algo = str(meta.algo or runs[0].record.algo or "?")
 
+    # The epoch axis needs one baselines epoch for every run (the learners' cycles are recorded per run).
+    epochs = {baselines_epoch(r.record) for r in runs}
+    epoch = next(iter(epochs)) if len(epochs) == 1 else None
     rows = aggregate(names, runs, threshold=threshold, hold=hold, baseline=baseline, resamples=resamples)
     per_reward, per_run = tables(rows, baseline=baseline)
     per_reward.to_csv(out / "convergence.csv", index=False)
@@ -162,7 +183,7 @@ def report(
         threshold=threshold,
         band=band,
         resamples=resamples,
-        epoch_steps=epoch_steps,
+        epoch=epoch,
         paper_epochs=paper_epochs,
     )
     plot_aggregates(rows, out / "aggregates.png", title=f"{label}; 95% stratified-bootstrap CIs (rliable)")
@@ -220,7 +241,7 @@ def report(
     md = [f"# {title}", ""]
     md += [
         f"Rewards: {', '.join(f'`{n}`' for n in names)}; seeds: {', '.join(map(str, seeds))}; {len(runs)} runs; "
-        f"budget {budget:,} timesteps ({budget / epoch_steps:.2f} epochs of {epoch_steps:,} steps); "
+        f"budget {budget:,} timesteps{_epoch_note(budget, epoch, mixed=len(epochs) > 1)}; "
         f"evaluation every {freq} steps on {episodes_per_eval} episodes (deterministic policy).",
         "",
         *provenance_md(runs),
@@ -241,11 +262,18 @@ def report(
         f"{hold} consecutive evaluations; a run that never does is censored at its budget (≥). Success AUC: the "
         "area under the success curve as a fraction of the evaluated span. Convergence score: 1 - steps / budget "
         "(0 when censored). IQM: interquartile mean over runs; intervals: 95% percentile stratified bootstrap "
-        f"({resamples:,} resamples, rliable). P(> {baseline}): rliable's probability of improvement (every run "
-        f"against every run). Paired by seed: every reward's seed S shares the network initialization, the first "
-        f"actions and the evaluation goals with {baseline}'s seed S; Δ = reward - {baseline} per seed, averaged, "
-        f"with a bootstrap CI over seeds. {paired_power(len(seeds))} Also in `convergence.csv` and `runs.csv`.",
+        f"({resamples:,} resamples, rliable, seeded). P(> {baseline}): rliable's probability of improvement "
+        f"(every run against every run). Paired by seed: every reward's seed S shares the network initialization, "
+        f"the first actions and the evaluation goals with {baseline}'s seed S; Δ = reward - {baseline} per seed, "
+        "averaged, with two 95% intervals over seeds: Student's t-interval (first) and the percentile bootstrap "
+        "(second). Over this few seeds the bootstrap is too narrow; **the conclusions below rest on the "
+        f"t-interval**. {paired_power(len(seeds))} Also in `convergence.csv` and `runs.csv`.",
         "",
+    ]
+    conclusions = conclusions_md(rows, baseline=baseline)
+    if conclusions:
+        md += [f"Paired by seed against {baseline}, read from the 95% t-intervals:", "", *conclusions, ""]
+    md += [
         "![aggregates](aggregates.png)",
         "",
         "![performance profile](performance_profile.png)",

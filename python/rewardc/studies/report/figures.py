@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from ..study import EPOCH_STEPS
+from ..epochs import BaselinesEpoch
 from .runs import Run
-from .statistics import RewardStats, axis_frame_stats, learning_curve, rliable
+from .statistics import RewardStats, axis_frame_stats, learning_curve, rliable, seeded_bootstrap
 
 __all__ = [
     "plot_aggregates",
@@ -66,17 +66,19 @@ def plot_learning_curves(
     threshold: float,
     band: str,
     resamples: int,
-    epoch_steps: int = EPOCH_STEPS,
+    epoch: BaselinesEpoch | None = None,
     paper_epochs: Mapping[str, float] | None = None,
 ) -> None:
+    """Success against timesteps, and against baselines' epochs of the runs' learner if it has them (`epoch`)."""
     plt = _plt()
     colors = _colors(names)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), sharey=True)
+    panels: list[tuple[float, str, str]] = [(1.0, "environment timesteps", "against timesteps")]
+    if epoch is not None:
+        panels.append((1.0 / epoch.steps, f"baselines epochs (1 epoch = {epoch.describe()})", "against epochs"))
+    width = 6.5 * len(panels) if len(panels) > 1 else 7.5
+    fig, axes = plt.subplots(1, len(panels), figsize=(width, 5), sharey=True, squeeze=False)
     band_label = "min-max over seeds" if band == "minmax" else "95% bootstrap CI over seeds"
-    for ax, scale, xlabel in (
-        (axes[0], 1.0, "environment timesteps"),
-        (axes[1], 1.0 / epoch_steps, f"paper epochs (1 epoch = {epoch_steps:,} steps)"),
-    ):
+    for ax, (scale, xlabel, title) in zip(axes[0], panels, strict=True):
         for name in names:
             rs = [r for r in runs if r.reward == name]
             t, mean, lo, hi = learning_curve(rs, resamples, band)
@@ -88,20 +90,20 @@ def plot_learning_curves(
         ax.set_xlabel(xlabel)
         ax.set_ylim(-0.03, 1.03)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("evaluation success rate (fraction of episodes)")
-    axes[0].set_title("against timesteps")
-    axes[1].set_title("against the paper's epochs")
-    if paper_epochs:
-        xmax = axes[1].get_xlim()[1]
+        ax.set_title(title)
+    axes[0][0].set_ylabel("evaluation success rate (fraction of episodes)")
+    if paper_epochs and epoch is not None:
+        xmax = axes[0][1].get_xlim()[1]
         for name, epochs in paper_epochs.items():
             if epochs <= xmax and name in colors:
-                axes[1].axvline(epochs, color=colors[name], lw=1, ls=":")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(
-        handles, labels, loc="lower center", ncol=min(5, len(labels)), frameon=False, bbox_to_anchor=(0.5, -0.01)
-    )
-    fig.suptitle(f"{env}: evaluation success (deterministic policy), mean and {band_label}")
-    fig.tight_layout(rect=(0, 0.08 + 0.04 * (len(labels) > 5), 1, 0.95))
+                axes[0][1].axvline(epochs, color=colors[name], lw=1, ls=":")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    columns = min(5 if epoch is not None else 3, len(labels))
+    rows = math.ceil(len(labels) / max(columns, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=columns, frameon=False, bbox_to_anchor=(0.5, -0.01))
+    sep = " " if len(panels) > 1 else "\n"
+    fig.suptitle(f"{env}: evaluation success (deterministic policy),{sep}mean and {band_label}")
+    fig.tight_layout(rect=(0, 0.04 + 0.05 * rows, 1, 0.95 if len(panels) > 1 else 0.92))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -252,7 +254,8 @@ def plot_performance_profile(rows: Sequence[RewardStats], path: Path, *, title: 
     names = [r.reward for r in rows]
     scores = {r.reward: np.asarray(r.auc)[:, None] for r in rows}
     taus = np.linspace(0.0, 1.0, 101)
-    profiles, cis = library.create_performance_profile(scores, taus, reps=min(resamples, 2000))
+    with seeded_bootstrap():  # rliable draws the profile's bootstrap from numpy's global generator
+        profiles, cis = library.create_performance_profile(scores, taus, reps=min(resamples, 2000))
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plot_utils.plot_performance_profiles(
         profiles,

@@ -1,9 +1,25 @@
-"""The report's statistics: per-run metrics, rliable aggregates with bootstrap intervals, paired comparisons."""
+"""The report's statistics: per-run metrics, rliable aggregates with bootstrap intervals, paired comparisons.
+
+Every bootstrap here is seeded (`BOOTSTRAP_SEED`), so a report recomputed from the same raw files prints
+the same intervals. rliable 1.2 takes a `random_state` but draws its resamples from numpy's global
+generator (`np.random.choice` in `StratifiedBootstrap.update_indices` and
+`StratifiedIndependentBootstrap._get_indices`; arch's own generator, which `random_state` seeds, is
+never asked), so `seeded_bootstrap` seeds that generator for the block and gives the caller's state
+back after it.
+
+Paired differences (reward - baseline, seed by seed) get two intervals: the percentile bootstrap and
+Student's t-interval over the per-seed differences (`t_interval`). Over a handful of seeds the bootstrap is
+too narrow: the spread of its resampled means is the standard error shrunk by sqrt((n - 1) / n), and its
+percentiles sit near the normal quantiles rather than t's with n - 1 degrees of freedom (over 5 seeds it
+is about 0.63 times as wide as the t-interval). Conclusions about a paired difference rest on the
+t-interval.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,6 +28,8 @@ import numpy as np
 from .runs import Run
 
 __all__ = [
+    "BOOTSTRAP_SEED",
+    "CONFIDENCE",
     "HOLD",
     "RESAMPLES",
     "RewardStats",
@@ -19,12 +37,20 @@ __all__ = [
     "axis_frame_stats",
     "learning_curve",
     "rliable",
+    "seeded_bootstrap",
     "steps_to_converge",
     "success_auc",
+    "t_interval",
 ]
 
 
 RESAMPLES = 10_000
+
+#: The seed of every bootstrap of the report (`seeded_bootstrap`).
+BOOTSTRAP_SEED = 0
+
+#: The coverage of every interval of the report.
+CONFIDENCE = 0.95
 
 
 HOLD = 3
@@ -76,19 +102,49 @@ def rliable() -> tuple[Any, Any, Any]:
     return library, metrics, plot_utils
 
 
-def _interval(
-    scores: Mapping[str, Any], func: Callable[..., np.ndarray], resamples: int, seed: int = 0
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    import warnings
+@contextlib.contextmanager
+def seeded_bootstrap(seed: int = BOOTSTRAP_SEED) -> Iterator[None]:
+    """Seeds what rliable 1.2's bootstraps draw from, numpy's global generator, for the block.
 
+    The caller's global state is saved before and restored after, so seeding here neither depends
+    on nor changes what the rest of the process draws.
+    """
+    # The legacy global generator is what rliable reads; a `Generator` would not reach it.
+    saved = np.random.get_state()  # noqa: NPY002
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(saved)  # noqa: NPY002
+
+
+def _interval(
+    scores: Mapping[str, Any], func: Callable[..., np.ndarray], resamples: int, seed: int = BOOTSTRAP_SEED
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     library, _, _ = rliable()
-    with warnings.catch_warnings():
-        # arch 7 deprecates the `random_state` argument rliable passes; it still seeds the bootstrap.
-        warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+    with seeded_bootstrap(seed):
         result: tuple[dict[str, np.ndarray], dict[str, np.ndarray]] = library.get_interval_estimates(
-            scores, func, reps=resamples, random_state=np.random.RandomState(seed)
+            scores, func, reps=resamples, confidence_interval_size=CONFIDENCE
         )
     return result
+
+
+def t_interval(values: Any, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """Student's t-interval of the mean: mean +- t(1 - alpha/2, n - 1) * sd / sqrt(n) (sd with n - 1).
+
+    NaNs are left out. Fewer than 2 values: (nan, nan), there is no spread to scale; values that
+    are all equal: (value, value).
+    """
+    from scipy import stats  # type: ignore[import-untyped]  # scipy ships no types; scipy-stubs is not pinned
+
+    x = np.asarray([v for v in values if not math.isnan(v)], dtype=np.float64)
+    if len(x) < 2:
+        return (math.nan, math.nan)
+    if np.all(x == x[0]):
+        return (float(x[0]), float(x[0]))
+    mean = float(x.mean())
+    half = float(stats.t.ppf(0.5 + confidence / 2, df=len(x) - 1)) * float(x.std(ddof=1)) / math.sqrt(len(x))
+    return (mean - half, mean + half)
 
 
 def _ci_mean(values: Any, resamples: int = 2000) -> tuple[float, float]:
@@ -128,10 +184,13 @@ class RewardStats:
     #: paired by seed, on success AUC: seeds where this reward is better / equal / worse than the baseline
     paired_wins: tuple[int, int, int] | None = None
     paired_diff_auc: float | None = None
+    #: the mean paired difference's percentile-bootstrap CI, and its t-interval (`t_interval`)
     ci_paired_diff_auc: tuple[float, float] | None = None
+    t_paired_diff_auc: tuple[float, float] | None = None
     #: paired by seed, on steps to converge (negative: converges sooner); None if a pair is censored
     paired_diff_steps: float | None = None
     ci_paired_diff_steps: tuple[float, float] | None = None
+    t_paired_diff_steps: tuple[float, float] | None = None
     paired_censored: int = 0
 
     @property
@@ -219,11 +278,13 @@ def _paired(row: RewardStats, base: RewardStats, resamples: int) -> None:
     row.paired_wins = (int((d_auc > 1e-12).sum()), int((np.abs(d_auc) <= 1e-12).sum()), int((d_auc < -1e-12).sum()))
     row.paired_diff_auc = float(d_auc.mean())
     row.ci_paired_diff_auc = _ci_mean(d_auc, resamples)
+    row.t_paired_diff_auc = t_interval(d_auc)
     row.paired_censored = sum(1 for a, b in zip(i, j, strict=True) if row.censored[a] or base.censored[b])
     if row.paired_censored == 0:
         d_steps = np.asarray(row.steps)[i] - np.asarray(base.steps)[j]
         row.paired_diff_steps = float(d_steps.mean())
         row.ci_paired_diff_steps = _ci_mean(d_steps, resamples)
+        row.t_paired_diff_steps = t_interval(d_steps)
 
 
 def learning_curve(

@@ -11,7 +11,7 @@ import numpy as np
 from .runs import Run
 from .statistics import RewardStats
 
-__all__ = ["axis_order", "fmt", "paired_power", "provenance_md", "table_md", "tables"]
+__all__ = ["axis_order", "conclusions_md", "fmt", "paired_power", "provenance_md", "table_md", "tables"]
 
 
 def fmt(x: float | None, digits: int = 0) -> str:
@@ -64,9 +64,13 @@ def tables(rows: Sequence[RewardStats], *, baseline: str) -> tuple[Any, Any]:
                 "paired_diff_auc": r.paired_diff_auc,
                 "paired_diff_auc_low": None if r.ci_paired_diff_auc is None else r.ci_paired_diff_auc[0],
                 "paired_diff_auc_high": None if r.ci_paired_diff_auc is None else r.ci_paired_diff_auc[1],
+                "paired_diff_auc_t_low": None if r.t_paired_diff_auc is None else r.t_paired_diff_auc[0],
+                "paired_diff_auc_t_high": None if r.t_paired_diff_auc is None else r.t_paired_diff_auc[1],
                 "paired_diff_steps": r.paired_diff_steps,
                 "paired_diff_steps_low": None if r.ci_paired_diff_steps is None else r.ci_paired_diff_steps[0],
                 "paired_diff_steps_high": None if r.ci_paired_diff_steps is None else r.ci_paired_diff_steps[1],
+                "paired_diff_steps_t_low": None if r.t_paired_diff_steps is None else r.t_paired_diff_steps[0],
+                "paired_diff_steps_t_high": None if r.t_paired_diff_steps is None else r.t_paired_diff_steps[1],
                 "paired_censored": r.paired_censored,
                 "final_success_mean": float(np.mean(r.final_success)) if r.final_success else math.nan,
                 "wall_per_run": float(np.mean(r.wall_total)) if r.wall_total else math.nan,
@@ -99,7 +103,8 @@ def table_md(rows: Sequence[RewardStats], *, threshold: float, hold: int, baseli
     out = [
         f"| reward | runs holding {threshold:g} for {hold} evals | steps to converge, per seed (≥: censored) | "
         f"IQM success AUC (95% CI) | IQM convergence score (95% CI) | P(> {baseline}) on AUC (95% CI) | "
-        f"paired by seed vs {baseline}: AUC wins/ties/losses, mean Δ AUC (95% CI) | mean Δ steps (95% CI) | final success |",
+        f"paired by seed vs {baseline}: AUC wins/ties/losses, mean Δ AUC (95% t-interval; bootstrap) | "
+        "mean Δ steps (95% t-interval; bootstrap) | final success |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
@@ -108,9 +113,12 @@ def table_md(rows: Sequence[RewardStats], *, threshold: float, hold: int, baseli
             paired, dsteps = "n/a", "n/a"
         else:
             w, t, lo = r.paired_wins
-            paired = f"{w}/{t}/{lo}, {r.paired_diff_auc:+.3f} ({_ci(r.ci_paired_diff_auc, 3)})"
+            paired = (
+                f"{w}/{t}/{lo}, {r.paired_diff_auc:+.3f} "
+                f"({_ci(r.t_paired_diff_auc, 3)}; {_ci(r.ci_paired_diff_auc, 3)})"
+            )
             dsteps = (
-                f"{r.paired_diff_steps:+,.0f} ({_ci(r.ci_paired_diff_steps, 0)})"
+                f"{r.paired_diff_steps:+,.0f} ({_ci(r.t_paired_diff_steps, 0)}; {_ci(r.ci_paired_diff_steps, 0)})"
                 if r.paired_diff_steps is not None
                 else f"n/a ({r.paired_censored} pair(s) censored)"
             )
@@ -120,6 +128,44 @@ def table_md(rows: Sequence[RewardStats], *, threshold: float, hold: int, baseli
             f"{np.mean(r.final_success):.2f} |"
         )
     return "\n".join(out)
+
+
+def _verdict(diff: float | None, ci: tuple[float, float] | None, lower: str, higher: str) -> str:
+    """What a paired difference's interval says: `higher`, `lower`, or not detectable."""
+    if diff is None or ci is None or math.isnan(ci[0]) or math.isnan(ci[1]):
+        return "no interval (fewer than 2 paired seeds)"
+    if ci[0] > 0:
+        return higher
+    if ci[1] < 0:
+        return lower
+    return "not detectable with this setup (the interval includes 0)"
+
+
+def conclusions_md(rows: Sequence[RewardStats], *, baseline: str) -> list[str]:
+    """One line per reward: what its paired differences to `baseline` show, read from their t-intervals."""
+    lines = []
+    for r in rows:
+        if r.paired_wins is None:
+            continue
+        auc = _verdict(
+            r.paired_diff_auc,
+            r.t_paired_diff_auc,
+            f"lower success AUC than {baseline}",
+            f"higher success AUC than {baseline}",
+        )
+        line = f"- `{r.reward}`: Δ AUC {r.paired_diff_auc:+.3f}, t-interval {_ci(r.t_paired_diff_auc, 3)}: {auc}"
+        if r.paired_diff_steps is None:
+            line += f"; Δ steps: none ({r.paired_censored} pair(s) censored)."
+        else:
+            steps = _verdict(
+                r.paired_diff_steps,
+                r.t_paired_diff_steps,
+                f"converges sooner than {baseline}",
+                f"converges later than {baseline}",
+            )
+            line += f"; Δ steps {r.paired_diff_steps:+,.0f}, t-interval {_ci(r.t_paired_diff_steps, 0)}: {steps}."
+        lines.append(line)
+    return lines
 
 
 def axis_order(means: np.ndarray) -> str:
