@@ -6,6 +6,8 @@
 | `sweep` | every reward x seed of a study, locally or on Ray, resumable |
 | `report` | statistics (rliable), figures and the Markdown report of a sweep |
 | `study` | study files (`study.toml`) |
+| `budget` | a study's budget planned from probe runs (`python -m rewardc.studies.budget`) |
+| `epochs` | OpenAI baselines' HER epoch of a run's learner, for the report's epoch axis |
 | `records` | the schema, writer and reader of each file: `run.json`, `evaluations.csv`, `sweep.json`, `summary.*` |
 | `checkpoint` | resumable checkpoints, the run lock, stopping on a signal |
 | `runfiles` | atomic writes and checked reads of run files (`RunFileError`) |
