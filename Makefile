@@ -22,14 +22,19 @@ all: build
 build:
 	$(CARGO) build --release -p rewardc
 
+# pip for the pinned environment (and each fragment's layer of pins), with no
+# bytecode compiled up front: the environment has about 25,000 .py files, and
+# Python compiles each module a run imports when it first imports it.
+PIP_INSTALL := $(VENV)/bin/pip install --disable-pip-version-check -q --no-compile
+
 # The pinned environment (torch from PyPI brings its CUDA libraries: ~6 GB, ~2 min).
 $(VENV)/.installed: python/requirements.txt python/requirements-ray.txt python/requirements-nodeps.txt \
                    python/requirements-bench.txt
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements.txt
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-ray.txt -c python/requirements.txt
-	$(VENV)/bin/pip install --disable-pip-version-check -q --no-deps -r python/requirements-nodeps.txt
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-bench.txt -c python/requirements.txt
+	$(PIP_INSTALL) -r python/requirements.txt
+	$(PIP_INSTALL) -r python/requirements-ray.txt -c python/requirements.txt
+	$(PIP_INSTALL) --no-deps -r python/requirements-nodeps.txt
+	$(PIP_INSTALL) -r python/requirements-bench.txt -c python/requirements.txt
 	touch $@
 
 # The extension module, built in release mode into the venv, in the one
@@ -61,8 +66,11 @@ demo: build venv
 test-rust:
 	$(CARGO) test --release --workspace
 
+# On both cores (pytest-xdist), a test file's tests on one worker (its
+# module fixtures, a wheel build or a trained run, are made once).
+PYTEST_WORKERS ?= 2
 test-python: venv
-	$(PY) -m pytest python/tests -q
+	$(PY) -m pytest python/tests -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 
 # Everything but the tests marked `slow` (real training, Ray): for quick iterations, not for CI.
 test-python-fast: venv

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Runs make targets in phases, prints each phase's wall time as it ends and a
-# table of all of them at the end, so a slow phase shows where the time went.
+# Runs make targets in phases, prints each phase's wall time (and the CPU
+# time of its processes) as it ends and a table of all of them at the end,
+# so a slow phase shows where the time went, and whether it waited (wall
+# time well above CPU time / 2 on two cores) or computed.
 #
 #   phases.sh [--lane "T1 T2 ..."]... [--] T3 T4 ...
 #
@@ -12,23 +14,37 @@
 set -uo pipefail
 make_cmd=${MAKE:-make}
 rows_file=$(mktemp)
-trap 'rm -f "$rows_file"' EXIT
 total_start=$SECONDS
+
+times_file=$(mktemp)
+trap 'rm -f "$rows_file" "$times_file"' EXIT
+
+# Sets CPU to the CPU seconds (user + system) this shell's finished children
+# have used (`times` runs in this shell, not in a command substitution's).
+children_cpu() {
+  times >"$times_file"
+  # Its second line, "0m1.250s 0m0.040s": minutes and seconds of user, then of system time.
+  CPU=$(awk 'NR == 2 { t = 0; for (i = 1; i <= 2; i++) { split($i, p, "m"); t += p[1] * 60 + p[2] } printf "%d", t }' "$times_file")
+}
 
 # run_targets LABEL TARGET...: the targets in turn; returns the first failure's status.
 run_targets() {
-  local label=$1 target start took status verdict
+  local label=$1 target start took status verdict cpu_start cpu
   shift
   for target in "$@"; do
     start=$SECONDS
+    children_cpu
+    cpu_start=$CPU
     echo "==> phase $target (started $(date -u +%H:%M:%S))"
     "$make_cmd" --no-print-directory "$target"
     status=$?
     took=$((SECONDS - start))
+    children_cpu
+    cpu=$((CPU - cpu_start))
     verdict=ok
     [ "$status" -eq 0 ] || verdict="FAILED (exit $status)"
-    echo "==> phase $target: ${took} s, $verdict"
-    printf '%-6s %-24s %6d s  %s\n' "$label" "$target" "$took" "$verdict" >>"$rows_file"
+    echo "==> phase $target: ${took} s (${cpu} CPU s), $verdict"
+    printf '%-6s %-24s %6d s %7d s  %s\n' "$label" "$target" "$took" "$cpu" "$verdict" >>"$rows_file"
     [ "$status" -eq 0 ] || return "$status"
   done
 }
@@ -61,7 +77,7 @@ if [ "$status" -eq 0 ]; then
   status=$?
 fi
 echo
-printf '%-6s %-24s %s\n' "lane" "phase" "wall time"
+printf '%-6s %-24s %8s %9s\n' "lane" "phase" "wall" "CPU"
 cat "$rows_file"
 printf '%-6s %-24s %6d s\n' "" "total" $((SECONDS - total_start))
 [ "$status" -eq 0 ] || echo "make test failed"
