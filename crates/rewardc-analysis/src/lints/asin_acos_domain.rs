@@ -1,5 +1,6 @@
 //! `asin-acos-domain` (W0017).
 
+use super::domain::{self, Operand, Wording};
 use super::Lint;
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
@@ -44,45 +45,34 @@ impl Lint for AsinAcosDomain {
     }
 
     fn check(&self, cx: &Context<'_>, out: &mut Vec<Diagnostic>) {
-        for (id, node) in cx.program.nodes.iter().enumerate() {
-            let Op::Unary { op, arg } = node.op else {
-                continue;
-            };
-            let name = match op {
-                UnaryOp::Asin => "asin",
-                UnaryOp::Acos => "acos",
-                _ => continue,
-            };
-            let lanes = cx.ranges.node(arg).intervals();
-            let outside = |l: usize| {
-                let i = lanes[l];
-                !i.is_empty() && (i.lo < -1.0 || i.hi > 1.0)
-            };
-            let bad: Vec<usize> = (0..lanes.len()).filter(|&l| outside(l)).collect();
-            if bad.is_empty() {
-                continue;
-            }
-            let o = cx.operand(id as u32, 0);
-            let (text, bare) = (&o.text, &o.bare);
-            let always = bad.iter().all(|&l| lanes[l].lo > 1.0 || lanes[l].hi < -1.0);
-            let which = super::lanes_phrase(&bad, lanes.len());
-            let mut d = Diagnostic::new(
-                Code::AsinAcosDomain,
-                format!(
-                    "`{name}` of `{text}`, which {} outside [-1, 1]{which}",
-                    if always { "is always" } else { "can be" }
-                ),
-            )
-            .primary(o.span, cx.value_text(arg))
-            .note(format!(
-                "`{name}` is NaN outside [-1, 1], and a NaN term makes the total NaN"
-            ));
-            if let Some(n) = cx.defaults_note(arg) {
-                d = d.note(n);
-            }
-            out.push(d.help(format!(
-                "clamp the argument, e.g. `{name}(clamp({bare}, -1, 1))`, or narrow the declared ranges"
-            )));
-        }
+        domain::check(
+            cx,
+            Code::AsinAcosDomain,
+            out,
+            |op| match *op {
+                Op::Unary {
+                    op: UnaryOp::Asin,
+                    arg,
+                } => Some(Operand::argument("asin", arg)),
+                Op::Unary {
+                    op: UnaryOp::Acos,
+                    arg,
+                } => Some(Operand::argument("acos", arg)),
+                _ => None,
+            },
+            |i| !i.is_empty() && (i.lo < -1.0 || i.hi > 1.0),
+            |f| {
+                let (name, bare) = (f.name, f.bare);
+                Wording {
+                    what: if f.all(|i| i.lo > 1.0 || i.hi < -1.0) {
+                        "is always outside [-1, 1]"
+                    } else {
+                        "can be outside [-1, 1]"
+                    },
+                    note: format!("`{name}` is NaN outside [-1, 1], and a NaN term makes the total NaN"),
+                    help: format!("clamp the argument, e.g. `{name}(clamp({bare}, -1, 1))`, or narrow the declared ranges"),
+                }
+            },
+        );
     }
 }

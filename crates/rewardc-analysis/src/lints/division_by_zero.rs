@@ -1,5 +1,6 @@
 //! `division-by-zero` (W0005).
 
+use super::domain::{self, Operand, Wording};
 use super::Lint;
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
@@ -46,60 +47,50 @@ impl Lint for DivisionByZero {
     }
 
     fn check(&self, cx: &Context<'_>, out: &mut Vec<Diagnostic>) {
-        for (id, node) in cx.program.nodes.iter().enumerate() {
-            let Op::Binary {
-                op: BinaryOp::Div,
-                rhs,
-                ..
-            } = node.op
-            else {
-                continue;
-            };
-            let lanes = cx.ranges.node(rhs).intervals();
-            let bad: Vec<usize> = (0..lanes.len())
-                .filter(|&l| lanes[l].contains_zero())
-                .collect();
-            if bad.is_empty() {
-                continue;
-            }
-            let o = cx.operand(id as u32, 1);
-            let (text, bare) = (&o.text, &o.bare);
-            let which = super::lanes_phrase(&bad, lanes.len());
-            let non_negative = bad.iter().all(|&l| lanes[l].lo >= 0.0);
-            let unranged = cx
-                .deps
-                .node(rhs)
-                .inputs
-                .iter()
-                .any(|&i| cx.program.inputs[i as usize].range.is_none());
-            let help = if non_negative {
-                format!("keep the divisor away from zero, e.g. `({bare} + 1e-6)` or `max({bare}, 1e-6)`")
-            } else if unranged {
-                "declare the ranges of the inputs the divisor reads, or keep it away from zero"
-                    .to_string()
-            } else {
-                "keep the divisor away from zero, or narrow the declared ranges so that it cannot cross zero".to_string()
-            };
-            let mut d = Diagnostic::new(
-                Code::DivisionByZero,
-                format!(
-                    "division by `{text}`, which {}{which}",
-                    if bad
-                        .iter()
-                        .all(|&l| lanes[l].lo == 0.0 && lanes[l].hi == 0.0)
-                    {
+        domain::check(
+            cx,
+            Code::DivisionByZero,
+            out,
+            |op| match *op {
+                Op::Binary {
+                    op: BinaryOp::Div,
+                    rhs,
+                    ..
+                } => Some(Operand {
+                    arg: rhs,
+                    k: 1,
+                    name: "/",
+                    lead: "division by".to_string(),
+                }),
+                _ => None,
+            },
+            |i| i.contains_zero(),
+            |f| {
+                let bare = f.bare;
+                let unranged = cx
+                    .deps
+                    .node(f.arg)
+                    .inputs
+                    .iter()
+                    .any(|&i| cx.program.inputs[i as usize].range.is_none());
+                let help = if f.all(|i| i.lo >= 0.0) {
+                    format!("keep the divisor away from zero, e.g. `({bare} + 1e-6)` or `max({bare}, 1e-6)`")
+                } else if unranged {
+                    "declare the ranges of the inputs the divisor reads, or keep it away from zero"
+                        .to_string()
+                } else {
+                    "keep the divisor away from zero, or narrow the declared ranges so that it cannot cross zero".to_string()
+                };
+                Wording {
+                    what: if f.all(|i| i.lo == 0.0 && i.hi == 0.0) {
                         "is always zero"
                     } else {
                         "can be zero"
-                    }
-                ),
-            )
-            .primary(o.span, cx.value_text(rhs))
-            .note("dividing by zero gives `inf` or `-inf`, and `0 / 0` is NaN");
-            if let Some(n) = cx.defaults_note(rhs) {
-                d = d.note(n);
-            }
-            out.push(d.help(help));
-        }
+                    },
+                    note: "dividing by zero gives `inf` or `-inf`, and `0 / 0` is NaN".to_string(),
+                    help,
+                }
+            },
+        );
     }
 }

@@ -1,5 +1,6 @@
 //! `log-of-non-positive` (W0004).
 
+use super::domain::{self, Operand, Wording};
 use super::Lint;
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
@@ -46,48 +47,34 @@ impl Lint for LogOfNonPositive {
     }
 
     fn check(&self, cx: &Context<'_>, out: &mut Vec<Diagnostic>) {
-        for (id, node) in cx.program.nodes.iter().enumerate() {
-            let Op::Unary {
-                op: UnaryOp::Log,
-                arg,
-            } = node.op
-            else {
-                continue;
-            };
-            let lanes = cx.ranges.node(arg).intervals();
-            let bad: Vec<usize> = (0..lanes.len())
-                .filter(|&l| !lanes[l].is_empty() && lanes[l].lo <= 0.0)
-                .collect();
-            if bad.is_empty() {
-                continue;
-            }
-            let negative = bad.iter().any(|&l| lanes[l].lo < 0.0);
-            let o = cx.operand(id as u32, 0);
-            let (text, bare) = (&o.text, &o.bare);
-            let which = super::lanes_phrase(&bad, lanes.len());
-            let (what, note, help) = if negative {
-                (
-                    if bad.iter().all(|&l| lanes[l].hi < 0.0) { "is always negative" } else { "can be negative" },
-                    "the log of a negative number is NaN, and a NaN term makes the total NaN",
-                    format!("keep the argument positive, e.g. `log(max({bare}, 1e-6))`, or narrow the declared ranges"),
-                )
-            } else {
-                (
-                    if bad.iter().all(|&l| lanes[l].hi == 0.0) { "is always zero" } else { "can be zero" },
-                    "`log(0)` is `-inf`, which swamps every other term and turns into NaN when multiplied by zero",
-                    format!("add a small margin, e.g. `log({bare} + 1e-6)`"),
-                )
-            };
-            let mut d = Diagnostic::new(
-                Code::LogOfNonPositive,
-                format!("`log` of `{text}`, which {what}{which}"),
-            )
-            .primary(o.span, cx.value_text(arg))
-            .note(note);
-            if let Some(n) = cx.defaults_note(arg) {
-                d = d.note(n);
-            }
-            out.push(d.help(help));
-        }
+        domain::check(
+            cx,
+            Code::LogOfNonPositive,
+            out,
+            |op| match *op {
+                Op::Unary {
+                    op: UnaryOp::Log,
+                    arg,
+                } => Some(Operand::argument("log", arg)),
+                _ => None,
+            },
+            |i| !i.is_empty() && i.lo <= 0.0,
+            |f| {
+                let bare = f.bare;
+                if f.any(|i| i.lo < 0.0) {
+                    Wording {
+                        what: if f.all(|i| i.hi < 0.0) { "is always negative" } else { "can be negative" },
+                        note: "the log of a negative number is NaN, and a NaN term makes the total NaN".to_string(),
+                        help: format!("keep the argument positive, e.g. `log(max({bare}, 1e-6))`, or narrow the declared ranges"),
+                    }
+                } else {
+                    Wording {
+                        what: if f.all(|i| i.hi == 0.0) { "is always zero" } else { "can be zero" },
+                        note: "`log(0)` is `-inf`, which swamps every other term and turns into NaN when multiplied by zero".to_string(),
+                        help: format!("add a small margin, e.g. `log({bare} + 1e-6)`"),
+                    }
+                }
+            },
+        );
     }
 }

@@ -13,6 +13,7 @@ use rewardc_diagnostics::{Code, Diagnostic};
 mod asin_acos_domain;
 mod constant_condition;
 mod division_by_zero;
+mod domain;
 mod dominant_term;
 mod her_unrecomputable;
 mod log_of_non_positive;

@@ -1,5 +1,6 @@
 //! `sqrt-of-negative` (W0003).
 
+use super::domain::{self, Operand, Wording};
 use super::Lint;
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
@@ -47,44 +48,29 @@ impl Lint for SqrtOfNegative {
     }
 
     fn check(&self, cx: &Context<'_>, out: &mut Vec<Diagnostic>) {
-        for (id, node) in cx.program.nodes.iter().enumerate() {
-            let Op::Unary {
-                op: UnaryOp::Sqrt,
-                arg,
-            } = node.op
-            else {
-                continue;
-            };
-            let lanes = cx.ranges.node(arg).intervals();
-            let bad: Vec<usize> = (0..lanes.len())
-                .filter(|&l| !lanes[l].is_empty() && lanes[l].lo < 0.0)
-                .collect();
-            if bad.is_empty() {
-                continue;
+        domain::check(
+            cx,
+            Code::SqrtOfNegative,
+            out,
+            |op| match *op {
+                Op::Unary {
+                    op: UnaryOp::Sqrt,
+                    arg,
+                } => Some(Operand::argument("sqrt", arg)),
+                _ => None,
+            },
+            |i| !i.is_empty() && i.lo < 0.0,
+            |f| {
+                Wording {
+                what: if f.all(|i| i.hi < 0.0) {
+                    "is always negative"
+                } else {
+                    "can be negative"
+                },
+                note: "the square root of a negative number is NaN, and a NaN term makes the total NaN".to_string(),
+                help: format!("keep the argument non-negative, e.g. `sqrt(max({}, 0))`, or narrow the declared ranges", f.bare),
             }
-            let o = cx.operand(id as u32, 0);
-            let (text, bare) = (&o.text, &o.bare);
-            let always = bad.iter().all(|&l| lanes[l].hi < 0.0);
-            let which = super::lanes_phrase(&bad, lanes.len());
-            let mut d = Diagnostic::new(
-                Code::SqrtOfNegative,
-                format!(
-                    "`sqrt` of `{text}`, which {}{which}",
-                    if always {
-                        "is always negative"
-                    } else {
-                        "can be negative"
-                    }
-                ),
-            )
-            .primary(o.span, cx.value_text(arg))
-            .note(
-                "the square root of a negative number is NaN, and a NaN term makes the total NaN",
-            );
-            if let Some(n) = cx.defaults_note(arg) {
-                d = d.note(n);
-            }
-            out.push(d.help(format!("keep the argument non-negative, e.g. `sqrt(max({bare}, 0))`, or narrow the declared ranges")));
-        }
+            },
+        );
     }
 }
