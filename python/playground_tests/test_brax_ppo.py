@@ -14,14 +14,13 @@ from rewardc import playground
 
 from . import brax_compat
 from .conftest import REWARDS
-from .interp import compile as interp_compile
 
 brax_compat.install()
 
 
 def test_ppo_trains_on_the_reward_file() -> None:
     env = registry.load("CartpoleBalance", config_overrides={"impl": "jax"})
-    env = playground.with_reward(env, rewardc.load(REWARDS / "CartpoleBalance.reward"), compile=interp_compile)
+    env = playground.with_reward(env, rewardc.load(REWARDS / "CartpoleBalance.reward"))
     evals: list[dict[str, Any]] = []
     make_policy, params, _ = ppo.train(
         environment=env,

@@ -1,5 +1,6 @@
 """One `.reward` that reads MuJoCo state by name, bound to both simulators: a Gymnasium MuJoCo
-env's ``MjData`` (CPU, the interpreter) and an ``mjx.Data`` of the same model (JAX, jitted)."""
+env's ``MjData`` (CPU, the interpreter) and an ``mjx.Data`` of the same model (the JAX backend,
+jitted and vmapped)."""
 
 from __future__ import annotations
 
@@ -14,9 +15,8 @@ import pytest
 from mujoco import mjx
 
 import rewardc
+from rewardc import jax as rjax
 from rewardc import mujoco as rmujoco
-
-from .interp import compile as interp_compile
 
 FILE = pathlib.Path(__file__).with_name("inverted_pendulum_named.reward")
 
@@ -44,7 +44,7 @@ def test_mjx_data_reward_from_named_state_in_jit() -> None:
     reward = rewardc.load(FILE)
     model = gym.make("InvertedPendulum-v5").unwrapped.model
     bound = rmujoco.bind(reward, model)
-    f = interp_compile(reward)
+    f = rjax.compile(reward)
     mx = mjx.put_model(model, impl="jax")
 
     def run(qpos0: jax.Array) -> tuple[jax.Array, jax.Array]:

@@ -15,7 +15,9 @@ physics, observation and termination are unchanged), then computes the reward fr
 state with :func:`rewardc.jax.compile`, traced into the same step: ``state.reward`` becomes the
 reward's total as a float32 scalar per env, and each term is put into ``state.metrics`` under
 the env's naming, ``"reward/TERM"`` (``reset`` adds those keys, so the state's structure is the
-same before and after a step). The env's own metrics stay.
+same before and after a step). The env's own metrics stay; with ``env_reward_metric=KEY`` the
+env's own reward of the step is kept too, in ``state.metrics[KEY]`` (to judge a variant reward on
+the env's scale, or to check that a ``.reward`` equals it).
 
 Inputs are read by their ``from`` clause: MuJoCo state (``qpos.NAME``, ``sensor.NAME``,
 ``xmat.NAME``, ...) from the new ``mjx.Data`` through :mod:`rewardc.mujoco`, resolved against
@@ -62,12 +64,16 @@ def _state_obs(obs: Any) -> Any:
 class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
     """A Playground env whose step computes a ``.reward``: see :func:`with_reward`."""
 
-    def __init__(self, env: Any, reward: Reward, fn: Callable[..., Any]) -> None:
+    def __init__(self, env: Any, reward: Reward, fn: Callable[..., Any], env_reward_metric: str | None = None) -> None:
         super().__init__(env)
         self.reward = reward
         self._fn = fn
+        self._env_reward_metric = env_reward_metric
         self._mujoco = rmujoco.bind(reward, env.mj_model)
         self._terms = tuple(reward.term_names)
+        clash = [t for t in self._terms if metric_name(t) == env_reward_metric]
+        if clash:
+            raise ValueError(f"env_reward_metric `{env_reward_metric}` is the metric of term `{clash[0]}`")
         self._readers: list[tuple[str, Callable[[State, State, jax.Array], Any]]] = []
         for inp in reward.inputs:
             src = inp.source
@@ -101,6 +107,8 @@ class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
         zero = jnp.zeros(jnp.shape(state.reward), jnp.float32)
         for t in self._terms:
             metrics[metric_name(t)] = zero
+        if self._env_reward_metric is not None:
+            metrics[self._env_reward_metric] = zero
         return state.replace(reward=zero, metrics=metrics)
 
     def step(self, state: State, action: jax.Array) -> State:
@@ -109,6 +117,8 @@ class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
         metrics = dict(new.metrics)
         for t in self._terms:
             metrics[metric_name(t)] = jnp.asarray(out.terms[t], jnp.float32)
+        if self._env_reward_metric is not None:
+            metrics[self._env_reward_metric] = jnp.asarray(new.reward, jnp.float32)
         return new.replace(reward=jnp.asarray(out.total, jnp.float32), metrics=metrics)
 
 
@@ -129,15 +139,18 @@ def _slice_reader(
     return read
 
 
-def with_reward(env: Any, reward: Reward, *, compile: Compiler | None = None) -> RewardWrapper:
+def with_reward(
+    env: Any, reward: Reward, *, compile: Compiler | None = None, env_reward_metric: str | None = None
+) -> RewardWrapper:
     """``env`` (a Playground ``MjxEnv``) with ``reward`` in place of its own reward.
 
     ``compile`` turns the reward into ``f(inputs, params=None)``; it is :func:`rewardc.jax.compile`
-    unless given. Raises :class:`rewardc.mujoco.MujocoSourceError` when a source names what the
+    unless given. ``env_reward_metric``, when given, is the ``state.metrics`` key under which the
+    env's own reward of each step is kept (float32, as ``state.reward``). Raises :class:`rewardc.mujoco.MujocoSourceError` when a source names what the
     env's model does not have, or reads what a Playground env has not.
     """
     if compile is None:
         from . import jax as rjax
 
         compile = rjax.compile
-    return RewardWrapper(env, reward, compile(reward))
+    return RewardWrapper(env, reward, compile(reward), env_reward_metric)
