@@ -18,7 +18,10 @@ import rewardc
 from rewardc import jax as rjax
 from rewardc import mujoco as rmujoco
 
+from .conftest import ROOT
+
 FILE = pathlib.Path(__file__).with_name("inverted_pendulum_named.reward")
+DOUBLE = ROOT / "rewards" / "gymnasium" / "InvertedDoublePendulum-v5.reward"
 
 
 def test_gymnasium_env_reward_from_named_state() -> None:
@@ -67,6 +70,39 @@ def test_mjx_data_reward_from_named_state_in_jit() -> None:
     values = bound.read(d)
     assert values["angle"].shape == (3,) and values["qpos"].shape == (3, 2)
     np.testing.assert_array_equal(np.asarray(values["angle"]), np.asarray(qpos0[:, 1]))
+
+
+def test_a_shipped_file_binds_to_rewardc_wrap_and_to_mjx_data() -> None:
+    # InvertedDoublePendulum-v5's reward from `site_xpos.tip`, `qvel.hinge`, `qvel.hinge2`:
+    # through rewardc.wrap on the Gymnasium env (the interpreter, float64, equal to the env's
+    # reward; python/tests/runtime/test_mujoco_wrap.py holds it to the bit), then the same file
+    # on the env's states in an mjx.Data (the JAX backend, float32, jitted and vmapped).
+    reward = rewardc.load(DOUBLE)
+    env = rewardc.wrap(gym.make("InvertedDoublePendulum-v5"), reward)
+    model, data = env.unwrapped.model, env.unwrapped.data  # type: ignore[attr-defined]
+    env.reset(seed=0)
+    site_xpos, qvel, theirs = [], [], []
+    for t in range(200):
+        _, r, terminated, truncated, info = env.step(env.action_space.sample())
+        assert r == info["env_reward"], t
+        site_xpos.append(data.site_xpos.copy())
+        qvel.append(data.qvel.copy())
+        theirs.append(r)
+        if terminated or truncated:
+            env.reset(seed=t)
+    bound = rmujoco.bind(reward, model)
+    f = rjax.compile(reward)
+    d0 = mjx.put_data(model, data, impl="jax")
+
+    def at(xpos: jax.Array, v: jax.Array) -> jax.Array:
+        return f(bound.read(d0.replace(site_xpos=xpos, qvel=v))).total
+
+    ours = np.asarray(jax.jit(jax.vmap(at))(jnp.asarray(np.stack(site_xpos)), jnp.asarray(np.stack(qvel))))
+    assert ours.shape == (200,) and ours.dtype == np.float32
+    # Both branches of `survive`: a terminating step pays no 10, and its penalty is at least 1.
+    assert min(theirs) < 0 and max(theirs) > 5
+    # float32: the state is rounded to float32 before the reward is computed from it.
+    np.testing.assert_allclose(ours, np.asarray(theirs), rtol=2e-6, atol=2e-6)
 
 
 def test_body_rows_read_from_both_data_layouts() -> None:

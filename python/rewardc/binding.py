@@ -19,6 +19,7 @@ Where each source is read in a transition `obs --action--> next_obs, info`:
 | `observation[A:B]`  | `next_obs["observation"][A:B]` (or a flat Box obs)    |
 | `action[A:B]`       | the action passed to `step`                           |
 | `info.NAME`         | the info dict `step` returns                          |
+| `qpos.JOINT`, ...   | MuJoCo's `env.unwrapped.data` after the step          |
 
 That is the state *after* the action, as in Gymnasium-Robotics' own
 `compute_reward(next_achieved_goal, goal)`. The sources written
@@ -26,6 +27,13 @@ That is the state *after* the action, as in Gymnasium-Robotics' own
 copies that a `shaping` potential reads (inputs named `prev.NAME`), are read
 the same way from `obs`, the observation before the action; their goal is
 the same `desired_goal`.
+
+MuJoCo state (`qpos.JOINT`, `sensor.NAME`, `xmat.BODY`, ...: `rewardc.mujoco`) is read from
+the model and data of one MuJoCo environment: `InputBinding(..., mujoco_model=MODEL)` resolves
+every name against the model when it is built (an unknown name is a `SourceError` naming the
+model's nearest names), and `read(..., mujoco_data=DATA)` reads the `mjData` after the step.
+`rewardc.wrap` gives them from a Gymnasium MuJoCo env's `env.unwrapped`; the vector wrappers and
+the HER buffer see only observations, so a reward that reads MuJoCo state is rejected there.
 
 A new kind of source is bound here: `InputBinding._check_source` says
 whether the environment has it, `InputBinding.read` reads it from one batch,
@@ -37,7 +45,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -45,6 +53,9 @@ from gymnasium import spaces
 
 from .protocols import EvaluationLike, RewardLike
 from .reward import Source, vector_width
+
+if TYPE_CHECKING:
+    from .mujoco import MujocoInputs
 
 __all__ = [
     "INPUTS_INFO_KEY",
@@ -164,7 +175,12 @@ class InputBinding:
     """
 
     def __init__(
-        self, reward: RewardLike, observation_space: spaces.Space[Any], action_space: spaces.Space[Any] | None
+        self,
+        reward: RewardLike,
+        observation_space: spaces.Space[Any],
+        action_space: spaces.Space[Any] | None,
+        *,
+        mujoco_model: Any = None,
     ):
         self.reward = reward
         self.observation_space = observation_space
@@ -192,6 +208,8 @@ class InputBinding:
             inputs.append(bound)
         self.inputs: tuple[BoundInput, ...] = tuple(inputs)
         self.reads_prev = any(b.prev for b in self.inputs)
+        #: The MuJoCo sources resolved against `mujoco_model` (None when the reward reads none).
+        self.mujoco: MujocoInputs | None = self._bind_mujoco(mujoco_model)
 
     # -- validation -----------------------------------------------------------------------------
 
@@ -225,6 +243,26 @@ class InputBinding:
                 raise SourceError(f"{where}, but the action space is not a 1-D Box ({self.action_space})")
             if _span(src)[1] > dim:
                 raise SourceError(f"{where}, but the action has only {dim} values")
+
+    def _bind_mujoco(self, model: Any) -> MujocoInputs | None:
+        reads = [b for b in self.inputs if b.source.kind == "mujoco"]
+        if not reads:
+            return None
+        import mujoco
+
+        from . import mujoco as rmujoco
+
+        if not isinstance(model, mujoco.MjModel):
+            b = reads[0]
+            raise SourceError(
+                f"input `{b.name}` of reward `{self.reward.name}` reads `{b.source}`, MuJoCo state, but this "
+                "environment has no MuJoCo model: rewardc.wrap reads MuJoCo state from one Gymnasium MuJoCo "
+                "env's `env.unwrapped.model` and `.data`; wrap each sub-environment of a vector env instead"
+            )
+        try:
+            return rmujoco.bind(self.reward, model, names=[b.name for b in reads])
+        except rmujoco.MujocoSourceError as e:
+            raise SourceError(f"reward `{self.reward.name}`: {e}") from e
 
     def _observation_vector_space(self) -> spaces.Space[Any] | None:
         space = self.observation_space
@@ -261,15 +299,23 @@ class InputBinding:
         desired_goal: Any = None,
         info: Mapping[str, Any] | None = None,
         info_rows: int = 1,
+        mujoco_data: Any = None,
     ) -> np.ndarray:
         """One input from batched transition arrays (each with a leading batch axis).
 
         `next_obs` and `obs` are observation dicts (or flat arrays) after and
         before the action; `desired_goal`, if given, replaces the goal (a
         relabeled one); `info` is one step's info dict, or with `info_rows`
-        N, a dict whose values hold N rows (a vector environment's infos).
+        N, a dict whose values hold N rows (a vector environment's infos);
+        `mujoco_data` is the environment's `mujoco.MjData` after the step
+        (one row).
         """
         src = bound.source
+        if src.kind == "mujoco":
+            if self.mujoco is None or mujoco_data is None:
+                raise SourceError(f"input `{bound.name}` reads `{src}`, MuJoCo state, and no MuJoCo data was given")
+            value = np.asarray(self.mujoco.read_one(bound.name, mujoco_data), dtype=np.float64)
+            return value.reshape(1, bound.width) if bound.is_vector else value.reshape(1)
         if src.kind == "desired_goal":
             goal = desired_goal
             if goal is None:

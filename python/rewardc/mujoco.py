@@ -29,7 +29,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
-from .reward import Input, Reward, Source, vector_width
+from .protocols import InputLike, RewardLike
+from .reward import Source, vector_width
 
 __all__ = ["FIELDS", "MujocoInputs", "MujocoSourceError", "bind", "is_mujoco"]
 
@@ -112,7 +113,7 @@ class _Read:
     scalar: bool
 
 
-def _resolve(model: mujoco.MjModel, inp: Input, source: Source) -> _Read:
+def _resolve(model: mujoco.MjModel, inp: InputLike, source: Source) -> _Read:
     field = source.field or ""
     f = FIELDS.get(field)
     if f is None:
@@ -159,6 +160,7 @@ class MujocoInputs:
 
     def __init__(self, reads: Sequence[_Read]) -> None:
         self._reads = tuple(reads)
+        self._by_name = {r.name: r for r in self._reads}
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -169,6 +171,10 @@ class MujocoInputs:
         """Every bound input from ``data``: a ``mujoco.MjData`` (numpy float64 arrays, copied)
         or an ``mjx.Data`` (JAX arrays in its dtype, with the data's leading batch shape)."""
         return {r.name: self._read_one(r, data) for r in self._reads}
+
+    def read_one(self, name: str, data: Any) -> Any:
+        """The input ``name`` from ``data``, as :meth:`read` reads it."""
+        return self._read_one(self._by_name[name], data)
 
     @staticmethod
     def _read_one(r: _Read, data: Any) -> Any:
@@ -192,7 +198,7 @@ class MujocoInputs:
         return out[..., 0] if r.scalar else out
 
 
-def bind(reward: Reward, model: mujoco.MjModel, *, names: Sequence[str] | None = None) -> MujocoInputs:
+def bind(reward: RewardLike, model: mujoco.MjModel, *, names: Sequence[str] | None = None) -> MujocoInputs:
     """Resolves ``reward``'s MuJoCo sources (those of ``names`` only, when given) against ``model``.
 
     Raises :class:`MujocoSourceError` for a name the model does not have (naming its nearest
@@ -213,11 +219,11 @@ def bind(reward: Reward, model: mujoco.MjModel, *, names: Sequence[str] | None =
     return MujocoInputs(reads)
 
 
-def mujoco_input_names(reward: Reward) -> list[str]:
+def mujoco_input_names(reward: RewardLike) -> list[str]:
     """The names of ``reward``'s inputs that read MuJoCo state."""
     return [i.name for i in reward.inputs if is_mujoco(i.source)]
 
 
-def values(reward: Reward, model: mujoco.MjModel, data: Any) -> Mapping[str, Any]:
+def values(reward: RewardLike, model: mujoco.MjModel, data: Any) -> Mapping[str, Any]:
     """``bind(reward, model).read(data)``, for one call."""
     return bind(reward, model).read(data)

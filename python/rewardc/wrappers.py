@@ -2,7 +2,8 @@
 
 `wrap(env, reward)` puts a compiled `Reward` in charge of a goal-conditioned
 environment's reward: `step` evaluates it on the transition, reading every
-input from its declared `from` source, and `compute_reward` evaluates it for
+input from its declared `from` source (MuJoCo state by name from a
+Gymnasium MuJoCo env's `env.unwrapped.data`), and `compute_reward` evaluates it for
 other goals (what HER needs). Both go through one `InputBinding`
 (`rewardc.binding`, which says where each source is read), which the HER
 replay buffer (`rewardc.her`) and the vector wrappers share, so the step
@@ -88,7 +89,10 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         gym.utils.RecordConstructorArgs.__init__(self, reward=reward, her=her, _disable_deepcopy=True)
         gym.Wrapper.__init__(self, env)
         self._reward = reward
-        self.binding = InputBinding(reward, env.observation_space, env.action_space)
+        # A Gymnasium MuJoCo env's model, for the inputs that read MuJoCo state by name.
+        self.binding = InputBinding(
+            reward, env.observation_space, env.action_space, mujoco_model=getattr(env.unwrapped, "model", None)
+        )
         if her:
             self.binding.require_relabelable("rewardc.wrap(..., her=True)")
         self._term_names = tuple(reward.term_names)
@@ -119,6 +123,7 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "obs": None if prev_obs is None else _add_batch_axis(prev_obs),
             "action": np.asarray(action, dtype=np.float64).reshape(1, -1),
             "info": info,
+            "mujoco_data": None if self.binding.mujoco is None else getattr(self.env.unwrapped, "data", None),
         }
         try:
             inputs = self.binding.gather(**transition)
