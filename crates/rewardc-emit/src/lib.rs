@@ -241,7 +241,8 @@ fn prelude(target: Target) -> &'static str {
 }
 
 /// The helpers that read the same in every target: `$xp` is the target's
-/// module, `$all` its `all` over the lane axis, `$atan2` its `atan2`.
+/// module, `$all` its `all` over the lane axis, `$atan2` the name of its
+/// `atan2`.
 macro_rules! common {
     ($xp:literal, $all:literal, $atan2:literal) => {
         concat!(
@@ -378,6 +379,8 @@ def _quat_angle(p: Any, q: Any) -> Any:
             $xp,
             ".sqrt(r[..., 1] * r[..., 1] + r[..., 2] * r[..., 2] + r[..., 3] * r[..., 3])
     return 2.0 * ",
+            $xp,
+            ".",
             $atan2,
             "(n, ",
             $xp,
@@ -387,17 +390,27 @@ def _quat_angle(p: Any, q: Any) -> Any:
     };
 }
 
-const PRELUDE_JAX: &str = concat!(
-    "from __future__ import annotations
+/// The prelude of a target whose module spells the array functions as
+/// NumPy does (`jax.numpy` and `numpy`): `$import` is the line that imports
+/// the module as `$xp`, `$output` the docstring of `Output`, and `$float`
+/// the floating dtype a batch with no floating input computes in.
+macro_rules! numpy_like {
+    ($import:literal, $xp:literal, $output:literal, $float:literal) => {
+        concat!(
+            "from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
-import jax.numpy as jnp
+",
+            $import,
+            "
 
 
 class Output(NamedTuple):
-    \"\"\"The reward of each transition: a pytree.\"\"\"
+    \"\"\"",
+            $output,
+            "\"\"\"
 
     total: Any
     terms: dict[str, Any]
@@ -405,43 +418,91 @@ class Output(NamedTuple):
 
 
 def _dtype(arrays: list[Any]) -> Any:
-    dtype = jnp.result_type(*arrays) if arrays else jnp.result_type(float)
-    if not jnp.issubdtype(dtype, jnp.floating):
-        dtype = jnp.result_type(float)
+    dtype = ",
+            $xp,
+            ".result_type(*arrays) if arrays else ",
+            $float,
+            "
+    if not ",
+            $xp,
+            ".issubdtype(dtype, ",
+            $xp,
+            ".floating):
+        dtype = ",
+            $float,
+            "
     return dtype
 
 
 def _stack(parts: list[Any]) -> Any:
-    return jnp.stack(jnp.broadcast_arrays(*parts), axis=-1)
+    return ",
+            $xp,
+            ".stack(",
+            $xp,
+            ".broadcast_arrays(*parts), axis=-1)
 
 
 def _concat(parts: list[Any]) -> Any:
-    batch = jnp.broadcast_shapes(*(p.shape[:-1] for p in parts))
-    return jnp.concatenate([jnp.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
+    batch = ",
+            $xp,
+            ".broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return ",
+            $xp,
+            ".concatenate([",
+            $xp,
+            ".broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
 
 ",
-    common!("jnp", "all(v - v == 0, axis=-1)", "jnp.arctan2"),
-    "
+            common!($xp, "all(v - v == 0, axis=-1)", "arctan2"),
+            "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
-    arrays = {name: jnp.asarray(inputs[name]) for name in INPUTS}
+    arrays = {name: ",
+            $xp,
+            ".asarray(inputs[name]) for name in INPUTS}
     floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
     dtype = _dtype(floats)
-    batch = jnp.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
+    batch = ",
+            $xp,
+            ".broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
 
     def const(x: Any) -> Any:
-        return jnp.asarray(x, dtype=jnp.bool_ if isinstance(x, bool) else dtype)
+        return ",
+            $xp,
+            ".asarray(x, dtype=",
+            $xp,
+            ".bool_ if isinstance(x, bool) else dtype)
 
     return arrays, dtype, (batch, const)
 
 
 def _float(x: Any, dtype: Any) -> Any:
-    return jnp.asarray(x, dtype=dtype)
+    return ",
+            $xp,
+            ".asarray(x, dtype=dtype)
 
 
 def _broadcast(x: Any, batch: Any) -> Any:
-    return jnp.broadcast_to(x, batch)
+    return ",
+            $xp,
+            ".broadcast_to(x, batch)
 "
+        )
+    };
+}
+
+const PRELUDE_JAX: &str = numpy_like!(
+    "import jax.numpy as jnp",
+    "jnp",
+    "The reward of each transition: a pytree.",
+    "jnp.result_type(float)"
+);
+
+const PRELUDE_NUMPY: &str = numpy_like!(
+    "import numpy as np",
+    "np",
+    "The reward of each transition.",
+    "np.float64"
 );
 
 const PRELUDE_TORCH: &str = concat!(
@@ -478,7 +539,7 @@ def _concat(parts: list[Any]) -> Any:
     return torch.cat([torch.broadcast_to(p, batch + p.shape[-1:]) for p in parts], dim=-1)
 
 ",
-    common!("torch", "all(v - v == 0, dim=-1)", "torch.atan2"),
+    common!("torch", "all(v - v == 0, dim=-1)", "atan2"),
     "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
@@ -500,63 +561,6 @@ def _float(x: Any, dtype: Any) -> Any:
 
 def _broadcast(x: Any, batch: Any) -> Any:
     return torch.broadcast_to(x, batch)
-"
-);
-
-const PRELUDE_NUMPY: &str = concat!(
-    "from __future__ import annotations
-
-from collections.abc import Mapping
-from typing import Any, NamedTuple
-
-import numpy as np
-
-
-class Output(NamedTuple):
-    \"\"\"The reward of each transition.\"\"\"
-
-    total: Any
-    terms: dict[str, Any]
-    success: Any
-
-
-def _dtype(arrays: list[Any]) -> Any:
-    dtype = np.result_type(*arrays) if arrays else np.float64
-    if not np.issubdtype(dtype, np.floating):
-        dtype = np.float64
-    return dtype
-
-
-def _stack(parts: list[Any]) -> Any:
-    return np.stack(np.broadcast_arrays(*parts), axis=-1)
-
-
-def _concat(parts: list[Any]) -> Any:
-    batch = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
-    return np.concatenate([np.broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
-
-",
-    common!("np", "all(v - v == 0, axis=-1)", "np.arctan2"),
-    "
-
-def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
-    arrays = {name: np.asarray(inputs[name]) for name in INPUTS}
-    floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
-    dtype = _dtype(floats)
-    batch = np.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
-
-    def const(x: Any) -> Any:
-        return np.asarray(x, dtype=np.bool_ if isinstance(x, bool) else dtype)
-
-    return arrays, dtype, (batch, const)
-
-
-def _float(x: Any, dtype: Any) -> Any:
-    return np.asarray(x, dtype=dtype)
-
-
-def _broadcast(x: Any, batch: Any) -> Any:
-    return np.broadcast_to(x, batch)
 "
 );
 
