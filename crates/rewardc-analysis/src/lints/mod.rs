@@ -6,6 +6,8 @@
 //!
 //! A pass reads the shared [`Context`] and pushes diagnostics; it need not
 //! handle suppression comments, ordering or duplicates: [`crate::lint`] does.
+//! The domain lints (an operand outside its operation's domain) share their
+//! loop and the form of their finding (`domain.rs`).
 
 use crate::context::Context;
 use rewardc_diagnostics::{Code, Diagnostic};
