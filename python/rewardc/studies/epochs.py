@@ -23,7 +23,15 @@ from typing import Any
 
 from .records import RunRecord
 
-__all__ = ["BASELINES_CYCLES", "BASELINES_ENV_CYCLES", "BaselinesEpoch", "baselines_epoch", "episode_steps"]
+__all__ = [
+    "BASELINES_CYCLES",
+    "BASELINES_ENV_CYCLES",
+    "BaselinesEpoch",
+    "Epoch",
+    "StudyEpoch",
+    "baselines_epoch",
+    "episode_steps",
+]
 
 #: `n_cycles` of baselines' `DEFAULT_PARAMS`: cycles per epoch.
 BASELINES_CYCLES = 50
@@ -47,6 +55,22 @@ class BaselinesEpoch:
     def describe(self) -> str:
         """`1,000 steps: 10 cycles x 2 episodes x 50 steps`."""
         return f"{self.steps:,} steps: {self.cycles} cycles x {self.episodes} episodes x {self.episode_steps} steps"
+
+
+@dataclass(frozen=True)
+class StudyEpoch:
+    """An epoch a study file sets (`[report] epoch_steps`), for a learner whose recorded configuration
+    does not give the paper's (its MPI workers, say): the study's word replaces the derived epoch."""
+
+    steps: int
+
+    def describe(self) -> str:
+        """`2,500 steps, as the study file sets it`."""
+        return f"{self.steps:,} steps, as the study file sets it"
+
+
+#: What the report's epoch axis is drawn in.
+Epoch = BaselinesEpoch | StudyEpoch
 
 
 def episode_steps(env_id: str) -> int | None:

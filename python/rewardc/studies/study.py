@@ -85,6 +85,9 @@ class ReportSettings(_Strict):
     #: the paper's epochs to convergence by reward, if the study compares with it (drawn on the
     #: epoch axis, which only a learner with a baselines epoch has)
     paper_epochs: dict[str, float] = Field(default_factory=dict)
+    #: the steps of one epoch on that axis, when the runs' recorded learner does not give it (the
+    #: paper's MPI workers are not recorded); unset, the epoch is derived from each run's learner
+    epoch_steps: int | None = Field(None, gt=0)
 
 
 class Study(_Strict):

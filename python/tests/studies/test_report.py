@@ -505,3 +505,19 @@ def test_report_draws_the_epoch_axis_only_for_a_learner_with_baselines_epochs(tm
         else:
             assert "budget 3,000 timesteps (no epoch axis: the learner does not train in baselines' cycles" in text
     assert widths["sac"] < 0.6 * widths["ddpg"]  # one panel (timesteps) against two
+
+
+def test_a_study_files_epoch_steps_sets_the_epoch_axis(tmp_path):
+    """`[report] epoch_steps` (study files written before epochs were derived have it) still loads,
+    and replaces the derived epoch: here SAC, which has none of its own, gets the axis."""
+    sweep = _finished(make_sweep(tmp_path / "sac"))
+    for path in (sweep / "runs").glob("*/seed_*/run.json"):
+        record = json.loads(path.read_text())
+        record.update(algo="sac", her=True, hyperparams={"train_freq": 1})
+        path.write_text(json.dumps(record))
+    (sweep / "study.toml").write_text(
+        'name = "s"\nenv = "FetchReach-v4"\nalgo = "sac"\nrewards = ["vanilla"]\nseeds = [0]\n'
+        "timesteps = 3000\n\n[report]\nepoch_steps = 1500\n"
+    )
+    text = rep.report(sweep, trajectories=False, resamples=200, verbose=False).read_text()
+    assert "budget 3,000 timesteps (2.00 baselines epochs of 1,500 steps, as the study file sets it)" in text

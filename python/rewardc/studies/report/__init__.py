@@ -71,7 +71,7 @@ from typing import Any
 
 import numpy as np
 
-from ..epochs import BaselinesEpoch, baselines_epoch
+from ..epochs import Epoch, StudyEpoch, baselines_epoch
 from ..records import RecordError, SweepRecord, read_record
 from .figures import (
     plot_aggregates,
@@ -113,7 +113,7 @@ def _study(sweep_dir: Path) -> Any:
     return None
 
 
-def _epoch_note(budget: int, epoch: BaselinesEpoch | None, *, mixed: bool) -> str:
+def _epoch_note(budget: int, epoch: Epoch | None, *, mixed: bool) -> str:
     if epoch is not None:
         return f" ({budget / epoch.steps:.2f} baselines epochs of {epoch.describe()})"
     if mixed:
@@ -167,9 +167,12 @@ def report(
     env = str(meta.env or runs[0].record.env or "?")
     algo = str(meta.algo or runs[0].record.algo or "?")
 
-    # The epoch axis needs one baselines epoch for every run (the learners' cycles are recorded per run).
+    # The epoch axis: the study file's epoch if it sets one, else one baselines epoch for every run
+    # (the learners' cycles are recorded per run).
     epochs = {baselines_epoch(r.record) for r in runs}
-    epoch = next(iter(epochs)) if len(epochs) == 1 else None
+    epoch: Epoch | None = next(iter(epochs)) if len(epochs) == 1 else None
+    if study and study.report.epoch_steps:
+        epoch = StudyEpoch(study.report.epoch_steps)
     rows = aggregate(names, runs, threshold=threshold, hold=hold, baseline=baseline, resamples=resamples)
     per_reward, per_run = tables(rows, baseline=baseline)
     per_reward.to_csv(out / "convergence.csv", index=False)
@@ -241,7 +244,7 @@ def report(
     md = [f"# {title}", ""]
     md += [
         f"Rewards: {', '.join(f'`{n}`' for n in names)}; seeds: {', '.join(map(str, seeds))}; {len(runs)} runs; "
-        f"budget {budget:,} timesteps{_epoch_note(budget, epoch, mixed=len(epochs) > 1)}; "
+        f"budget {budget:,} timesteps{_epoch_note(budget, epoch, mixed=epoch is None and len(epochs) > 1)}; "
         f"evaluation every {freq} steps on {episodes_per_eval} episodes (deterministic policy).",
         "",
         *provenance_md(runs),

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..epochs import BaselinesEpoch
+from ..epochs import Epoch
 from .runs import Run
 from .statistics import RewardStats, axis_frame_stats, learning_curve, rliable, seeded_bootstrap
 
@@ -66,7 +66,7 @@ def plot_learning_curves(
     threshold: float,
     band: str,
     resamples: int,
-    epoch: BaselinesEpoch | None = None,
+    epoch: Epoch | None = None,
     paper_epochs: Mapping[str, float] | None = None,
 ) -> None:
     """Success against timesteps, and against baselines' epochs of the runs' learner if it has them (`epoch`)."""
