@@ -20,7 +20,7 @@ ENV_LANE += $(DOCS_STAMP)
 APT_PACKAGES += chromium
 
 $(DOCS_STAMP): python/requirements-docs.txt python/requirements.txt $(VENV)/.installed
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-docs.txt -c python/requirements.txt
+	$(PIP_INSTALL) -r python/requirements-docs.txt -c python/requirements.txt
 	touch $@
 
 # Built every time (about 10 s): a strict build that failed must not leave

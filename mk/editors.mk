@@ -30,7 +30,7 @@ $(TREE_SITTER):
 APT_PACKAGES += neovim nodejs gcc
 
 $(VENV)/.editors-installed: python/requirements-editors.txt $(VENV)/.installed
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-editors.txt -c python/requirements.txt
+	$(PIP_INSTALL) -r python/requirements-editors.txt -c python/requirements.txt
 	touch $@
 
 editors-setup: $(TREE_SITTER) setup-system $(VENV)/.editors-installed
