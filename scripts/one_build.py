@@ -47,7 +47,9 @@ def units(args: list[str]) -> dict[tuple[str, str], set[tuple[str, ...]]]:
     for unit in json.loads(out)["units"]:
         if unit["mode"] != "build":
             continue
-        found.setdefault((package_name(unit["pkg_id"]), unit["target"]["name"]), set()).add(tuple(sorted(unit["features"])))
+        found.setdefault((package_name(unit["pkg_id"]), unit["target"]["name"]), set()).add(
+            tuple(sorted(unit["features"]))
+        )
     return found
 
 
@@ -65,7 +67,9 @@ def main() -> int:
         print("dependencies built twice (different features in different builds):", file=sys.stderr)
         for p in problems:
             print("  " + p, file=sys.stderr)
-        print("ask for the same features in crates/rewardc/Cargo.toml's `cli` feature (see its comment)", file=sys.stderr)
+        print(
+            "ask for the same features in crates/rewardc/Cargo.toml's `cli` feature (see its comment)", file=sys.stderr
+        )
         return 1
     shared = len(graphs["cli"].keys() & graphs["extension"].keys() & graphs["tests"].keys())
     print(f"one build: {shared} units shared by the CLI, the extension and the tests, with the same features")
