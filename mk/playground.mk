@@ -3,9 +3,16 @@
 # the bench pins (jax/jaxlib). One MuJoCo (requirements.txt) serves both
 # Gymnasium-Robotics and Playground, so there is no second environment.
 #
-#   make test-playground   rewardc.mujoco, rewardc.playground, the shipped
-#                          rewards/playground files against the envs' own
-#                          rewards, and a few iterations of Brax PPO
+#   make test-playground      rewardc.mujoco, rewardc.wrap and rewardc.playground
+#                             on MuJoCo state, PendulumSwingup's .reward against
+#                             the env's own reward, and a few iterations of Brax
+#                             PPO (its evaluation matches CartpoleBalance's)
+#   make test-playground-all  the same and the tests marked `extended`: every
+#                             other rewards/playground file against its env
+#
+# Compiling each env's MJX step is nearly all the time (about a minute of CPU
+# per env), so `make test-playground` rolls out one env (docs/playground.md
+# has the measured times).
 #
 # The Menagerie envs (PandaPickCube, ...) are not tested: Playground clones
 # the Menagerie from GitHub, and PyPI's mujoco-menagerie (pinned) holds only
@@ -13,7 +20,7 @@
 
 PLAYGROUND_STAMP := $(VENV)/.playground-installed
 
-.PHONY: test-playground
+.PHONY: test-playground test-playground-all
 
 $(PLAYGROUND_STAMP): python/requirements-jax.txt python/requirements.txt python/requirements-bench.txt $(VENV)/.installed
 	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-jax.txt \
@@ -21,6 +28,12 @@ $(PLAYGROUND_STAMP): python/requirements-jax.txt python/requirements.txt python/
 	touch $@
 
 test-playground: $(PLAYGROUND_STAMP) $(VENV)/.built
-	$(PY) -m pytest python/playground_tests -q -p no:cacheprovider
+	$(PY) -m pytest python/playground_tests -q -p no:cacheprovider -m "not extended"
 
-# Not yet in TEST_EXTRA: added once `make test-playground` has passed here (docs/playground.md).
+test-playground-all: $(PLAYGROUND_STAMP) $(VENV)/.built
+	$(PY) -m pytest python/playground_tests -q -p no:cacheprovider --durations=20
+
+# In `make test`: the stack installs in the first lane (beside the Rust build), and the
+# tests took 2 min 47 s here (docs/playground.md).
+ENV_LANE += $(PLAYGROUND_STAMP)
+TEST_EXTRA += test-playground

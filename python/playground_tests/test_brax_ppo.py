@@ -20,12 +20,15 @@ brax_compat.install()
 
 def test_ppo_trains_on_the_reward_file() -> None:
     env = registry.load("CartpoleBalance", config_overrides={"impl": "jax"})
-    env = playground.with_reward(env, rewardc.load(REWARDS / "CartpoleBalance.reward"))
+    reward = rewardc.load(REWARDS / "CartpoleBalance.reward")
+    env = playground.with_reward(env, reward, env_reward_metric="env_reward")
     evals: list[dict[str, Any]] = []
     make_policy, params, _ = ppo.train(
         environment=env,
         num_timesteps=1_280,
-        num_evals=2,
+        # One evaluation, after the training: with two, brax also evaluates the initial policy and
+        # compiles its evaluation again (the initial parameters trace to another program), 31 s here.
+        num_evals=1,
         episode_length=50,
         num_envs=8,
         num_eval_envs=8,
@@ -39,7 +42,7 @@ def test_ppo_trains_on_the_reward_file() -> None:
         progress_fn=lambda step, metrics: evals.append({"step": step, **metrics}),
         seed=0,
     )
-    assert len(evals) == 2
+    assert len(evals) == 1
     last = evals[-1]
     assert last["step"] >= 1_280
     # The episode's return is the sum of the .reward's totals; with one term, the term's metric
@@ -47,4 +50,7 @@ def test_ppo_trains_on_the_reward_file() -> None:
     ret, term = float(last["eval/episode_reward"]), float(last["eval/episode_reward/balance"])
     assert np.isfinite(ret) and 0 < ret <= 50
     np.testing.assert_allclose(term, ret, rtol=1e-5)
+    # The .reward equals the env's own reward (kept in the metrics), so the evaluator's returns of
+    # both agree: the trained policy's episodes are a rollout the reward is matched on.
+    np.testing.assert_allclose(float(last["eval/episode_env_reward"]), ret, rtol=1e-6)
     assert callable(make_policy) and params is not None

@@ -43,6 +43,7 @@ def test_gymnasium_env_reward_from_named_state() -> None:
     assert seen == {0, 1}, "the rollout never terminated: the test would not tell 0 from 1"
 
 
+@pytest.mark.extended  # 50 s of compiling; the shipped file's test below binds mjx.Data in jit and vmap too
 def test_mjx_data_reward_from_named_state_in_jit() -> None:
     reward = rewardc.load(FILE)
     model = gym.make("InvertedPendulum-v5").unwrapped.model
@@ -66,7 +67,7 @@ def test_mjx_data_reward_from_named_state_in_jit() -> None:
     np.testing.assert_array_equal(np.asarray(totals), expected)
     assert 0 < expected.mean() < 1, "the pole must both stay up and fall in these rollouts"
     # The reads keep the batch axis and the element's width.
-    d = jax.vmap(lambda q: mjx.make_data(mx).replace(qpos=q))(qpos0)
+    d = jax.jit(jax.vmap(lambda q: mjx.make_data(mx).replace(qpos=q)))(qpos0)
     values = bound.read(d)
     assert values["angle"].shape == (3,) and values["qpos"].shape == (3, 2)
     np.testing.assert_array_equal(np.asarray(values["angle"]), np.asarray(qpos0[:, 1]))
@@ -125,7 +126,8 @@ def test_body_rows_read_from_both_data_layouts() -> None:
     np.testing.assert_array_equal(cpu["s"], data.sensordata[0:3])
     np.testing.assert_array_equal(cpu["q"], data.xquat[1])
     mx = mjx.put_model(model, impl="jax")
-    d = mjx.forward(mx, mjx.make_data(mx).replace(qpos=jnp.array([0.4])))
+    # Jitted: run eagerly, mjx.forward dispatches op by op (25 s here, against 6 s jitted).
+    d = jax.jit(lambda q: mjx.forward(mx, mjx.make_data(mx).replace(qpos=q)))(jnp.array([0.4]))
     gpu = bound.read(d)
     for k in cpu:
         np.testing.assert_allclose(np.asarray(gpu[k]), cpu[k], rtol=1e-5, atol=1e-6)

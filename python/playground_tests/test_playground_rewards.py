@@ -35,6 +35,9 @@ ENVS = [
     "WalkerWalk",
     "HopperHop",
 ]
+#: The env `make test` rolls out (the cheapest to compile); the others are marked `extended`,
+#: which `make test-playground-all` runs (each compiles another MJX step: about a minute).
+QUICK = ("PendulumSwingup",)
 N_ENVS, STEPS = 16, 60
 ENV_REWARD = "env_reward"
 # float32 precision, relative to max(1, |reward|): the env and the emitted module compute the
@@ -130,7 +133,12 @@ def rollout(
     return np.asarray(theirs), np.asarray(ours), {k: np.asarray(v) for k, v in metrics.items()}
 
 
-@pytest.mark.parametrize("name", ENVS)
+def test_every_shipped_file_is_rolled_out() -> None:
+    assert sorted(ENVS) == sorted(p.stem for p in REWARDS.glob("*.reward"))
+    assert set(QUICK) <= set(ENVS)
+
+
+@pytest.mark.parametrize("name", [pytest.param(e, marks=() if e in QUICK else pytest.mark.extended) for e in ENVS])
 def test_reward_file_matches_the_env(name: str) -> None:
     env = load_env(name)
     reward = rewardc.load(REWARDS / f"{name}.reward")
