@@ -50,16 +50,6 @@ class EnvReward(wrapper.Wrapper):  # type: ignore[misc]
         return s.replace(metrics={**s.metrics, "env_reward": s.reward})
 
 
-def compiler(name: str) -> Any:
-    if name == "jax":
-        from rewardc import jax as rjax
-
-        return rjax.compile
-    from playground_tests.interp import compile as interp_compile
-
-    return interp_compile
-
-
 def run(which: str, seed: int, args: argparse.Namespace) -> list[dict[str, float]]:
     env = EnvReward(registry.load(ENV, config_overrides={"impl": "jax"}))
     path = REWARDS[which]
@@ -67,7 +57,7 @@ def run(which: str, seed: int, args: argparse.Namespace) -> list[dict[str, float
         import rewardc
         from rewardc import playground
 
-        env = playground.with_reward(env, rewardc.load(path), compile=compiler(args.compile))
+        env = playground.with_reward(env, rewardc.load(path))  # the JAX backend (rewardc.jax.compile)
     evals: list[dict[str, float]] = []
     t0 = time.time()
 
@@ -129,7 +119,6 @@ def main() -> None:
     p.add_argument("--evals", type=int, default=6)
     p.add_argument("--envs", type=int, default=128)
     p.add_argument("--episode-length", type=int, default=200)
-    p.add_argument("--compile", choices=["jax", "interp"], default="jax")
     p.add_argument("--only", choices=list(REWARDS), action="append")
     p.add_argument("--plot-only", action="store_true")
     args = p.parse_args()
@@ -141,7 +130,6 @@ def main() -> None:
 
     results: dict[str, Any] = {
         "env": ENV,
-        "compile": args.compile,
         "timesteps": args.timesteps,
         "episode_length": args.episode_length,
         "num_envs": args.envs,
