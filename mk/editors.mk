@@ -19,11 +19,15 @@ NVIM ?= nvim
 
 # Built unoptimized (--debug): 5.4 CPU-minutes instead of 12.6 for the release
 # build, measured on this machine; generating this grammar takes 1.5 s instead of 0.8 s.
+# Without the default `qjs-rt` feature (QuickJS compiled in to run grammar.js),
+# `generate` runs grammar.js with Debian's node instead, and the parser it
+# writes is the same file; the compile took 305 CPU s here (load 13) against
+# 398 CPU s with the default features in the last fresh-clone run (load 9-11).
 # Both in `make test`'s environment lane, which mostly waits on downloads:
 # the CLI's compile there uses a core the Rust lane leaves free.
 ENV_LANE += $(TREE_SITTER) $(VENV)/.editors-installed
 $(TREE_SITTER):
-	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --debug --root $(TOOLS)
+	$(CARGO) install tree-sitter-cli --version $(TREE_SITTER_CLI_VERSION) --locked --debug --no-default-features --root $(TOOLS)
 
 # Debian's neovim (0.7.2 on bookworm), and the node and gcc that generate and
 # compile the parser, installed by `make setup-system` when missing.
