@@ -120,13 +120,15 @@ setup-system:
 # `make test` runs in two lanes at once, then the rest (scripts/phases.sh
 # times each phase and prints a table at the end). The first lane downloads
 # and installs (Debian's packages, the pinned Python environment, the
-# extension); the second compiles and tests the Rust side (one release
-# build, clippy, the tests, the packages, the tools fragments append), so
-# the downloads overlap the compiles. Then the Python side, in the order
-# that fails fastest. Fragments append to ENV_LANE, RUST_LANE, TEST_EXTRA.
-ENV_LANE := setup-system $(VENV)/.installed $(ENV_LANE) venv
+# extension) and lints the Python side as soon as its environment is there
+# (ruff and mypy, one core, no cargo: they need no extension); the second
+# compiles and tests the Rust side (one release build, clippy, the tests,
+# the packages, the tools fragments append), so the downloads and the lint
+# overlap the compiles. Then the Python tests, in the order that fails
+# fastest. Fragments append to ENV_LANE, RUST_LANE, TEST_EXTRA.
+ENV_LANE := setup-system $(VENV)/.installed lint-python $(ENV_LANE) venv
 RUST_LANE := build lint-rust test-rust package-check $(RUST_LANE)
-PHASES := lint-python test-python $(TEST_EXTRA)
+PHASES := test-python $(TEST_EXTRA)
 test:
 	@scripts/phases.sh --lane "$(ENV_LANE)" --lane "$(RUST_LANE)" -- $(PHASES)
 
