@@ -15,8 +15,9 @@ __version__: Final[str]
 BACKENDS: Final[list[str]]
 #: The backend used when none is named.
 DEFAULT_BACKEND: Final[str]
-#: Batches of at least this many rows are evaluated without the GIL, on copies of the inputs
-#: (smaller ones keep it and read the arrays in place).
+#: Batches of at least this many rows into a fresh result are evaluated by the interpreter without
+#: the GIL, on copies of the inputs (smaller ones, the JIT's and calls into a caller's result keep
+#: it and read the arrays in place).
 RELEASE_GIL_ROWS: Final[int]
 
 _Value = float | bool | tuple[float, float, float]
@@ -77,8 +78,8 @@ class NativeReward:
     def evaluate(self, columns: list[npt.NDArray[Any]], n: int, out: Evaluation | None = None) -> Evaluation:
         """One C-contiguous array per input in declaration order: float64 ``(n,)`` (scalar),
         float64 ``(n, K)`` (vecK), uint8 ``(n,)`` (bool). Writes into ``out`` if given, else a fresh
-        result. From ``RELEASE_GIL_ROWS`` rows (into a fresh result) the inputs are copied and the
-        GIL is released while the kernel runs."""
+        result. From ``RELEASE_GIL_ROWS`` rows (into a fresh result) the interpreter copies the
+        inputs and releases the GIL while its kernel runs; the JIT reads them in place."""
     def new_result(self, n: int) -> Evaluation:
         """A zero-filled result of ``n`` rows."""
 

@@ -212,14 +212,18 @@ def _param_value(value: Any) -> Any:
 class Reward:
     """A compiled reward with its param values bound.
 
-    Immutable and thread-safe: for a batch of at least
-    ``rewardc._native.RELEASE_GIL_ROWS`` rows :meth:`evaluate` copies the
-    inputs and releases the GIL while the kernel runs on the copies, so
-    several threads can evaluate one ``Reward`` at once, and another thread
-    that resizes or frees an input meanwhile cannot pull memory from under
-    the kernel. Smaller batches, and every call that writes into a caller's
-    result (``out=``, :meth:`evaluate_into`), keep the GIL and read the
-    arrays in place. Pickles as its IR, param overrides and backend (re-validated on load),
+    Immutable and thread-safe. The JIT reads the input arrays in place with
+    the GIL held, at every batch size (its kernel runs at the speed a copy of
+    the inputs would; a batch of 131,072 rows or more is split across the
+    cores meanwhile). The interpreter, for a batch of at least
+    ``rewardc._native.RELEASE_GIL_ROWS`` rows into a fresh result, copies the
+    inputs and releases the GIL while its kernel runs on the copies, so
+    other threads run meanwhile, and one that resizes or frees an input
+    cannot pull memory from under the kernel. Every call that writes into a
+    caller's result (``out=``, :meth:`evaluate_into`) keeps the GIL. A large
+    fresh result (256 KiB of outputs or more) is written into the arrays of
+    an earlier one that nothing reaches any more, where there is one.
+    Pickles as its IR, param overrides and backend (re-validated on load),
     so it crosses into ``SubprocVecEnv`` workers.
     """
 

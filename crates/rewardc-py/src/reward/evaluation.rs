@@ -1,16 +1,17 @@
 //! `Evaluation`, the result of evaluating a reward on a batch: its output
-//! arrays (made zero-filled, or taken over from Rust memory), the views
-//! Python reads, its pickling, and the checks that a result passed back to
-//! be written into fits the reward and the batch.
+//! arrays (made zero-filled, taken over from Rust memory, or a large
+//! result's arrays that nothing reaches any more, kept in [`Spares`]), the
+//! views Python reads, its pickling, and the checks that a result passed
+//! back to be written into fits the reward and the batch.
 
 use super::{Names, OUT};
 use crate::errors::value_error;
 use numpy::ndarray::Dimension;
-use numpy::{Element, PyArray, PyArray1, PyArray2, PyUntypedArrayMethods};
+use numpy::{Element, PyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// `numpy.zeros(shape, dtype)`, called through Python so that an
 /// allocation that fails raises `MemoryError` (`PyArray::zeros` panics).
@@ -28,7 +29,7 @@ fn zeros<'py, T: Element, D: Dimension>(
 /// Fresh output arrays of more bytes than this are made by `numpy.zeros`
 /// through Python, which raises `MemoryError` when it cannot allocate
 /// (`PyArray::zeros`, the faster call used below it, would panic).
-pub(super) const DIRECT_ZEROS_BYTES: usize = 16 << 20;
+const DIRECT_ZEROS_BYTES: usize = 16 << 20;
 
 /// Zero-filled float64 or bool outputs, the fast way when they are small.
 pub(super) fn output<'py, T: Element, D: Dimension>(
@@ -44,6 +45,118 @@ where
     } else {
         zeros::<T, D>(py, dims)
     }
+}
+
+/// Fresh results of at least this many output bytes are made of a reward's
+/// [`Spares`]. Below it the block is a Rust `Vec` that numpy takes over,
+/// which the allocator serves from memory it already has.
+pub(super) const SPARE_MIN_BYTES: usize = 256 << 10;
+
+/// How many arrays of each kind a reward keeps: two, so that
+/// `ev = reward.evaluate(...)` in a loop, which holds the last result
+/// while the next is made, finds the one before it free.
+const SPARES: usize = 2;
+
+/// The largest array a reward keeps (a bigger one is made for each call).
+const KEEP_SPARE_BYTES: usize = 128 << 20;
+
+/// The output arrays of a reward's large fresh results, kept so that the
+/// next result of the same shape is written into memory that is already
+/// there. A fresh numpy array of that size is memory the kernel faults in
+/// page by page as it writes (`numpy.zeros` maps it from the system): at
+/// N = 10^6 that cost more than the kernel (docs/performance.md), and
+/// numba's `numpy.empty` outputs are served from the allocator's free
+/// memory instead.
+///
+/// An array is written again only when nothing but this list reaches it:
+/// a reference count of one (every view of a result's block, its `total`
+/// and `terms` rows, a `memoryview` or a pickle's tuple holds a reference
+/// to the block; numpy arrays are not tracked by the cycle collector, so no
+/// `gc` call finds one), no weak reference to it, and writable again
+/// (`flags.writeable` may have been cleared through a view's `base`). So
+/// results that are alive never share memory, as before; what a caller
+/// can no longer reach is reused. The kernel writes every lane of every
+/// output, so a kept array needs no zeroing.
+pub(super) struct Spares {
+    blocks: Mutex<Vec<Py<PyArray2<f64>>>>,
+    flags: Mutex<Vec<Py<PyArray1<bool>>>>,
+}
+
+impl Spares {
+    pub(super) fn new() -> Spares {
+        Spares {
+            blocks: Mutex::new(Vec::new()),
+            flags: Mutex::new(Vec::new()),
+        }
+    }
+}
+
+/// The list, even if a thread panicked while holding it (it holds only arrays).
+fn lock<T>(kept: &Mutex<T>) -> MutexGuard<'_, T> {
+    kept.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// An array of `shape` from `kept` that nothing else reaches, or a new one
+/// from `make`, which `kept` then keeps (the newest [`SPARES`]).
+///
+/// The lock is never held while Python runs (the weak reference count and
+/// `make` call it): another thread could take the GIL there and wait on
+/// the lock while holding it. A thread that finds the list taken meanwhile
+/// makes a new array.
+fn spare<'py, T: Element, D: Dimension>(
+    py: Python<'py>,
+    kept: &Mutex<Vec<Py<PyArray<T, D>>>>,
+    shape: &[usize],
+    make: impl FnOnce() -> PyResult<Bound<'py, PyArray<T, D>>>,
+) -> PyResult<Bound<'py, PyArray<T, D>>> {
+    static WEAKREFS: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+    let mut mine = std::mem::take(&mut *lock(kept));
+    let mut found = None;
+    for (i, a) in mine.iter().enumerate() {
+        let bound = a.bind(py);
+        // Deprecated for `ffi::Py_REFCNT`, which is `unsafe`, and the
+        // workspace forbids `unsafe` outside the JIT; this is the same read.
+        #[allow(deprecated)]
+        let only_here = a.get_refcnt(py) == 1;
+        if only_here
+            && bound.shape() == shape
+            && bound.is_c_contiguous()
+            && WEAKREFS
+                .import(py, "weakref", "getweakrefcount")?
+                .call1((bound,))?
+                .extract::<usize>()?
+                == 0
+            && bound.try_readwrite().is_ok()
+        {
+            found = Some(i);
+            break;
+        }
+    }
+    let array = match found {
+        Some(i) => {
+            let a = mine.remove(i);
+            let bound = a.bind(py).clone();
+            mine.push(a);
+            bound
+        }
+        None => {
+            let a = make()?;
+            if a.len().saturating_mul(std::mem::size_of::<T>()) <= KEEP_SPARE_BYTES {
+                mine.push(a.clone().unbind());
+            }
+            a
+        }
+    };
+    // Dropped after the lock is released: freeing an array runs no Python
+    // code, but nothing needs the lock for it either.
+    let evicted: Vec<_> = {
+        let mut list = lock(kept);
+        list.append(&mut mine);
+        let extra = list.len().saturating_sub(SPARES);
+        list.drain(..extra).collect()
+    };
+    drop(evicted);
+    Ok(array)
 }
 
 /// The result of evaluating a reward on `n` transitions: the total and the
@@ -87,7 +200,37 @@ impl Evaluation {
             .has_success
             .then(|| output::<bool, _>(py, n, n))
             .transpose()?;
-        Ok(Evaluation {
+        Ok(Evaluation::of_arrays(py, names, n, block, success))
+    }
+
+    /// A result of `n` rows for the kernel to write every lane of: arrays
+    /// of the reward's [`Spares`] that nothing else reaches, or new
+    /// zero-filled ones.
+    pub(super) fn fresh(py: Python<'_>, names: &Arc<Names>, n: usize) -> PyResult<Evaluation> {
+        let rows = names.terms.len() + 1;
+        let len = checked_len(rows, n)?;
+        let block = spare(py, &names.spares.blocks, &[rows, n], || {
+            output::<f64, _>(py, (rows, n), len)
+        })?;
+        let success = names
+            .has_success
+            .then(|| {
+                spare(py, &names.spares.flags, &[n], || {
+                    output::<bool, _>(py, n, n)
+                })
+            })
+            .transpose()?;
+        Ok(Evaluation::of_arrays(py, names, n, block, success))
+    }
+
+    fn of_arrays(
+        py: Python<'_>,
+        names: &Arc<Names>,
+        n: usize,
+        block: Bound<'_, PyArray2<f64>>,
+        success: Option<Bound<'_, PyArray1<bool>>>,
+    ) -> Evaluation {
+        Evaluation {
             names: Arc::clone(names),
             n,
             block: block.unbind(),
@@ -95,7 +238,7 @@ impl Evaluation {
             flags: None,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
-        })
+        }
     }
 
     /// A result made of `block` (the `(1 + terms, n)` outputs, row-major),
@@ -267,6 +410,7 @@ impl Evaluation {
             term_strings: terms,
             has_success: success.is_some(),
             out: None,
+            spares: Spares::new(),
         };
         Ok(Evaluation {
             names: Arc::new(names),

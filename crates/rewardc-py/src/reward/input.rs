@@ -11,9 +11,11 @@ use rewardc::ir::{Column, Type};
 use std::cell::Cell;
 use std::ops::Range;
 
-/// Batches of at least this many rows run without the GIL, so that other
-/// Python threads run meanwhile; smaller ones keep it, and then no Python
-/// code runs between reading the inputs' layout and the kernel's last read.
+/// Batches of at least this many rows evaluated by the interpreter into a
+/// fresh result run without the GIL, so that other Python threads run
+/// meanwhile; smaller ones, every batch of the JIT and every call into a
+/// caller's result keep it, and then no Python code runs between reading
+/// the inputs' layout and the kernel's last read (see [`releases_gil`]).
 ///
 /// Without the GIL the kernel reads private copies of the inputs, because
 /// any other thread may then resize, refill or free the caller's arrays
@@ -21,11 +23,29 @@ use std::ops::Range;
 /// references this call holds. A numpy borrow held across that window is no
 /// guard either: its release looks the array up by a data pointer that may
 /// have changed, and panics.
-///
-/// The value is a round number, not a measured crossover. Above it a call
-/// took 2.2-2.3x as long as reading in place (docs/reliability.md), and
-/// other threads run only while the kernel does, not during the copy.
 pub const RELEASE_GIL_ROWS: usize = 1 << 15;
+
+/// Whether a batch of `n` rows into a fresh result is copied so that the
+/// kernel can run without the GIL, or read in place with the GIL held.
+///
+/// The copy is another pass over every input byte, written as well as read.
+/// The JIT's kernel runs at the memory floor (docs/performance.md), so the
+/// copy about doubles its call at every size, more than numba's whole call
+/// at N = 10^6 (18.2 against 9.2 ms): the caller pays that for other
+/// threads' sake, and numba's `@njit`, numpy's small operations and this
+/// call below the threshold all keep the GIL too. So the JIT reads in place
+/// and holds the GIL for as long as its kernel runs (about 5 ns a row; a
+/// batch of 10^6 rows holds it about as long as CPython's 5 ms switch
+/// interval, and a batch of at least `rewardc::PARALLEL_MIN_ROWS` rows is
+/// split across the cores meanwhile). The interpreter's kernel takes 30 or
+/// more times as long as the copy, which then adds a few percent and frees
+/// other threads for the whole kernel: it copies from [`RELEASE_GIL_ROWS`].
+pub(super) fn releases_gil(backend: rewardc::Backend, n: usize) -> bool {
+    match backend {
+        rewardc::Backend::Interp => n >= RELEASE_GIL_ROWS,
+        rewardc::Backend::Jit => false,
+    }
+}
 
 /// An array of the kernel's element type for an input (its layout not yet checked).
 pub(super) enum Typed<'py> {

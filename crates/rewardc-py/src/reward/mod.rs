@@ -4,8 +4,9 @@
 //! (`evaluate_kwargs`), anything else is converted in Python first and comes
 //! back through `evaluate`. Either way this side checks every array it reads,
 //! so no call can reach a kernel with buffers that do not fit, and copies the
-//! inputs before it releases the GIL, so no other thread can free them under
-//! the kernel.
+//! inputs before it releases the GIL (the interpreter's large batches only:
+//! the JIT reads in place with the GIL held), so no other thread can free
+//! them under the kernel.
 //!
 //! The parts:
 //!
@@ -13,7 +14,7 @@
 //!   checked, then borrowed or copied (the GIL's release and the
 //!   per-thread scratch memory for the copies);
 //! - [`evaluation`]: `Evaluation`, the result, and the output arrays it is
-//!   made of;
+//!   made of (a large fresh result's, kept for the next one: `Spares`);
 //! - [`native`]: `NativeReward`: the fast path that reads the keyword
 //!   arguments, the run of the kernel over a batch, and the methods the
 //!   Python class calls.
@@ -43,6 +44,9 @@ struct Names {
     has_success: bool,
     /// `"out"`, the keyword of the result to write into, unless an input has that name.
     out: Option<Py<PyString>>,
+    /// The arrays of large fresh results, for the next ones (shared by the
+    /// reward's `with_params` copies, which make results of the same shape).
+    spares: evaluation::Spares,
 }
 
 impl Names {
@@ -63,6 +67,7 @@ impl Names {
             term_strings: program.terms.iter().map(|t| t.name.clone()).collect(),
             has_success: program.success.is_some(),
             out: (!declares_out).then(|| PyString::intern(py, OUT).unbind()),
+            spares: evaluation::Spares::new(),
         }
     }
 

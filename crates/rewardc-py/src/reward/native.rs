@@ -3,8 +3,8 @@
 //! hands it to Python to convert), the run of the kernel over a batch into
 //! a result, and the methods and properties Python reads.
 
-use super::evaluation::{as_result, checked_len, Evaluation, DIRECT_ZEROS_BYTES};
-use super::input::{typed, Held, Scratch, Typed, KEEP_SCRATCH_BYTES, RELEASE_GIL_ROWS};
+use super::evaluation::{as_result, checked_len, Evaluation, SPARE_MIN_BYTES};
+use super::input::{releases_gil, typed, Held, Scratch, Typed, KEEP_SCRATCH_BYTES};
 use super::{Names, OUT};
 use crate::convert::{value_from_py, value_to_py};
 use crate::errors::{json_to_py, param_error, value_error};
@@ -164,12 +164,12 @@ impl NativeReward {
             }
             // A small fresh result is written in Rust-owned memory that numpy
             // takes over afterwards: no numpy borrow, no zero-filled arrays.
-            None if len.saturating_mul(8) <= DIRECT_ZEROS_BYTES => Target::Owned(vec![0.0; len]),
-            None => Target::Numpy(Bound::new(py, Evaluation::zeros(py, &self.names, n)?)?),
+            None if len.saturating_mul(8) < SPARE_MIN_BYTES => Target::Owned(vec![0.0; len]),
+            None => Target::Numpy(Bound::new(py, Evaluation::fresh(py, &self.names, n)?)?),
         };
         // A result the caller holds is reachable from other threads: it is
         // written with the GIL held, whatever its size.
-        let release = n >= RELEASE_GIL_ROWS && !caller_owned;
+        let release = releases_gil(self.inner.backend(), n) && !caller_owned;
         let mut scratch = Scratch::new();
         let held: Vec<Held<'py>>;
         let batch_columns = if release {
