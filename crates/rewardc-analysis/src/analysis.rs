@@ -309,7 +309,9 @@ fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
                 op: BinaryOp::Mul,
                 lhs,
                 rhs,
-            } if lhs == rhs => at(*lhs).map(|i| i.abs().mul(i.abs())),
+            } if same_value(p, *lhs, *rhs, SAME_VALUE_DEPTH) => {
+                at(*lhs).map(|i| i.abs().mul(i.abs()))
+            }
             Op::Binary { op, lhs, rhs } => binary(*op, at(*lhs), at(*rhs)),
             Op::Select {
                 cond,
@@ -398,6 +400,44 @@ fn unary(op: UnaryOp, a: &AbstractValue) -> AbstractValue {
             a.map(|i| i.libm(f))
         }
     }
+}
+
+/// How deep [`same_value`] looks: enough for a square spelled twice
+/// (`s[0] * s[0]`, `(x - 1) * (x - 1)`), bounded so a product costs a few
+/// comparisons however large the program.
+const SAME_VALUE_DEPTH: u8 = 6;
+
+/// Whether nodes `a` and `b` always have the same value: the same node, or
+/// the same operation (type, op and every field but the operands) on
+/// operands that have, to `depth` levels. Expressions have no effects, so
+/// the same operation on the same values is the same value, NaN included.
+/// A constant equals only an equal constant (a NaN constant none): a miss
+/// only loses precision.
+fn same_value(p: &Program, a: NodeId, b: NodeId, depth: u8) -> bool {
+    if a == b {
+        return true;
+    }
+    let (x, y) = (&p.nodes[a as usize], &p.nodes[b as usize]);
+    if depth == 0 || x.ty != y.ty || std::mem::discriminant(&x.op) != std::mem::discriminant(&y.op)
+    {
+        return false;
+    }
+    let theirs = y.op.operands();
+    let mut op = x.op.clone();
+    let mut ours = Vec::with_capacity(theirs.len());
+    let mut slots = op.operands_mut();
+    if slots.len() != theirs.len() {
+        return false;
+    }
+    for (slot, &id) in slots.iter_mut().zip(&theirs) {
+        ours.push(**slot);
+        **slot = id;
+    }
+    op == y.op
+        && ours
+            .iter()
+            .zip(&theirs)
+            .all(|(&i, &j)| same_value(p, i, j, depth - 1))
 }
 
 /// Whether every lane can be finite, and whether one can be NaN or infinite.

@@ -250,6 +250,32 @@ fn sqrt_of_negative() {
     quiet(&fetch("term t = -dist(grip, goal)"), Code::SqrtOfNegative);
 }
 
+/// `x * x` is never negative, however `x` is spelled twice: the same
+/// component, let, call or arithmetic on both sides is one value.
+#[test]
+fn a_square_written_twice_is_not_negative() {
+    for square in [
+        "s[0] * s[0] + s[1] * s[1]",
+        "(s[0] - 1) * (s[0] - 1)",
+        "abs(s[2]) * abs(s[2])",
+        "u * u",
+    ] {
+        quiet(
+            &format!("reward t\ninput s: vec3\nlet u = s[1] * 2\nterm t = sqrt({square})"),
+            Code::SqrtOfNegative,
+        );
+    }
+    // Two different values still multiply to anything.
+    fires(
+        "reward t\ninput s: vec3\nterm t = sqrt(s[0] * s[1])",
+        Code::SqrtOfNegative,
+    );
+    fires(
+        "reward t\ninput s: vec3\nterm t = sqrt((s[0] - 1) * (s[0] - 2))",
+        Code::SqrtOfNegative,
+    );
+}
+
 #[test]
 fn asin_acos_domain() {
     let d = fires(
