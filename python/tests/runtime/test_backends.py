@@ -164,6 +164,11 @@ KNOWN_DEVIATIONS: dict[tuple[str, str, str], str] = {
     ("float64", "tolerance_sigmoids", "jax"): "eager jax differs by one ulp on one row of `tanh_squared`",
     (
         "float64",
+        "PickCube-v1",
+        "jax",
+    ): "XLA's tanh near 1 (1 - tanh(19) is 7.8e-16, glibc's 0): `1 - tanh(5 * d)` off by up to 1e-15 absolute",
+    (
+        "float64",
         "power_edges",
         "numpy",
     ): "numpy gives NaN where the interpreter gives inf in `sqrt_pow` on one edge row",
