@@ -13,7 +13,9 @@ sampling and vector-environment benchmarks where they exist.
 
 It writes its section of ``docs/performance.md`` (between
 :data:`BEGIN` and :data:`END`, keeping the rest of the file) and a log-log
-plot beside it. ``--quick`` runs a small version (for a test);
+plot beside it. The ``backends`` section (:mod:`rewardc.bench.backends`:
+rewardc's JAX and PyTorch code against hand-written code, and the CPU JIT)
+has markers of its own, so each part is rewritten only by a run of it. ``--quick`` runs a small version (for a test);
 ``--sections`` picks sections. numba, JAX and PyTorch are imported only
 here, when the suite runs (``python/requirements-bench.txt``).
 """
@@ -43,7 +45,7 @@ from ._harness import Machine, Pool, Stats, make_pool, time_interleaved
 from ._kernels import SHAPES, shape_of
 from ._rust import THREADS_ENV, RustRun, rust_bench, threads_knob
 
-__all__ = ["BEGIN", "END", "SECTIONS", "SIZES", "Results", "main", "run"]
+__all__ = ["BEGIN", "END", "MAIN_SECTIONS", "SECTIONS", "SIZES", "Results", "main", "run"]
 
 #: The markers around the generated part of the output file.
 BEGIN = "<!-- BEGIN rewardc.bench -->"
@@ -52,7 +54,9 @@ END = "<!-- END rewardc.bench -->"
 SIZES: tuple[int, ...] = (1, 16, 256, 4096, 65_536, 1_000_000)
 QUICK_SIZES: tuple[int, ...] = (1, 16, 256)
 #: What ``--sections`` can select.
-SECTIONS: tuple[str, ...] = ("contenders", "evaluate", "rust", "her", "vector")
+SECTIONS: tuple[str, ...] = ("contenders", "evaluate", "rust", "her", "vector", "backends")
+#: The sections whose figures go between :data:`BEGIN` and :data:`END` (``backends`` has its own markers).
+MAIN_SECTIONS: tuple[str, ...] = SECTIONS[:-1]
 PAPER: tuple[str, ...] = ("vanilla", "z_priority", "axes_priority", "manhattan")
 #: Fresh processes for the N = 256 spread of the JIT (the issue-12 target: 9 of 10 at most 2.1 ns).
 UNIMODAL_PROCESSES = 10
@@ -105,6 +109,8 @@ class Results:
     evaluate: list[Any] = field(default_factory=list)
     her: Any = None
     vector: Any = None
+    #: The backends section's own results (``rewardc.bench.backends``), when it ran.
+    backends: Any = None
 
 
 def _root() -> Path:
@@ -340,8 +346,12 @@ def run(
     rewards: Sequence[str] = PAPER,
     binary: Path | None = None,
     root: Path | None = None,
+    device: str = "cpu",
+    dtype: str = "float64",
+    backend_rewards: Sequence[str] | None = None,
 ) -> Results:
-    """Measures the selected sections and returns the results (see the module doc)."""
+    """Measures the selected sections and returns the results (see the module doc); ``device``,
+    ``dtype`` and ``backend_rewards`` (default: all of them) are the backends section's."""
     base = _root() if root is None else root
     bin_path = base / "target" / "release" / "rewardc" if binary is None else binary
     start = time.perf_counter()
@@ -368,6 +378,10 @@ def run(
         _measure_her(res, base)
     if "vector" in sections:
         _measure_vector(res, base)
+    if "backends" in sections:
+        from .backends import run_backends
+
+        res.backends = run_backends(base, quick=quick, device=device, dtype=dtype, rewards=backend_rewards)
     res.machine.versions = _versions(["numpy", "numba", "jax", "jaxlib", "torch", "gymnasium-robotics"])
     res.machine.finish(time.perf_counter() - start)
     return res
@@ -390,16 +404,46 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--plot", type=Path, default=None, help="the plot (default: OUT's stem + `-python.svg`)")
     parser.add_argument("--rewardc-bin", type=Path, default=None, help="the CLI (default: target/release/rewardc)")
     parser.add_argument("--json", type=Path, default=None, help="also write every measurement (each sample) as JSON")
+    parser.add_argument(
+        "--device", choices=("cpu", "cuda"), default="cpu", help="the backends section's JAX and torch device"
+    )
+    parser.add_argument(
+        "--dtype", choices=("float64", "float32"), default="float64", help="the backends section's input dtype"
+    )
+    parser.add_argument(
+        "--backend-rewards",
+        default=None,
+        help="comma-separated rewards of the backends section (default: all six)",
+    )
+    parser.add_argument(
+        "--backends-plot", type=Path, default=None, help="the backends plot (default: OUT's stem + `-backends.png`)"
+    )
     args = parser.parse_args(argv)
     args.sections = [s for s in args.sections.split(",") if s]
     for s in args.sections:
         if s not in SECTIONS:
             parser.error(f"unknown section `{s}`: the sections are {', '.join(SECTIONS)}")
+    from ._references import REFERENCES
+
+    if args.backend_rewards is not None:
+        args.backend_rewards = [r for r in args.backend_rewards.split(",") if r]
+        for r in args.backend_rewards:
+            if r not in REFERENCES:
+                parser.error(f"unknown backends reward `{r}`: the section knows {', '.join(REFERENCES)}")
     args.rewards = [r for r in args.rewards.split(",") if r]
     for r in args.rewards:
         if r not in SHAPES:
             parser.error(f"unknown reward `{r}`: the suite knows {', '.join(PAPER)}")
     return args
+
+
+def _command(argv: Sequence[str] | None) -> str:
+    """The command line of this run, as the report states it."""
+    import shlex
+    import sys
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    return " ".join(["python -m rewardc.bench", *map(shlex.quote, args)])
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -411,10 +455,32 @@ def main(argv: Sequence[str] | None = None) -> None:
     out = args.out if args.out is not None else root / "docs" / "performance.md"
     plot = args.plot if args.plot is not None else out.with_name(f"{out.stem}-python.svg")
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
-    res = run(sections=args.sections, quick=args.quick, rewards=args.rewards, binary=args.rewardc_bin, root=root)
-    write_report(res, out, plot, args.json)
-    written = [out, *(p for p in (plot, args.json) if p is not None and p.exists())]
-    print(f"rewardc.bench: wrote {', '.join(map(str, written))} in {res.machine.seconds:.0f} s", flush=True)
+    res = run(
+        sections=args.sections,
+        quick=args.quick,
+        rewards=args.rewards,
+        binary=args.rewardc_bin,
+        root=root,
+        device=args.device,
+        dtype=args.dtype,
+        backend_rewards=args.backend_rewards,
+    )
+    written: list[Path] = []
+    if any(s in MAIN_SECTIONS for s in args.sections):
+        write_report(res, out, plot, args.json)
+        written += [out, *(p for p in (plot, args.json) if p is not None and p.exists())]
+    if res.backends is not None:
+        from .backends import write_section
+
+        backends_plot = args.backends_plot or out.with_name(f"{out.stem}-backends.png")
+        write_section(res.backends, out, backends_plot, _command(argv))
+        written += [out, backends_plot]
+    print(
+        f"rewardc.bench: wrote {', '.join(dict.fromkeys(map(str, written)))} in {res.machine.seconds:.0f} s", flush=True
+    )
+    left_out = {} if res.backends is None else res.backends.left_out
+    if left_out:
+        raise SystemExit("rewardc.bench: backends that compute other values: " + "; ".join(left_out.values()))
     wrong = {k: v for k, v in res.failures.items() if v.startswith("**")}
     if wrong:
         # The report is written (it says so too); the exit status tells a script.

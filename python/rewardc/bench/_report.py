@@ -6,7 +6,7 @@ import dataclasses
 import json
 import os
 import statistics
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -17,7 +17,7 @@ from ._rust import THREADS_ENV
 if TYPE_CHECKING:
     from . import Results
 
-__all__ = ["render", "write_report"]
+__all__ = ["log_log_panels", "render", "replace_section", "write_report"]
 
 #: The rows of the per-reward tables, in this order (what a run measured; the rest is left out).
 ORDER = (
@@ -501,48 +501,75 @@ def render(res: Results, plot_name: str | None, json_name: str | None = None) ->
 
 
 def _plot(res: Results, path: Path) -> None:
+    rewards = list(res.table) or list(res.rust)
+    if not rewards:
+        return
+    panels = {reward: _rows(res, reward) for reward in rewards}
+    log_log_panels(
+        panels,
+        res.sizes,
+        lambda key: STYLES.get(key, ("gray", "-", 1.2)),
+        lambda key: _label(res, key),
+        path,
+        ncol=3,
+        metadata={"Date": None},
+    )
+
+
+def log_log_panels(
+    panels: dict[str, dict[str, dict[int, Stats]]],
+    sizes: Sequence[int],
+    style: Callable[[str], tuple[str, str, float]],
+    label: Callable[[str], str],
+    path: Path,
+    *,
+    ncol: int,
+    title: str | None = None,
+    **savefig: Any,
+) -> None:
+    """Median time per call against N, log-log, one panel per entry of ``panels`` (title -> key
+    -> n -> stats), with one legend for all; ``style(key)`` is ``(colour, line style, width)``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rewards = list(res.table) or list(res.rust)
-    if not rewards:
-        return
     matplotlib.rcParams["svg.hashsalt"] = "rewardc.bench"
     matplotlib.rcParams["svg.fonttype"] = "none"
-    cols = 2 if len(rewards) > 1 else 1
-    rows = -(-len(rewards) // cols)
+    cols = 2 if len(panels) > 1 else 1
+    rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 4.6 * rows), squeeze=False, sharex=True)
-    for ax, reward in zip(axes.flat, rewards, strict=False):
-        for key, by_n in _rows(res, reward).items():
-            ns = [n for n in res.sizes if n in by_n]
-            color, style, width = STYLES.get(key, ("gray", "-", 1.2))
+    for ax, (name, by_key) in zip(axes.flat, panels.items(), strict=False):
+        for key, by_n in by_key.items():
+            ns = [n for n in sizes if n in by_n]
+            color, line, width = style(key)
             ax.plot(
                 ns,
                 [by_n[n].median for n in ns],
-                style,
+                line,
                 marker="o",
                 markersize=3,
                 color=color,
                 linewidth=width,
-                label=_label(res, key).replace("`", ""),
+                label=label(key).replace("`", ""),
             )
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_title(reward)
+        ax.set_title(name)
         ax.set_xlabel("N (transitions per call)")
         ax.set_ylabel("time per call (s)")
         ax.grid(True, which="major", alpha=0.3)
-    for ax in list(axes.flat)[len(rewards) :]:
+    for ax in list(axes.flat)[len(panels) :]:
         ax.set_visible(False)
     legend: dict[str, Any] = {}
     for ax in axes.flat:
-        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
-            legend.setdefault(label, handle)
-    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=3, fontsize="small", frameon=False)
-    fig.tight_layout(rect=(0, 0.12 if rows > 1 else 0.25, 1, 1))
-    fig.savefig(path, metadata={"Date": None})
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(text, handle)
+    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=ncol, fontsize="small", frameon=False)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout(rect=(0, 0.12 if rows > 1 else 0.25, 1, 0.97 if title else 1))
+    fig.savefig(path, **savefig)
     plt.close(fig)
 
 
@@ -596,13 +623,21 @@ def write_report(res: Results, out: Path, plot: Path, raw: Path | None = None) -
     if raw is not None:
         raw.write_text(json.dumps(to_json(res), indent=1) + "\n")
     section = render(res, link, None if raw is None else os.path.relpath(raw, out.parent))
+    replace_section(out, BEGIN, END, section)
+
+
+def replace_section(out: Path, begin_marker: str, end_marker: str, section: str) -> None:
+    """Replaces the part of ``out`` from ``begin_marker`` to ``end_marker`` with ``section`` (which
+    carries both), keeping the rest of the file; appends it when the file has neither marker."""
     text = out.read_text() if out.exists() else ""
-    begin, end = text.find(BEGIN), text.find(END)
+    begin, end = text.find(begin_marker), text.find(end_marker)
     if begin >= 0 and end > begin:
-        rest = text[end + len(END) :].lstrip("\n")
+        rest = text[end + len(end_marker) :].lstrip("\n")
         text = text[:begin] + section + ("\n" + rest if rest else "")
     elif begin >= 0 or end >= 0:
-        raise SystemExit(f"rewardc.bench: {out} has only one of the markers `{BEGIN}` / `{END}`: fix it by hand")
+        raise SystemExit(
+            f"rewardc.bench: {out} has only one of the markers `{begin_marker}` / `{end_marker}`: fix it by hand"
+        )
     else:
         text = (text.rstrip("\n") + "\n\n" if text else "") + section
     tmp = out.with_name(out.name + ".tmp")

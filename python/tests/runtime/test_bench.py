@@ -160,3 +160,78 @@ def test_a_contender_that_computes_something_else_is_left_out_and_said(monkeypat
     res = bench.run(sections=("contenders",), quick=True, rewards=("vanilla",))
     assert "numpy" in res.table["vanilla"] and "wrong" not in res.table["vanilla"]
     assert "a wrong contender computes a different total for `vanilla`" in res.failures["wrong"]
+
+
+# The backends section: its own markers, its checks of the hand-written references.
+
+
+def test_the_backends_section_writes_only_its_own_part(tmp_path: Path) -> None:
+    from rewardc.bench.backends import BEGIN as BACKENDS_BEGIN
+    from rewardc.bench.backends import END as BACKENDS_END
+
+    out = tmp_path / "performance.md"
+    main_part = f"{BEGIN}\nthe other sections' figures\n{END}\n"
+    out.write_text(HAND_WRITTEN_HEAD + "\n" + main_part + "\n" + HAND_WRITTEN_TAIL)
+    # One paper reward and the Playground one: every framework's rows, at one tiny N.
+    args = ["--quick", "--section", "backends", "--backend-rewards", "axes_priority,CartpoleBalance"]
+    done = _run(*args, "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    text = out.read_text()
+    assert text.startswith(HAND_WRITTEN_HEAD) and main_part in text and HAND_WRITTEN_TAIL in text
+    assert text.count(BACKENDS_BEGIN) == 1 and text.count(BACKENDS_END) == 1
+    assert "left out" not in text and "failed" not in text
+    for row in ("rewardc-JAX", "hand-written `jnp`", "rewardc-torch (`rewardc.torch.compile`), eager"):
+        assert row in text
+    for row in ("hand-written torch, eager", "rewardc CPU JIT `Reward.evaluate`", "`evaluate_into`"):
+        assert row in text
+    assert "#### axes_priority" in text and "#### CartpoleBalance" in text and "Ant-v5" not in text
+    assert "### Goals (issue 18)" in text and "XLA compile" in text and "Load average" in text
+    assert "`--quick`" in text  # a quick run says its figures are not to be quoted
+    plot = tmp_path / "performance-backends.png"
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and "](performance-backends.png)" in text
+
+    # A run of the other sections keeps the backends part.
+    again = _run("--quick", "--sections", "evaluate", "--rewards", "vanilla", "--out", str(out), "--rewardc-bin", "x")
+    assert again.returncode == 0, again.stderr
+    text2 = out.read_text()
+    backends_part = text[text.index(BACKENDS_BEGIN) : text.index(BACKENDS_END)]
+    assert backends_part in text2 and "the other sections' figures" not in text2
+
+
+def test_a_hand_written_reference_that_computes_something_else_is_left_out(monkeypatch: pytest.MonkeyPatch) -> None:
+    import dataclasses
+
+    from rewardc.bench import _references, backends
+
+    right = _references.REFERENCES["vanilla"]
+
+    def off(xp: Any, to_float: Any, inputs: Any, params: Any) -> Any:
+        total, terms, success = right.compute(xp, to_float, inputs, params)
+        return total, terms, ~success
+
+    monkeypatch.setitem(backends.REFERENCES, "vanilla", dataclasses.replace(right, compute=off))
+    res = backends.run_backends(ROOT, quick=True, rewards=("vanilla",))
+    rows = res.table["vanilla"]
+    assert "jax_rewardc" in rows and "torch_rewardc" in rows and "cpu_evaluate" in rows
+    assert "jax_hand" not in rows and "torch_hand" not in rows
+    assert "success" in res.left_out["vanilla: jax_hand"] and "left out" in res.left_out["vanilla: torch_hand"]
+
+
+def test_the_gpu_script_skips_what_it_cannot_run() -> None:
+    # No GPU here: the JAX and torch rows are skipped with their reasons, the CPU JIT's measured.
+    script = ROOT / "bench" / "gpu.sh"
+    done = subprocess.run(
+        ["bash", str(script)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**__import__("os").environ, "GPU_BENCH_ARGS": "--quick --backend-rewards vanilla"},
+    )
+    assert done.returncode == 0, done.stderr
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("a CUDA device is here: the script measures it")
+    assert "JAX has no GPU here" in done.stdout and "torch sees no CUDA device" in done.stdout
+    assert "rewardc CPU JIT `Reward.evaluate`" in done.stdout
