@@ -9,6 +9,7 @@ names.
 from __future__ import annotations
 
 import ast
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -117,8 +118,14 @@ def test_a_type_checker_sees_the_lazy_names_with_their_types(tmp_path: Path) -> 
         "import rewardc\nreveal_type(rewardc.wrap)\nreveal_type(rewardc.RewardHerReplayBuffer)\n"
         "reveal_type(rewardc.SourceError)\n"
     )
+    # The script imports rewardc, and with it gymnasium, SB3 and torch: mypy's cache from `make lint-python`
+    # (`mypy --strict python/rewardc`, the same configuration, the default cache dir) already holds them.
+    # A copy, so this test never writes to it; without one (or a stale one), mypy checks them all again.
+    cache = tmp_path / "cache"
+    if (REPO / ".mypy_cache").is_dir():
+        shutil.copytree(REPO / ".mypy_cache", cache)
     done = subprocess.run(
-        [sys.executable, "-m", "mypy", "--no-error-summary", "--cache-dir", str(tmp_path / "cache"), str(script)],
+        [sys.executable, "-m", "mypy", "--no-error-summary", "--cache-dir", str(cache), str(script)],
         cwd=PACKAGE.parent.parent,
         capture_output=True,
         text=True,
