@@ -14,6 +14,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -445,22 +446,28 @@ def test_trimming_drops_rows_after_the_checkpoint_and_a_cut_row(tmp_path):
     assert path.read_text() == "timesteps,success_rate,wall_time\n0,0.0,1.0\n100,0.5,2.0\n"
 
 
+def _sigint_to_this_thread() -> None:
+    """SIGINT to the main thread, whose Python handler has run when this returns.
+
+    `os.kill(os.getpid(), ...)` lets the kernel pick any thread of the process (torch's and the
+    test runner's are there too): the handler then runs whenever that thread is next scheduled,
+    which a loaded machine may put off past any sleep. `signal.pthread_kill` delivers to this
+    thread and runs the pending handler before it returns.
+    """
+    assert threading.current_thread() is threading.main_thread()
+    signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+
+
 def test_a_second_signal_after_the_debounce_stops_at_once():
     with ckpt.StopRequest() as stop:
-        stop.DEBOUNCE = 60.0  # a loaded machine may take long between two lines
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.01)  # the handler runs between bytecodes of the main thread
+        stop.DEBOUNCE = 3600.0  # a loaded machine may take long between two lines
+        _sigint_to_this_thread()
         assert stop.signum == signal.SIGINT
-        os.kill(os.getpid(), signal.SIGINT)  # the same Ctrl-C, passed on by a sweep: ignored
-        time.sleep(0.01)
+        _sigint_to_this_thread()  # the same Ctrl-C, passed on by a sweep: ignored
+        assert stop.signum == signal.SIGINT
         stop.DEBOUNCE = 0.0  # from now on, a second interrupt
-
-        def interrupt_again() -> None:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(5)
-
         with pytest.raises(KeyboardInterrupt):
-            interrupt_again()
+            _sigint_to_this_thread()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
