@@ -4,15 +4,19 @@
 # Gymnasium-Robotics and Playground, so there is no second environment.
 #
 #   make test-playground      rewardc.mujoco, rewardc.wrap and rewardc.playground
-#                             on MuJoCo state, PendulumSwingup's .reward against
-#                             the env's own reward, and a few iterations of Brax
-#                             PPO (its evaluation matches CartpoleBalance's)
-#   make test-playground-all  the same and the tests marked `extended`: every
-#                             other rewards/playground file against its env
+#                             on MuJoCo state; every rewards/playground file
+#                             against its env's own reward function on states
+#                             of CPU MuJoCo (no MJX step compiled); the
+#                             PendulumSwingup rollout of with_reward's jitted
+#                             step; a few iterations of Brax PPO (its
+#                             evaluation matches CartpoleBalance's)
+#   make test-playground-all  the same and the tests marked `extended`: the
+#                             with_reward rollouts of the other seven envs
 #
 # Compiling each env's MJX step is nearly all the time (about a minute of CPU
-# per env), so `make test-playground` rolls out one env (docs/playground.md
-# has the measured times).
+# per env), so `make test-playground` rolls out one env through the jitted
+# step and checks all eight files on CPU states (docs/playground.md has the
+# measured times).
 #
 # The Menagerie envs (PandaPickCube, ...) are not tested: Playground clones
 # the Menagerie from GitHub, and PyPI's mujoco-menagerie (pinned) holds only
@@ -23,8 +27,7 @@ PLAYGROUND_STAMP := $(VENV)/.playground-installed
 .PHONY: test-playground test-playground-all
 
 $(PLAYGROUND_STAMP): python/requirements-jax.txt python/requirements.txt python/requirements-bench.txt $(VENV)/.installed
-	$(VENV)/bin/pip install --disable-pip-version-check -q -r python/requirements-jax.txt \
-	  -c python/requirements.txt -c python/requirements-bench.txt
+	$(PIP_INSTALL) -r python/requirements-jax.txt -c python/requirements.txt -c python/requirements-bench.txt
 	touch $@
 
 test-playground: $(PLAYGROUND_STAMP) $(VENV)/.built
@@ -33,7 +36,8 @@ test-playground: $(PLAYGROUND_STAMP) $(VENV)/.built
 test-playground-all: $(PLAYGROUND_STAMP) $(VENV)/.built
 	$(PY) -m pytest python/playground_tests -q -p no:cacheprovider --durations=20
 
-# In `make test`: the stack installs in the first lane (beside the Rust build), and the
-# tests took 2 min 47 s here (docs/playground.md).
+# In `make test`: the stack installs in the first lane (beside the Rust build). The tests
+# took 2 min 47 s here at a low load; the CPU-state check of all eight files adds about 50 s
+# of CPU (docs/playground.md).
 ENV_LANE += $(PLAYGROUND_STAMP)
 TEST_EXTRA += test-playground
