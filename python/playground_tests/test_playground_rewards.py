@@ -37,6 +37,8 @@ ENVS = [
 ]
 #: The env `make test` rolls out (the cheapest to compile); the others are marked `extended`,
 #: which `make test-playground-all` runs (each compiles another MJX step: about a minute).
+#: `make test` holds all eight files to their envs' reward functions without a step:
+#: test_playground_reward_states.py.
 QUICK = ("PendulumSwingup",)
 N_ENVS, STEPS = 16, 60
 ENV_REWARD = "env_reward"
