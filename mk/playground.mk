@@ -37,7 +37,7 @@ test-playground-all: $(PLAYGROUND_STAMP) $(VENV)/.built
 	$(PY) -m pytest python/playground_tests -q -p no:cacheprovider --durations=20
 
 # In `make test`: the stack installs in the first lane (beside the Rust build). The tests
-# took 2 min 47 s here at a low load; the CPU-state check of all eight files adds about 50 s
+# took 2 min 47 s here at a low load; the CPU-state check of all eight files adds about 30 s
 # of CPU (docs/playground.md).
 ENV_LANE += $(PLAYGROUND_STAMP)
 TEST_EXTRA += test-playground
