@@ -97,10 +97,22 @@ def test_steps_to_converge_hold_cases():
     assert rep.steps_to_converge([], [], 0.9) == math.inf
 
 
-def test_aggregate_matches_hand_computation(tmp_path):
-    names, runs = rep.load_runs(make_sweep(tmp_path))
+# Resamples of the bootstraps in these tests: the intervals they check are ordered by hand (inside the
+# values' range, above 0, within the t-interval), which holds for any count; the report's default is 10,000.
+RESAMPLES = 200
+
+
+@pytest.fixture(scope="module")
+def hand_rows(tmp_path_factory):
+    """The synthetic sweep's names and aggregate rows (by reward), computed once for the tests that read them."""
+    names, runs = rep.load_runs(make_sweep(tmp_path_factory.mktemp("hand")))
+    rows = rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=RESAMPLES)
+    return names, {r.reward: r for r in rows}
+
+
+def test_aggregate_matches_hand_computation(hand_rows):
+    names, rows = hand_rows
     assert names == ["vanilla", "fast", "two", "never"]  # vanilla first, then the sweep's order
-    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
 
     v = rows["vanilla"]
     assert v.steps == [1500, 2000, 3000] and v.censored == [False, False, True] and v.converged == 2
@@ -189,11 +201,20 @@ def _nontrivial_png(path: Path) -> None:
     assert len(np.unique(img.reshape(-1, img.shape[-1])[:, :3], axis=0)) > 50  # more than a blank canvas
 
 
-def test_report_writes_table_curves_and_markdown(tmp_path):
+@pytest.fixture(scope="module")
+def finished_report(tmp_path_factory):
+    """The report (without trajectories) of the synthetic sweep with finished run records: the sweep and report.md.
+
+    Written once for the tests that read it (the one from bare run records is drawn with trajectories below).
+    """
+    sweep = _finished(make_sweep(tmp_path_factory.mktemp("finished")))
+    return sweep, rep.report(sweep, trajectories=False, resamples=RESAMPLES, verbose=False)
+
+
+def test_report_writes_table_curves_and_markdown(finished_report):
     import pandas as pd
 
-    sweep = make_sweep(tmp_path)
-    md = rep.report(sweep, trajectories=False, resamples=2000, verbose=False)
+    sweep, md = finished_report
     out = sweep / "report"
     for name in ("learning_curves.png", "aggregates.png", "performance_profile.png", "probability_of_improvement.png"):
         _nontrivial_png(out / name)
@@ -302,7 +323,7 @@ def test_report_draws_trajectories_from_recorded_episodes_without_models(tmp_pat
                 episode_seed=tr.EPISODE_SEED,
                 model_mtime=123.0,
             )
-    rep.report(sweep, resamples=500, verbose=False)
+    rep.report(sweep, resamples=RESAMPLES, verbose=False)
     out = sweep / "report"
     _nontrivial_png(out / "trajectories_3d.png")
     _nontrivial_png(out / "axis_reach_frames.png")
@@ -402,9 +423,8 @@ def test_t_interval_by_hand():
     assert st.t_interval([1, float("nan"), 2, 3, 4, 5]) == st.t_interval([1, 2, 3, 4, 5])  # NaNs left out
 
 
-def test_paired_differences_have_a_t_interval_wider_than_the_bootstrap(tmp_path):
-    names, runs = rep.load_runs(make_sweep(tmp_path))
-    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
+def test_paired_differences_have_a_t_interval_wider_than_the_bootstrap(hand_rows):
+    _, rows = hand_rows
     v, f, t = rows["vanilla"], rows["fast"], rows["two"]
     d = np.array(f.auc) - np.array(v.auc)
     half = T975[2] * np.std(d, ddof=1) / math.sqrt(3)
@@ -416,14 +436,12 @@ def test_paired_differences_have_a_t_interval_wider_than_the_bootstrap(tmp_path)
     assert t.t_paired_diff_steps == pytest.approx((-750 - T975[1] * 250, -750 + T975[1] * 250))
 
 
-def test_report_states_the_t_interval_and_rests_its_conclusions_on_it(tmp_path):
+def test_report_states_the_t_interval_and_rests_its_conclusions_on_it(finished_report, hand_rows):
     import pandas as pd
 
-    sweep = _finished(make_sweep(tmp_path))
-    text = rep.report(sweep, trajectories=False, resamples=2000, verbose=False).read_text()
-    names, runs = rep.load_runs(sweep)
-    rows = {r.reward: r for r in rep.aggregate(names, runs, threshold=0.9, hold=3, resamples=2000)}
-    f = rows["fast"]
+    sweep, md = finished_report
+    text = md.read_text()
+    f = hand_rows[1]["fast"]  # the same evaluations: the same paired differences and t-interval
     lo, hi = f.t_paired_diff_auc
     assert "mean Δ AUC (95% t-interval; bootstrap)" in text
     assert f"3/0/0, {f.paired_diff_auc:+.3f} ({lo:,.3f} to {hi:,.3f}; " in text
