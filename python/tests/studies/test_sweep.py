@@ -120,9 +120,8 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
         assert steps == sorted(set(steps)) and steps[-1] == 400  # one row per evaluation, no duplicates
         assert (r / "model.zip").exists() and (r / sw.DONE).exists()
 
-    # 3. Rerun again: nothing trains.
-    marks = {n: (r / sw.DONE).stat().st_mtime for n, r in runs.items()}
-    t0 = time.monotonic()
+    # 3. Rerun again: nothing trains (no run is started: a started run appends to its train.log).
+    marks = {n: ((r / sw.DONE).stat().st_mtime, (r / "train.log").read_bytes()) for n, r in runs.items()}
     again = sw.sweep(
         [VANILLA, AXES_CODE],
         out=out,
@@ -135,9 +134,8 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
         hp=["learning_starts=100", "buffer_size=1000"],
         verbose=False,
     )
-    assert time.monotonic() - t0 < 30
     assert all(r["status"] == "finished" for r in again["runs"])
-    assert marks == {n: (r / sw.DONE).stat().st_mtime for n, r in runs.items()}
+    assert marks == {n: ((r / sw.DONE).stat().st_mtime, (r / "train.log").read_bytes()) for n, r in runs.items()}
 
     # 4. The summary, as JSON and CSV.
     data = json.loads((out / "summary.json").read_text())
