@@ -242,9 +242,10 @@ fn prelude(target: Target) -> &'static str {
 
 /// The helpers that read the same in every target: `$xp` is the target's
 /// module, `$all` its `all` over the lane axis, `$atan2` the name of its
-/// `atan2`.
+/// `atan2`, `$lanes` an expression of `v` whose item `k` is lane `k` of
+/// every row (the reductions read each lane from it once).
 macro_rules! common {
-    ($xp:literal, $all:literal, $atan2:literal) => {
+    ($xp:literal, $all:literal, $atan2:literal, $lanes:literal) => {
         concat!(
             "
 def _minimum(a: Any, b: Any) -> Any:
@@ -273,25 +274,35 @@ def _maximum(a: Any, b: Any) -> Any:
             ".where(a > b, a, b))
 
 
+def _lanes(v: Any) -> Any:
+    # Lane k of every row is `_lanes(v)[k]`.
+    return ",
+            $lanes,
+            "
+
+
 def _sum(v: Any) -> Any:
     # ((v0 + v1) + v2) + ..., left to right.
-    acc = v[..., 0]
+    lanes = _lanes(v)
+    acc = lanes[0]
     for k in range(1, v.shape[-1]):
-        acc = acc + v[..., k]
+        acc = acc + lanes[k]
     return acc
 
 
 def _max_of(v: Any) -> Any:
-    acc = v[..., 0]
+    lanes = _lanes(v)
+    acc = lanes[0]
     for k in range(1, v.shape[-1]):
-        acc = _maximum(acc, v[..., k])
+        acc = _maximum(acc, lanes[k])
     return acc
 
 
 def _min_of(v: Any) -> Any:
-    acc = v[..., 0]
+    lanes = _lanes(v)
+    acc = lanes[0]
     for k in range(1, v.shape[-1]):
-        acc = _minimum(acc, v[..., k])
+        acc = _minimum(acc, lanes[k])
     return acc
 
 
@@ -453,7 +464,13 @@ def _concat(parts: list[Any]) -> Any:
             ".broadcast_to(p, batch + p.shape[-1:]) for p in parts], axis=-1)
 
 ",
-            common!($xp, "all(v - v == 0, axis=-1)", "arctan2"),
+            // The lanes as views: XLA fuses the slices into one pass over the rows.
+            common!(
+                $xp,
+                "all(v - v == 0, axis=-1)",
+                "arctan2",
+                "[v[..., k] for k in range(v.shape[-1])]"
+            ),
             "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
@@ -539,7 +556,15 @@ def _concat(parts: list[Any]) -> Any:
     return torch.cat([torch.broadcast_to(p, batch + p.shape[-1:]) for p in parts], dim=-1)
 
 ",
-    common!("torch", "all(v - v == 0, dim=-1)", "atan2"),
+    // Eager torch runs each add as its own pass: over strided views of a
+    // wide vector every pass would read every row's cache lines (78 passes
+    // over the rows for a vec78), so the lanes are copied lane-major once.
+    common!(
+        "torch",
+        "all(v - v == 0, dim=-1)",
+        "atan2",
+        "v.movedim(-1, 0).contiguous()"
+    ),
     "
 
 def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:

@@ -33,7 +33,7 @@ import statistics
 import sys
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -577,19 +577,34 @@ def _goals(res: BackendsResults) -> list[str]:
             f"- {pair}: emitted / hand-written throughput ≥ {THROUGHPUT_GOAL}: {verdict} (reward x N); "
             f"median {statistics.median(cells):.2f}x, lowest {worst[1][worst_n]:.2f}x ({worst[0]}, N = {_n(worst_n)})."
         )
-    traces = {
-        r: c["jax_rewardc"] for r, c in res.compiles.items() if "jax_rewardc" in c and c["jax_rewardc"].xla is not None
-    }
-    if traces:
-        beyond = {r: c.first_minus_steady - (c.xla or 0.0) for r, c in traces.items()}
-        met = sum(1 for b in beyond.values() if b < TRACE_GOAL_S)
-        verdict = "**met**" if met == len(beyond) else f"**not met** for {len(beyond) - met} of {len(beyond)} rewards"
+
+    def traced(key: str) -> dict[str, float]:
+        out = {}
+        for reward, by_key in res.compiles.items():
+            t = by_key[key].trace_lower if key in by_key else None
+            if t is not None:
+                out[reward] = t
+        return out
+
+    ours, hand = traced("jax_rewardc"), traced("jax_hand")
+    if ours:
+        # What a first call costs beyond XLA's compile is JAX's tracing and lowering, timed on
+        # their own (the difference of two noisy times, first call minus steady minus XLA, is
+        # in the table below).
+        met = sum(1 for t in ours.values() if t < TRACE_GOAL_S)
+        verdict = "**met**" if met == len(ours) else f"**not met** for {len(ours) - met} of {len(ours)} rewards"
+        also = f"; the hand-written `jnp`'s {_span(hand.values())} ms" if hand else ""
         lines.append(
-            f"- rewardc-JAX's first call minus its steady state, beyond XLA's compile, < {TRACE_GOAL_S * 1e3:.0f} ms: "
-            f"{verdict}: {min(beyond.values()) * 1e3:.1f}-{max(beyond.values()) * 1e3:.1f} ms "
-            f"(N = {_n(res.sizes[0])}; the hand-written `jnp`'s in the table below)."
+            f"- rewardc-JAX's tracing and lowering (`jax.jit(f).lower(x)`, the first call's cost beyond XLA's "
+            f"compile) < {TRACE_GOAL_S * 1e3:.0f} ms: {verdict}: {_span(ours.values())} ms at N = {_n(res.sizes[0])}"
+            f"{also}."
         )
     return lines
+
+
+def _span(seconds: Iterable[float]) -> str:
+    values = sorted(seconds)
+    return f"{values[0] * 1e3:.1f}-{values[-1] * 1e3:.1f}"
 
 
 def _time_table(res: BackendsResults, reward: str) -> list[str]:
