@@ -21,7 +21,8 @@ docs/backends.md:
   code has no product and no libm call, and within `JIT_RTOL` of it (relative to
   `max(1, |value|)`) where it has: XLA contracts `a * b + c` into a fused multiply-add
   (docs/backends.md, "FMA contraction") and folds a libm call of constants at compile time
-  with its own implementation (`tanh(7)` one ulp off the eager result, in this corpus).
+  with its own implementation (measured on a generated program: `tanh` of the constant 7, one
+  ulp off the eager result).
 - float32, every target: within `F32_RTOL` of the interpreter's float64 result on the same
   float32-rounded inputs, relative to `max(1, |value|)`, on the programs whose constants are
   float32 numbers and the rows where the float64 result is in float32's range and moves by less
@@ -450,3 +451,40 @@ def test_float32_is_within_the_bound(name: str, target: str) -> None:
     got.success = want.success = None  # a comparison at its threshold may go either way
     found = _differences(got, want, near)
     assert not found, "\n".join(found[:8])
+
+
+DIVISION = """
+reward division
+input x: scalar
+input v: vec3
+param d = 3
+term by_param = x / d
+term mean = mean(v)
+term by_constant = v.x / 7
+"""
+
+
+@pytest.mark.parametrize(
+    "target",
+    [
+        "numpy",
+        "torch",
+        pytest.param(
+            "jax",
+            marks=pytest.mark.xfail(
+                strict=True,
+                raises=AssertionError,
+                reason="XLA on the CPU divides by a divisor broadcast over the batch as a multiplication by its "
+                "reciprocal (docs/backends.md, known deviations)",
+            ),
+        ),
+    ],
+)
+def test_division_by_a_broadcast_divisor_is_correctly_rounded(target: str) -> None:
+    # Found on generated programs: `mean` (a sum divided by the width) one ulp off in eager jax.
+    reward = rewardc.loads(DIVISION, backend="interp")
+    rng = np.random.default_rng(18)
+    inputs = {"x": rng.normal(0, 3, 1000), "v": rng.normal(0, 3, (1000, 3))}
+    case = Case("division", reward, 1000, inputs)
+    found = _differences(_run(case, load_module(reward, target), target, np.float64), _interp(case, inputs), _same_bits)
+    assert not found, "\n".join(found)
