@@ -23,35 +23,36 @@ from typing import Any
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
-import jax
-import jax.numpy as jnp
-from brax.training.agents.ppo import train as ppo
-from mujoco_playground import registry, wrapper
-
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 sys.path.insert(0, str(ROOT / "python"))
 
-from playground_tests import brax_compat  # noqa: E402
-
-brax_compat.install()
 ENV = "CartpoleBalance"
 REWARDS = {"env": None, "reward": ROOT / "rewards" / "playground" / f"{ENV}.reward", "variant": HERE / "variant.reward"}
 
 
-class EnvReward(wrapper.Wrapper):  # type: ignore[misc]
-    """Keeps the env's own reward in ``metrics["env_reward"]``, whatever reward replaces it."""
-
-    def reset(self, rng: jax.Array) -> Any:
-        s = self.env.reset(rng)
-        return s.replace(metrics={**s.metrics, "env_reward": jnp.zeros_like(s.reward)})
-
-    def step(self, state: Any, action: jax.Array) -> Any:
-        s = self.env.step(state, action)
-        return s.replace(metrics={**s.metrics, "env_reward": s.reward})
-
-
 def run(which: str, seed: int, args: argparse.Namespace) -> list[dict[str, float]]:
+    # The simulator stack is imported here, so --merge and --plot-only start in a second.
+    import jax
+    import jax.numpy as jnp
+    from brax.training.agents.ppo import train as ppo
+    from mujoco_playground import registry, wrapper
+
+    from playground_tests import brax_compat
+
+    brax_compat.install()
+
+    class EnvReward(wrapper.Wrapper):  # type: ignore[misc]
+        """Keeps the env's own reward in ``metrics["env_reward"]``, whatever reward replaces it."""
+
+        def reset(self, rng: jax.Array) -> Any:
+            s = self.env.reset(rng)
+            return s.replace(metrics={**s.metrics, "env_reward": jnp.zeros_like(s.reward)})
+
+        def step(self, state: Any, action: jax.Array) -> Any:
+            s = self.env.step(state, action)
+            return s.replace(metrics={**s.metrics, "env_reward": s.reward})
+
     env = EnvReward(registry.load(ENV, config_overrides={"impl": "jax"}))
     path = REWARDS[which]
     if path is not None:
@@ -176,10 +177,12 @@ def main() -> None:
         plot(merged, HERE / "curves.png")
         print(json.dumps(merged["summary"], indent=1))
         return
+    import jax
+    import mujoco
+
     if args.cache:
         jax.config.update("jax_compilation_cache_dir", args.cache)
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    import mujoco
 
     results: dict[str, Any] = {
         "env": ENV,
