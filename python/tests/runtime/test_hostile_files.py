@@ -19,8 +19,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[3]
 HOSTILE = REPO / "tests" / "hostile"
-# A kill guard, not a timing.
-GUARD_SECONDS = 600
+# A kill guard, not a timing (the corpus costs about a minute of CPU, and a loaded machine may give
+# it a tenth of a core).
+GUARD_SECONDS = 1800
 MEMORY_BYTES = 8 << 30
 
 CHILD = r"""

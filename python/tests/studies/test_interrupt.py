@@ -29,6 +29,9 @@ from rewardc.studies.runfiles import RunFileError
 VANILLA = PAPER / "vanilla.reward"
 AXES = PAPER / "axes_priority.reward"
 TOTAL, EVERY = 400, 200  # timesteps, checkpoint interval
+# A kill guard on each wait for a training process (its start, a checkpoint, its end), not a timing:
+# on a loaded 2-core machine a run that costs seconds of CPU can take minutes.
+GUARD = 900
 TINY = [
     "--eval-freq",
     "100",
@@ -71,7 +74,7 @@ def _train_cmd(out: Path, *extra: str, reward: Path = VANILLA) -> list[str]:
     ]
 
 
-def _wait(proc: subprocess.Popen[str], done, what: str, timeout: float = 120) -> None:
+def _wait(proc: subprocess.Popen[str], done, what: str, timeout: float = GUARD) -> None:
     deadline = time.monotonic() + timeout
     while not done():
         assert proc.poll() is None, f"the process ended ({proc.returncode}) before {what}"
@@ -116,7 +119,7 @@ def _hashes(root: Path) -> dict[str, str]:
 def _resume_and_check(out: Path, resumed_at: int, before: list[int]) -> None:
     """`--resume` goes on from the checkpoint at `resumed_at` with its replay buffer, to TOTAL, with consistent logs."""
     done = subprocess.run(
-        _train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=300, check=False
+        _train_cmd(out, "--resume"), env=_env(), capture_output=True, text=True, timeout=GUARD, check=False
     )
     assert done.returncode == 0, done.stderr
     record = json.loads((out / "run.json").read_text())
@@ -145,7 +148,7 @@ def test_sigint_checkpoints_stops_and_resumes(tmp_path):
         _wait(proc, lambda: _latest(out) is not None, "first checkpoint")
         reached = max(_evaluated(out))
         proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=60)
+        _, stderr = proc.communicate(timeout=GUARD)
     finally:
         proc.kill()
     assert proc.returncode == 130, stderr
@@ -331,7 +334,7 @@ def test_a_damaged_checkpoint_from_the_command_line_prints_no_traceback(finished
         env=_env(),
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=GUARD,
         check=False,
     )
     assert done.returncode == 2
@@ -514,10 +517,9 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
             proc,
             lambda: (first / sw.DONE).exists() and _latest(second) is not None,
             "a finished and a checkpointed run",
-            timeout=180,
         )
         os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the sweep and its run get it (the run also from the sweep)
-        _, stderr = proc.communicate(timeout=60)
+        _, stderr = proc.communicate(timeout=GUARD)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -528,7 +530,7 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
     assert sw.summarize(out)["counts"] == {"finished": 1, "interrupted": 1}
     done_mark = (first / sw.DONE).stat().st_mtime_ns
 
-    again = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300, check=False)
+    again = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=GUARD, check=False)
     assert again.returncode == 0, again.stderr
     assert "1 already finished" in again.stdout
     assert (first / sw.DONE).stat().st_mtime_ns == done_mark
@@ -556,9 +558,9 @@ def test_the_runs_of_a_sweep_killed_on_its_own_checkpoint_and_stop(tmp_path):
         reached = max(_evaluated(run))
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + GUARD
         while json.loads((run / "run.json").read_text())["status"] == "running":
-            assert time.monotonic() < deadline, "the orphaned run did not stop within 60 s"
+            assert time.monotonic() < deadline, f"the orphaned run did not stop within {GUARD} s"
             time.sleep(0.1)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the run too, should it still be there
