@@ -88,7 +88,7 @@ def main() -> int:
                 stderr=subprocess.DEVNULL,
             )
             run = subprocess.run(
-                [sys.executable, "-m", "pytest", TEST, "-q", "-p", "no:cacheprovider", "--tb=no", "-rfE"],
+                [sys.executable, "-m", "pytest", TEST, "-q", "-p", "no:cacheprovider", "--tb=short", "-rfE"],
                 cwd=REPO,
                 env={**os.environ, "REWARDC_BACKENDS_CORPUS": str(corpus)},
                 capture_output=True,
