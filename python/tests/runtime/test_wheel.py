@@ -209,6 +209,14 @@ def test_the_studies_extra_runs_rewardc_report(wheel: Path, tmp_path: Path) -> N
     venv = _venv_with(tmp_path, wheel, "studies")
     study = tmp_path / "study"
     shutil.copytree(ROOT / "studies" / "fetchreach-v4-ddpg", study, ignore=shutil.ignore_patterns("report"))
+    # Two rewards of two seeds each are a study to the report as 5 x 5 are (every table, test and figure,
+    # so every import), at half the CPU (13 s instead of 23 s measured here).
+    for reward in sorted((study / "runs").iterdir()):
+        for run in sorted(reward.glob("seed_*")):
+            if reward.name not in ("vanilla", "axes_priority") or run.name not in ("seed_0", "seed_1"):
+                shutil.rmtree(run)
+        if not any(reward.iterdir()):
+            reward.rmdir()
     cmd = [str(venv / "bin" / "rewardc"), "report", str(study), "--no-trajectories", "--resamples", "200"]
     done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
