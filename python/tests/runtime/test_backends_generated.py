@@ -237,7 +237,13 @@ class Libm:
         return functools.partial(self._call, name, real, op)
 
     def _call(self, name: str, real: Callable[..., Any], op: str, *args: Any) -> Any:
-        got = _np(real(*args)).astype(np.float64)
+        result = real(*args)
+        # The check runs without the flush mode, which would flush its own arithmetic (and repr).
+        with torch_flush(False):
+            return self._check(name, result, op, *args)
+
+    def _check(self, name: str, result: Any, op: str, *args: Any) -> Any:
+        got = _np(result).astype(np.float64)
         operands = np.broadcast_arrays(*(_np(a).astype(np.float64) for a in args))
         flat = [o.reshape(-1) for o in operands]
         shape = operands[0].shape
