@@ -109,7 +109,7 @@ def plot(results: dict[str, Any], out: pathlib.Path) -> None:
         ax.fill_between(steps, ys.min(0), ys.max(0), alpha=0.2)
     ax.set_xlabel("env steps")
     ax.set_ylabel(f"episode return, env's own reward ({results['episode_length']} steps)")
-    ax.set_title(f"Brax PPO on Playground {ENV} (MJX, CPU); band: min-max over seeds")
+    ax.set_title(f"Brax PPO, Playground {ENV} (MJX, CPU)\nmean over seeds; band: min to max", fontsize=10)
     ax.legend()
     fig.tight_layout()
     fig.savefig(out, dpi=120)
