@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -24,7 +25,32 @@ from rewardc.studies import sweep as sw  # noqa: E402
 REPO = Path(__file__).resolve().parents[3]
 
 
-def test_ray_backend_runs_the_sweep_on_a_local_ray_instance(tmp_path):
+@pytest.fixture
+def patient_ray_startup(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Gives a new Ray node minutes, not 30 s, to register with its GCS.
+
+    `ray.init` polls `services.get_node` until the node is registered and gives up after a fixed
+    30 s (`raylet_start_wait_time_s` in ray/_private/node.py, not configurable), which a loaded
+    2-core machine exceeds. Here each poll waits (a kill guard, not a timing) until it succeeds.
+    """
+    from ray._private import services
+
+    get_node = services.get_node
+
+    def patient_get_node(*args: object, **kwargs: object) -> object:
+        deadline = time.monotonic() + 600
+        while True:
+            try:
+                return get_node(*args, **kwargs)
+            except RuntimeError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+
+    monkeypatch.setattr(services, "get_node", patient_get_node)
+
+
+def test_ray_backend_runs_the_sweep_on_a_local_ray_instance(tmp_path, patient_ray_startup):
     out = tmp_path / "sweep"
     kwargs = dict(
         out=out,
