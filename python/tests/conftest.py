@@ -9,6 +9,10 @@ agree to the bit.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import time
 import warnings
 from pathlib import Path
 
@@ -18,6 +22,37 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "rewards" / "paper"
 PAPER_REWARDS = ("vanilla", "z_priority", "axes_priority", "manhattan")
+
+
+def processes_mentioning(text: str) -> list[int]:
+    """The processes whose command line mentions `text` (a test's own directories), this one excepted."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit() or int(proc.name) == os.getpid():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if text in cmdline:
+            pids.append(int(proc.name))
+    return pids
+
+
+def kill_processes_mentioning(texts: list[str]) -> None:
+    """SIGKILL to every process whose command line mentions one of `texts`.
+
+    A sweep's runs are in process groups of their own, so killing the sweep's group leaves them:
+    their command lines name the run directories, which a test's directories contain.
+    """
+    for _ in range(3):
+        pids = {pid for text in texts for pid in processes_mentioning(text)}
+        if not pids:
+            return
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(1)
 
 
 def register_fetch() -> None:
@@ -94,3 +129,21 @@ def paper():
 @pytest.fixture
 def reference():
     return REFERENCE
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Files holding a test marked `slow` run first, the studies' before the runtime's.
+
+    `make test` runs the suite on two workers, a file's tests on one (`--dist loadfile`), handed out
+    in this order. The studies' slow tests mostly wait on a training subprocess (one core) for
+    minutes: begun last, as in the files' own order, they left one core idle for the last five
+    minutes of the suite; begun first, the short files fill the cores around them.
+    """
+    slow_files = {item.path for item in items if item.get_closest_marker("slow") is not None}
+
+    def key(numbered: tuple[int, pytest.Item]) -> tuple[bool, bool, int]:
+        index, item = numbered
+        slow = item.path in slow_files
+        return not slow, not (slow and item.path.parent.name == "studies"), index
+
+    items[:] = [item for _, item in sorted(enumerate(items), key=key)]

@@ -262,7 +262,8 @@ class StopRequest:
     next rollout boundary and stops. A second signal raises `KeyboardInterrupt` at
     once (the last complete checkpoint stays intact: every write is atomic). One
     within `DEBOUNCE` seconds of the first counts as the same interrupt: Ctrl-C in a
-    terminal reaches a sweep's runs both directly and passed on by the sweep.
+    terminal reaches every process of its foreground group, and a wrapper may pass it
+    on as well (a sweep's own runs are in process groups of their own, and get it once).
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)

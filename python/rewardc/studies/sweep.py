@@ -231,7 +231,12 @@ def run_one(spec: RunSpec | Mapping[str, Any]) -> dict[str, Any]:
     with (run_dir / "train.log").open("a") as log:
         log.write(f"\n# {datetime.now(UTC).isoformat()} {' '.join(cmd)}\n")
         log.flush()
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL)
+        # In a process group of its own: a terminal's Ctrl-C reaches the sweep only, which passes one
+        # SIGINT on (`_interrupt_children`). Had the run got the terminal's too, the two would count as
+        # one only if they came within `StopRequest.DEBOUNCE`, which a loaded machine can exceed.
+        proc = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=env, stdin=subprocess.DEVNULL, process_group=0
+        )
         with _children_lock:
             _children.add(proc)
         if _stopping.is_set():  # interrupted while this one was starting

@@ -5,6 +5,7 @@ The slow tests are real `rewardc train` processes on FetchReach-v4 with small bu
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import PAPER
+from conftest import PAPER, kill_processes_mentioning
 from rewardc.studies import checkpoint as ckpt
 from rewardc.studies import runfiles as _io
 from rewardc.studies import sweep as sw
@@ -518,11 +519,13 @@ def test_a_sweep_interrupted_and_restarted_resumes_without_redoing_finished_runs
             lambda: (first / sw.DONE).exists() and _latest(second) is not None,
             "a finished and a checkpointed run",
         )
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the sweep and its run get it (the run also from the sweep)
+        # Ctrl-C: the sweep's group gets it; the run, in a group of its own, gets it once, from the sweep.
+        os.killpg(proc.pid, signal.SIGINT)
         _, stderr = proc.communicate(timeout=GUARD)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+        kill_processes_mentioning([str(out)])  # nothing, unless the run outlived its sweep
     assert proc.returncode == 130 and "rerun the same command to resume" in stderr, stderr
     interrupted = json.loads((second / "run.json").read_text())
     assert interrupted["status"] == "interrupted"  # it checkpointed and stopped, not killed at once
@@ -563,7 +566,9 @@ def test_the_runs_of_a_sweep_killed_on_its_own_checkpoint_and_stop(tmp_path):
             assert time.monotonic() < deadline, f"the orphaned run did not stop within {GUARD} s"
             time.sleep(0.1)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the run too, should it still be there
+        with contextlib.suppress(ProcessLookupError):  # the sweep's group: empty once it is dead
+            os.killpg(proc.pid, signal.SIGKILL)
+        kill_processes_mentioning([str(out)])  # the run, should it still be there
     record = json.loads((run / "run.json").read_text())
     assert record["status"] == "interrupted" and reached <= record["timesteps_done"] == _latest(run) < TOTAL
     with ckpt.run_lock(run, wait=30):  # and it has let go of the run

@@ -7,7 +7,6 @@ Two rewards x two seeds of a few hundred steps: a couple of minutes on 2 cores, 
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
@@ -20,12 +19,17 @@ from pathlib import Path
 
 import pytest
 
+from conftest import kill_processes_mentioning
+
 pytest.importorskip(
     "ray", reason="Ray is not installed: pip install -r python/requirements-ray.txt -c python/requirements.txt"
 )
 
 REPO = Path(__file__).resolve().parents[3]
 PYTHON_DIR = REPO / "python"
+# Guards against a hang, not limits on speed: a loaded machine took over 300 s to finish the first
+# 300-step run (Ray's start-up and each training process's imports, at a load of 8 on 2 cores).
+GUARD = 1800
 
 STUDY = """
 name = "ray-e2e"
@@ -45,32 +49,6 @@ hold = 1
 learning_starts = 100
 buffer_size = 1000
 """
-
-
-def _processes_mentioning(text: str) -> list[int]:
-    """The processes whose command line mentions `text` (this test's own directories)."""
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit() or int(proc.name) == os.getpid():
-            continue
-        try:
-            cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        except OSError:
-            continue
-        if text in cmdline:
-            pids.append(int(proc.name))
-    return pids
-
-
-def _kill_all(texts: list[str]) -> None:
-    for _ in range(3):
-        pids = {pid for text in texts for pid in _processes_mentioning(text)}
-        if not pids:
-            return
-        for pid in pids:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-        time.sleep(1)
 
 
 @pytest.mark.slow
@@ -99,19 +77,19 @@ def test_study_on_a_local_ray_instance_survives_a_killed_driver():
         driver = subprocess.Popen(
             cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
         )
-        deadline = time.monotonic() + 300
+        deadline = time.monotonic() + GUARD
         while not list(runs.glob("*/seed_*/DONE")):
             assert driver.poll() is None, driver.stdout.read().decode() if driver.stdout else ""
-            assert time.monotonic() < deadline, "no run finished within 300 s"
+            assert time.monotonic() < deadline, f"no run finished within {GUARD} s"
             time.sleep(0.5)
         # Kill the driver (and its process group) without warning, as a lost head node or a killed shell would.
         os.killpg(driver.pid, signal.SIGKILL)
         driver.wait()
         done_before = {p.parent for p in runs.glob("*/seed_*/DONE")}
         assert 1 <= len(done_before) < 4
-        _kill_all([str(ray_tmp), str(study_dir)])  # what the killed driver's Ray instance leaves behind
+        kill_processes_mentioning([str(ray_tmp), str(study_dir)])  # what the killed driver's Ray instance leaves behind
 
-        again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+        again = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=GUARD)
         assert again.returncode == 0, again.stdout + again.stderr
         assert f"{len(done_before)} already finished" in again.stdout
         summary = json.loads((study_dir / "summary.json").read_text())
@@ -139,11 +117,11 @@ def test_study_on_a_local_ray_instance_survives_a_killed_driver():
             env=env,
             capture_output=True,
             text=True,
-            timeout=600,
+            timeout=GUARD,
         )
         assert report.returncode == 0, report.stderr
         text = (study_dir / "report" / "report.md").read_text()
         assert "| vanilla | " in text and "| axes_priority | " in text
     finally:
-        _kill_all([str(ray_tmp), str(study_dir)])
+        kill_processes_mentioning([str(ray_tmp), str(study_dir)])
         shutil.rmtree(root, ignore_errors=True)

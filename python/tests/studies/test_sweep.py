@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import kill_processes_mentioning
 from rewardc.studies import sweep as sw
 
 REPO = Path(__file__).resolve().parents[3]
@@ -88,6 +89,7 @@ def test_sweep_runs_every_reward_skips_finished_and_resumes_killed(tmp_path):
             time.sleep(0.2)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
+        kill_processes_mentioning([str(out)])  # its runs, each in a process group of its own
         proc.wait()
     killed = [name for name, r in runs.items() if not (r / sw.DONE).exists()]
     assert killed, "the kill came too late to interrupt any run"
