@@ -117,20 +117,22 @@ setup-system:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
 
-# `make test` runs in two lanes at once, then the rest (scripts/phases.sh
-# times each phase and prints a table at the end). The first lane downloads
-# and installs (Debian's packages, the pinned Python environment, the
-# extension) and lints the Python side as soon as its environment is there
-# (ruff and mypy, one core, no cargo: they need no extension); the second
-# compiles and tests the Rust side (one release build, clippy, the tests,
-# the packages, the tools fragments append), so the downloads and the lint
-# overlap the compiles. Then the Python tests, in the order that fails
-# fastest. Fragments append to ENV_LANE, RUST_LANE, TEST_EXTRA.
-ENV_LANE := setup-system $(VENV)/.installed lint-python $(ENV_LANE) venv
+# `make test` runs in three lanes at once, then the rest (scripts/phases.sh
+# times each phase and prints a table at the end). The first lane installs
+# Debian's packages (apt waits on its mirror, 4 minutes on a fresh machine,
+# and nothing before the tests needs them); the second downloads and
+# installs the pinned Python environment and the extension, and lints the
+# Python side as soon as its environment is there (ruff and mypy, one core,
+# no cargo: they need no extension); the third compiles and tests the Rust
+# side (one release build, clippy, the tests, the packages, the tools
+# fragments append), so the downloads and the lint overlap the compiles.
+# Then the Python tests, in the order that fails fastest. Fragments append
+# to ENV_LANE, RUST_LANE, TEST_EXTRA.
+ENV_LANE := $(VENV)/.installed lint-python $(ENV_LANE) venv
 RUST_LANE := build lint-rust test-rust package-check $(RUST_LANE)
 PHASES := test-python $(TEST_EXTRA)
 test:
-	@scripts/phases.sh --lane "$(ENV_LANE)" --lane "$(RUST_LANE)" -- $(PHASES)
+	@scripts/phases.sh --lane setup-system --lane "$(ENV_LANE)" --lane "$(RUST_LANE)" -- $(PHASES)
 
 bench: build
 	$(REWARDC) bench rewards/paper/axes_priority.reward --n 256 --n 1000000
