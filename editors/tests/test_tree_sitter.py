@@ -15,7 +15,6 @@ checker's sources.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import re
@@ -24,9 +23,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from tree_sitter import Language, Node, Parser, Query, QueryCursor
+from tree_sitter import Node, Parser, Query, QueryCursor
 
 from render import Server
+from tree_sitter_corpus import load_language
 
 ROOT = Path(__file__).resolve().parents[2]
 GRAMMAR = ROOT / "editors/tree-sitter-reward"
@@ -36,17 +36,7 @@ REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc")).resol
 TREE_SITTER = Path(os.environ.get("TREE_SITTER", ROOT / ".tools/bin/tree-sitter")).resolve()
 
 
-def load_language() -> Language:
-    """The language of the compiled parser, handed over as the capsule the bindings take."""
-    library = ctypes.CDLL(str(LIBRARY))
-    library.tree_sitter_reward.restype = ctypes.c_void_p
-    new_capsule = ctypes.pythonapi.PyCapsule_New
-    new_capsule.restype = ctypes.py_object
-    new_capsule.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
-    return Language(new_capsule(library.tree_sitter_reward(), b"tree_sitter.Language", None))
-
-
-LANGUAGE = load_language()
+LANGUAGE = load_language(LIBRARY)
 PARSER = Parser(LANGUAGE)
 
 
