@@ -5,8 +5,9 @@ test-editors`` builds it into target/tree-sitter/reward.so, or set
 ``REWARD_TREE_SITTER_LIB``) and run by PyPI's ``tree-sitter`` bindings. The
 tests check that it accepts every ``.reward`` file the project ships and
 every program the compiler's parser accepts (tests/ui), rejects every file
-whose expected diagnostic is a syntax error, that the committed parser is
-what ``tree-sitter generate`` makes of grammar.js, and that the grammar's
+whose expected diagnostic is a syntax error, that the committed parsers
+(ABI 15 and 14) are what ``make tree-sitter-generate`` made of this
+grammar.js (the sums it records) and agree, and that the grammar's
 keywords and the highlight query's lists of types, built-ins, sigmoids,
 sources and constants are the compiler's: the pest grammar, the built-in
 registry (as ``rewardc lsp`` offers it), the IR's sigmoids and types and the
@@ -15,10 +16,10 @@ checker's sources.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
-import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -33,7 +34,8 @@ GRAMMAR = ROOT / "editors/tree-sitter-reward"
 HIGHLIGHTS = GRAMMAR / "queries/highlights.scm"
 LIBRARY = Path(os.environ.get("REWARD_TREE_SITTER_LIB", ROOT / "target/tree-sitter/reward.so")).resolve()
 REWARDC = Path(os.environ.get("REWARDC", ROOT / "target/release/rewardc")).resolve()
-TREE_SITTER = Path(os.environ.get("TREE_SITTER", ROOT / ".tools/bin/tree-sitter")).resolve()
+#: The committed ABI 14 parser (abi14/parser.c), as ``make test-editors`` builds it for Neovim 0.7.
+ABI14_LIBRARY = Path(os.environ.get("NVIM_PARSER", ROOT / "target/tree-sitter/nvim/parser/reward.so")).resolve()
 
 
 LANGUAGE = load_language(LIBRARY)
@@ -133,14 +135,39 @@ def test_the_limits_are_not_grammar() -> None:
     assert parse((ROOT / "tests/ui/invalid/too_many_ifs.reward").read_bytes()).has_error
 
 
-def test_the_committed_parser_is_generated_from_grammar_js(tmp_path: Path) -> None:
-    assert TREE_SITTER.exists(), f"{TREE_SITTER}: run `make test-editors` (it installs the CLI)"
-    out = tmp_path / "src"
-    subprocess.run([TREE_SITTER, "generate", "-o", out, GRAMMAR / "grammar.js"], check=True, cwd=tmp_path)
-    for name in ("parser.c", "grammar.json", "node-types.json", "tree_sitter/parser.h"):
-        assert (out / name).read_text() == (GRAMMAR / "src" / name).read_text(), (
-            f"src/{name} is not what grammar.js generates: run `make tree-sitter-generate`"
-        )
+def recorded_sums() -> dict[str, str]:
+    """generated.sha256: the sha256 of grammar.js and of each generated file, by path."""
+    lines = (GRAMMAR / "generated.sha256").read_text().splitlines()
+    return {path: digest for digest, path in (line.split("  ", 1) for line in lines if not line.startswith("#"))}
+
+
+def test_the_committed_parsers_are_generated_from_this_grammar_js() -> None:
+    """`make tree-sitter-generate` writes both parsers and generated.sha256; a grammar.js edited
+    since, or a generated file edited by hand, fails here (`make check-grammar` regenerates)."""
+    sums = recorded_sums()
+    assert "grammar.js" in sums and "src/parser.c" in sums and "abi14/parser.c" in sums
+    stale = [
+        path for path, digest in sums.items() if hashlib.sha256((GRAMMAR / path).read_bytes()).hexdigest() != digest
+    ]
+    assert not stale, f"{stale} changed since `make tree-sitter-generate`: run it"
+    generated = {
+        str(p.relative_to(GRAMMAR)) for top in ("src", "abi14") for p in (GRAMMAR / top).rglob("*") if p.is_file()
+    }
+    assert generated == set(sums) - {"grammar.js"}, "every generated file, and only those, has its sum"
+
+
+def test_the_sums_name_the_cli_the_makefile_installs() -> None:
+    version = re.search(r"^TREE_SITTER_CLI_VERSION := (\S+)$", (ROOT / "mk/editors.mk").read_text(), re.M)
+    header = (GRAMMAR / "generated.sha256").read_text().splitlines()[0]
+    assert version and f"(tree-sitter-cli {version.group(1)})" in header, header
+
+
+def test_the_abi_14_parser_is_the_same_grammar() -> None:
+    """Neovim 0.7's parser (ABI 14) makes the same tree as the ABI 15 one of every shipped file."""
+    abi14 = Parser(load_language(ABI14_LIBRARY))
+    for path in shipped_files():
+        source = path.read_bytes()
+        assert str(abi14.parse(source).root_node) == str(parse(source)), relative(path)
 
 
 # ---- the grammar's words against the pest grammar ---------------------------------------------
