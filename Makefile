@@ -5,6 +5,14 @@
 
 CARGO ?= cargo
 PYTHON ?= python3
+# Python's bytecode cache, on (an environment may turn it off with
+# PYTHONDONTWRITEBYTECODE=1, as this machine's does) and under target/: pip
+# installs with --no-compile, so without it every process of the tests (each
+# training run a sweep starts, each xdist worker's collection) compiles every
+# module it imports again. Importing SB3, gymnasium-robotics and torch took
+# 9.2 CPU s without the cache and 5.3 s with it (measured here, under load).
+unexport PYTHONDONTWRITEBYTECODE
+export PYTHONPYCACHEPREFIX := $(abspath target/pycache)
 VENV := .venv
 PY := $(VENV)/bin/python
 REWARDC := target/release/rewardc
@@ -67,10 +75,12 @@ test-rust:
 	$(CARGO) test --release --workspace
 
 # On both cores (pytest-xdist), a test file's tests on one worker (its
-# module fixtures, a wheel build or a trained run, are made once).
+# module fixtures, a wheel build or a trained run, are made once), the files
+# handed out in the order python/tests/conftest.py collects them (the slow
+# ones first; xdist would otherwise sort them by their number of tests).
 PYTEST_WORKERS ?= 2
 test-python: venv
-	$(PY) -m pytest python/tests -q -n $(PYTEST_WORKERS) --dist loadfile --durations=15
+	$(PY) -m pytest python/tests -q -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=15
 
 # Everything but the tests marked `slow` (real training, Ray): for quick iterations, not for CI.
 test-python-fast: venv

@@ -135,7 +135,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     """Files holding a test marked `slow` run first, the studies' before the runtime's.
 
     `make test` runs the suite on two workers, a file's tests on one (`--dist loadfile`), handed out
-    in this order. The studies' slow tests mostly wait on a training subprocess (one core) for
+    in this order (`--no-loadscope-reorder`: xdist would otherwise sort the files by their number of
+    tests, which put the slow ones last). The studies' slow tests mostly wait on a training subprocess (one core) for
     minutes: begun last, as in the files' own order, they left one core idle for the last five
     minutes of the suite; begun first, the short files fill the cores around them.
     """
