@@ -11,7 +11,11 @@ named after the components the environment reports in `info` (`forward` is
 The test runs each environment for `STEPS` steps with random actions that
 reach half a range beyond the action space's bounds on either side, across
 episode resets, and checks that the oracle's terms add up to the
-environment's reward and equal its `info` components. Actions are float64 in
+environment's reward and equal its `info` components. The run is made once
+per environment, through `rewardc.wrap` with the shipped `.reward` file, and
+`Recorder` keeps each step as the environment itself returned it (below every
+wrapper): the oracle is checked on those, the shipped file on what
+`rewardc.wrap` returned for the same steps. Actions are float64 in
 even episodes and the action space's float32 in odd ones: an environment that
 squares a float32 action computes its control cost in float32 (its relative
 error is about 1e-7), one that gets float64 computes in float64.
@@ -32,6 +36,7 @@ or more would be missed; it did not occur here).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -289,13 +294,80 @@ def assert_close(what: str, got: float, want: float, rtol: float, scale: float |
     assert abs(got - want) <= rtol * scale, f"{what}: {got!r} != {want!r} (|diff| / {scale:.3g} > {rtol:g})"
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.env_id for c in CASES])
-def test_numpy_oracle_reproduces_the_environment(case: Case) -> None:
-    env = make_env(case)
+# -- one run per environment, seen below and above `rewardc.wrap` --------------------------------
+
+
+def reward_path(case: Case) -> Path:
+    return REPO / "rewards" / case.family / f"{case.env_id}.reward"
+
+
+class Recorder(gym.Wrapper[Any, Any, Any, Any]):
+    """Passes every call through, and keeps a copy of each step as the environment returned it."""
+
+    def __init__(self, env: gym.Env[Any, Any]):
+        super().__init__(env)
+        self.steps: list[Step] = []
+        self._obs: Any = None
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._obs = copy.deepcopy(obs)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        kept = copy.deepcopy(obs)
+        self.steps.append(Step(self._obs, np.array(action, copy=True), kept, float(reward), copy.deepcopy(info)))
+        self._obs = kept
+        return obs, reward, terminated, truncated, info
+
+
+class KeepEnvSuccess(gym.Wrapper[Any, Any, Any, Any]):
+    """Keeps the environment's own `is_success` as `env_is_success` (`rewardc.wrap` writes its own)."""
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info = dict(info)
+        if "is_success" in info:
+            info["env_is_success"] = info["is_success"]
+        return obs, reward, terminated, truncated, info
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One run of `STEPS` steps: each step with whether its action was float32, as the environment returned
+    it (`env`) and as `rewardc.wrap` with the shipped file returned it (`wrapped`; `None` without a file)."""
+
+    case: Case
+    env: list[tuple[Step, bool]]
+    wrapped: list[tuple[Step, bool]] | None
+
+
+@pytest.fixture(scope="module")
+def trajectory(request: pytest.FixtureRequest) -> Trajectory:
+    """The run of `request.param` (a `Case`), made once for the oracle's test and the shipped file's.
+
+    Module-scoped and parametrized indirectly: pytest runs both tests of one environment one after the
+    other and then drops its run.
+    """
+    case: Case = request.param
+    recorder = Recorder(make_env(case))
+    shipped = reward_path(case).exists()
+    env = rewardc.wrap(KeepEnvSuccess(recorder), rewardc.load(reward_path(case))) if shipped else recorder
+    wrapped = list(run(case, env))
+    env.close()
+    assert len(recorder.steps) == len(wrapped)
+    steps = [(step, f32) for step, (_, f32) in zip(recorder.steps, wrapped, strict=True)]
+    return Trajectory(case=case, env=steps, wrapped=wrapped if shipped else None)
+
+
+@pytest.mark.parametrize("trajectory", CASES, ids=[c.env_id for c in CASES], indirect=True)
+def test_numpy_oracle_reproduces_the_environment(trajectory: Trajectory) -> None:
+    case = trajectory.case
     compared = set()
     float32_steps = successes = 0
     seen: dict[str, set[float]] = {name: set() for name in case.two_valued}
-    for i, (step, f32) in enumerate(run(case, env)):
+    for i, (step, f32) in enumerate(trajectory.env):
         rtol = case.rtol32 if f32 else case.rtol
         terms = case.oracle(step)
         total = sum(terms.values())
@@ -313,7 +385,6 @@ def test_numpy_oracle_reproduces_the_environment(case: Case) -> None:
             assert bool(step.info["is_success"]) == success, f"{case.env_id} step {i}: is_success"
             successes += success
         float32_steps += f32
-    env.close()
     reported = {k[len("reward_") :] for k in step.info if k.startswith("reward_")}
     # Every component the environment reports is one of the oracle's terms, and was compared.
     assert reported == compared
@@ -325,30 +396,15 @@ def test_numpy_oracle_reproduces_the_environment(case: Case) -> None:
 # -- the shipped `.reward` files through `rewardc.wrap` -----------------------------------------
 
 
-def reward_path(case: Case) -> Path:
-    return REPO / "rewards" / case.family / f"{case.env_id}.reward"
-
-
-class KeepEnvSuccess(gym.Wrapper[Any, Any, Any, Any]):
-    """Keeps the environment's own `is_success` as `env_is_success` (`rewardc.wrap` writes its own)."""
-
-    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        info = dict(info)
-        if "is_success" in info:
-            info["env_is_success"] = info["is_success"]
-        return obs, reward, terminated, truncated, info
-
-
 SHIPPED = [c for c in CASES if reward_path(c).exists()]
 
 
-@pytest.mark.parametrize("case", SHIPPED, ids=[c.env_id for c in SHIPPED])
-def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
-    reward = rewardc.load(reward_path(case))
-    env = rewardc.wrap(KeepEnvSuccess(make_env(case)), reward)
+@pytest.mark.parametrize("trajectory", SHIPPED, ids=[c.env_id for c in SHIPPED], indirect=True)
+def test_shipped_reward_reproduces_the_environment(trajectory: Trajectory) -> None:
+    case = trajectory.case
+    assert trajectory.wrapped is not None
     compared = set()
-    for i, (step, f32) in enumerate(run(case, env)):
+    for i, (step, f32) in enumerate(trajectory.wrapped):
         rtol = case.rtol32 if f32 else case.rtol
         where = f"{case.env_id} step {i}"
         terms = step.info["reward_terms"]
@@ -368,7 +424,6 @@ def test_shipped_reward_reproduces_the_environment(case: Case) -> None:
             assert_close(f"{where}: term `{name}` vs numpy", value, oracle[name], rtol)
         if case.success is not None:
             assert bool(step.info["is_success"]) == bool(step.info["env_is_success"]), f"{where}: is_success"
-    env.close()
     assert compared == {k[len("reward_") :] for k in step.info if k.startswith("reward_") and k != "reward_terms"}
 
 
@@ -453,7 +508,9 @@ def test_her_relabels_multibinary_goals() -> None:
 @pytest.mark.slow
 def test_her_trains_on_8_bit_flipping_with_the_shipped_reward() -> None:
     case = next(c for c in CASES if c.env_id == "BitFlippingEnv")
-    model = her_on_bit_flipping(rewardc.load(reward_path(case)), n_bits=8, steps=2_000)
+    # 600 steps (75 episodes of 8, 400 gradient steps from `learning_starts`), as for 3 bits: every sampled
+    # reward is checked on its own, and 36% of the relabeled ones are zeros here (the test asks for 20%).
+    model = her_on_bit_flipping(rewardc.load(reward_path(case)), n_bits=8, steps=600)
     check_relabeled_rewards(model, n_bits=8)
 
 
