@@ -20,6 +20,7 @@ import hashlib
 import json
 import os
 import re
+import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -93,9 +94,17 @@ def expected_code(path: Path) -> str:
     return m.group(1)
 
 
+def compiler_parses(path: Path) -> bool:
+    """Whether the compiler's parser accepts the file (`rewardc fmt` formats only what parses): an E0001
+    may be the checker's, as for `v.w` on a vector (a member, in the grammar, that is not a machine's stage)."""
+    return subprocess.run([str(REWARDC), "fmt", "-"], input=path.read_bytes(), capture_output=True).returncode == 0
+
+
 INVALID = sorted((ROOT / "tests/ui/invalid").glob("*.reward"))
 #: The parser's diagnostics: a syntax error, and its two limits (nesting, `if`s per declaration).
 SYNTAX, LIMITS = {"E0001"}, {"E0015", "E0024"}
+#: The syntax errors the checker reports, past the compiler's parser (E0001 but parsed).
+CHECKED_SYNTAX = [p for p in INVALID if expected_code(p) in SYNTAX and compiler_parses(p)]
 #: Not valid UTF-8: the compiler rejects the bytes before parsing (tree-sitter reads them anyway).
 UTF8 = "E0014"
 
@@ -112,12 +121,16 @@ def test_every_documented_program_parses_without_errors(where: str, text: str) -
     assert not found, f"{where}: {found}"
 
 
-@pytest.mark.parametrize("path", [p for p in INVALID if expected_code(p) in SYNTAX], ids=relative)
+@pytest.mark.parametrize(
+    "path", [p for p in INVALID if expected_code(p) in SYNTAX and p not in CHECKED_SYNTAX], ids=relative
+)
 def test_a_syntax_error_is_an_error(path: Path) -> None:
     assert parse(path.read_bytes()).has_error
 
 
-@pytest.mark.parametrize("path", [p for p in INVALID if expected_code(p) not in SYNTAX | LIMITS | {UTF8}], ids=relative)
+@pytest.mark.parametrize(
+    "path", [p for p in INVALID if expected_code(p) not in SYNTAX | LIMITS | {UTF8}] + CHECKED_SYNTAX, ids=relative
+)
 def test_what_the_compiler_parses_tree_sitter_parses(path: Path) -> None:
     """Every other invalid file got past the compiler's parser (its error is the checker's),
     so the grammar must accept it too."""
@@ -186,11 +199,19 @@ def pest_words(rule: str) -> list[str]:
 
 
 def pest_keywords() -> list[str]:
-    """The reserved words: pest's `keyword` rule (which must list every `kw_` rule but `kw_prev`)."""
+    """The reserved words: pest's `keyword` rule (which lists every `kw_` rule but the contextual ones)."""
     reserved = pest_words("keyword")
     kw_rules = re.findall(r"^kw_(\w+)\s*=", PEST, re.M)
-    assert set(kw_rules) == set(reserved) | {"prev"}, "the pest grammar's keyword and kw_ rules disagree"
+    assert set(reserved) <= set(kw_rules), "the pest grammar's keyword and kw_ rules disagree"
     return reserved
+
+
+def pest_contextual() -> list[str]:
+    """The `kw_` rules that are not reserved (`prev`, `state`, `init`, ...): keywords only where they stand."""
+    reserved = set(pest_keywords())
+    contextual = [w for w in re.findall(r"^kw_(\w+)\s*=", PEST, re.M) if w not in reserved]
+    assert "prev" in contextual and "state" in contextual
+    return contextual
 
 
 GRAMMAR_JSON = json.loads((GRAMMAR / "src/grammar.json").read_text())
@@ -214,9 +235,9 @@ def test_the_reserved_words_are_the_pest_keywords() -> None:
 
 
 def test_every_word_of_the_grammar_is_a_word_of_the_pest_grammar() -> None:
-    """Words in the grammar: the keywords, `prev` and the axes `x`, `y`, `z` (pest's `axis`)."""
+    """Words in the grammar: the keywords, the contextual ones (`prev`, `state`, ...) and the axes `x`, `y`, `z`."""
     ours = {s for s in grammar_strings(GRAMMAR_JSON["rules"]) if re.fullmatch(r"[A-Za-z_]+", s)}
-    theirs = set(pest_keywords()) | {"prev"} | set(pest_words("axis"))
+    theirs = set(pest_keywords()) | set(pest_contextual()) | set(pest_words("axis"))
     assert ours == theirs
 
 
@@ -294,7 +315,7 @@ def test_the_constants_are_the_predeclared_names() -> None:
 
 
 def test_every_keyword_is_highlighted() -> None:
-    for word in pest_keywords():
+    for word in pest_keywords() + [w for w in pest_contextual() if w != "prev"]:
         assert f'"{word}"' in HIGHLIGHT_TEXT or f"({word})" in HIGHLIGHT_TEXT, word
 
 

@@ -11,7 +11,11 @@
  * may be any word, keywords included, as pest's `name` accepts: the checker
  * rejects a keyword there with its own error (E0012). The parser's limits
  * (E0015 nesting depth, E0024 `if`s per declaration) are not grammar and are
- * not expressed here.
+ * not expressed here. `state`, `machine`, `stage`, `init`, `when` and `pays`
+ * are keywords only where pest reads them (not reserved: a name may be
+ * spelled so); `next` is reserved. A member `NAME.MEMBER` (a machine's
+ * stage) follows a name or `next.NAME` only, as in pest; the checker
+ * reports `v.w` on a vector (E0001).
  *
  * editors/tests/test_tree_sitter.py keeps the keywords and the highlight
  * lists in step with the pest grammar and the compiler's registries.
@@ -20,7 +24,7 @@
 /// The reserved words: pest's `keyword` rule.
 const KEYWORDS = [
   'reward', 'input', 'param', 'let', 'success', 'term', 'shaping', 'in', 'from',
-  'if', 'then', 'else', 'and', 'or', 'not', 'true', 'false',
+  'if', 'then', 'else', 'and', 'or', 'not', 'true', 'false', 'next',
 ];
 
 /**
@@ -47,7 +51,8 @@ module.exports = grammar({
     declared_name: _ => [],
   },
 
-  conflicts: _ => [],
+  // `m.` then a stage or `v.` then an axis: decided by the token after the dot.
+  conflicts: $ => [[$._primary, $.member_expression]],
 
   rules: {
     source_file: $ => seq($.header, repeat($._declaration)),
@@ -62,6 +67,8 @@ module.exports = grammar({
       $.success_declaration,
       $.term_declaration,
       $.shaping_declaration,
+      $.state_declaration,
+      $.machine_declaration,
     ),
 
     _declared_name: $ => reserved('declared_name', $.identifier),
@@ -74,7 +81,11 @@ module.exports = grammar({
       field('type', $.type),
       optional(field('range', $.range_clause)),
       optional(field('from', $.from_clause)),
+      optional(field('init', $.init_clause)),
     ),
+
+    /// `init EXPR`: a `prev.action` input's value before an episode's first step.
+    init_clause: $ => seq('init', field('value', $._expression)),
 
     /// `scalar`, `bool`, `vec3`, `vecN` or `vec[N]`: any name (the checker knows the types).
     type: $ => seq(
@@ -114,6 +125,25 @@ module.exports = grammar({
     term_declaration: $ => seq('term', field('name', $._declared_name), '=', field('value', $._expression)),
     /// `shaping NAME = PHI`
     shaping_declaration: $ => seq('shaping', field('name', $._declared_name), '=', field('value', $._expression)),
+    /// `state NAME: TYPE init EXPR next EXPR`
+    state_declaration: $ => seq(
+      'state', field('name', $._declared_name), ':', field('type', $.type),
+      'init', field('init', $._expression),
+      'next', field('next', $._expression),
+    ),
+    /// `machine NAME { stage ... edge ... }`
+    machine_declaration: $ => seq(
+      'machine', field('name', $._declared_name),
+      '{', repeat(choice($.stage_declaration, $.edge_declaration)), '}',
+    ),
+    /// `stage NAME [pays EXPR]`
+    stage_declaration: $ => seq('stage', field('name', $._declared_name), optional($.pays_clause)),
+    /// `FROM -> TO when GUARD [pays EXPR]`
+    edge_declaration: $ => seq(
+      field('from', $._declared_name), '->', field('to', $._declared_name),
+      'when', field('guard', $._expression), optional($.pays_clause),
+    ),
+    pays_clause: $ => seq('pays', field('value', $._expression)),
 
     // An expression: an `if` is one only where a whole expression stands
     // (not as an operand: `1 + if c then 1 else 0` is a syntax error).
@@ -161,6 +191,7 @@ module.exports = grammar({
     _negate_exponent: $ => seq(field('operator', '-'), field('operand', $._exponent)),
 
     _postfix: $ => choice(
+      $.member_expression,
       $.component_expression,
       $.index_expression,
       $.slice_expression,
@@ -169,6 +200,11 @@ module.exports = grammar({
 
     /// `e.x`, `e.y`, `e.z`
     component_expression: $ => seq(field('value', $._postfix), '.', field('axis', $.axis)),
+
+    /// `m.STAGE` (a machine's stage) or `next.m.STAGE`: after a name only, as in pest.
+    member_expression: $ => seq(
+      field('value', choice($.identifier, $.next_expression)), '.', field('member', $.identifier),
+    ),
     axis: _ => choice('x', 'y', 'z'),
 
     /// `e[i]`
@@ -185,9 +221,13 @@ module.exports = grammar({
       $.true,
       $.false,
       $.success_value,
+      $.next_expression,
       $.identifier,
       $.parenthesized_expression,
     ),
+
+    /// `next.NAME`: a state's value after the step (`next.m.STAGE` is a member of it).
+    next_expression: $ => seq('next', '.', field('name', $.identifier)),
 
     /// `f(a, ...)`: only built-ins can be called (the checker knows them).
     call_expression: $ => seq(field('function', $.identifier), field('arguments', $.arguments)),

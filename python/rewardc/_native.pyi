@@ -87,7 +87,9 @@ class Evaluation:
     """The result of evaluating a reward on ``N`` transitions.
 
     ``total`` and the ``terms`` are the rows of one float64 ``(1 + terms, N)`` block (views, made on
-    first access); ``success`` is bool ``(N,)``, or None when the reward declares no success.
+    first access); ``success`` is bool ``(N,)``, or None when the reward declares no success;
+    ``state`` maps each state's name to its value after the step (float64 ``(N,)`` or ``(N, K)``,
+    bool ``(N,)``), empty for a reward without state.
     """
 
     @property
@@ -96,6 +98,8 @@ class Evaluation:
     def terms(self) -> dict[str, npt.NDArray[np.float64]]: ...
     @property
     def success(self) -> npt.NDArray[np.bool_] | None: ...
+    @property
+    def state(self) -> dict[str, npt.NDArray[Any]]: ...
 
 def compile(name: str, text: str, backend: str | None = None) -> NativeReward: ...
 def compile_bytes(name: str, data: bytes, backend: str | None = None) -> NativeReward: ...

@@ -216,6 +216,13 @@ class InputBinding:
     def _check_source(self, reward_name: str, bound: BoundInput) -> None:
         src, where = bound.source, f"input `{bound.name}` of reward `{reward_name}` reads `{bound.source}`"
         obs_space = self.observation_space
+        if src.kind in ("state", "episode") or (src.kind == "action" and src.prev):
+            what = "a state" if src.kind == "state" else f"`{src}`"
+            raise SourceError(
+                f"input `{bound.name}` of reward `{reward_name}` is {what}, which persists across the steps of "
+                "an episode; this host reads one transition at a time and keeps nothing between them: evaluate "
+                "the reward with `Reward.evaluate`, giving the values before the step"
+            )
         if bound.prev and src.kind in ("action", "info"):
             raise SourceError(f"{where}: a `shaping` potential can read observations and goals, not `{src.kind}`")
         if src.is_goal:

@@ -28,6 +28,8 @@ class Output(NamedTuple):
     terms: dict[str, Any]
     #: A bool array of shape ``...``, or None when the reward declares no success.
     success: Any
+    #: Each state's value after the step by name (empty for a reward without state).
+    state: dict[str, Any]
 
 
 class RewardFunction(Protocol):

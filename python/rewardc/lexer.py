@@ -53,13 +53,18 @@ KEYWORDS = (
     "not",
     "true",
     "false",
+    "next",
 )
 #: The words that start a declaration.
 DECLARATIONS = ("input", "param", "let", "term", "shaping")
+#: The declarations whose keyword is not reserved (a name may be spelled so): keywords at a line's start.
+LINE_DECLARATIONS = ("state", "machine", "stage")
+#: The other words that are keywords only where they stand (`init`, `when`, `pays` after an operand).
+CONTEXTUAL = ("init", "when", "pays")
 #: The types an input may declare besides ``vecN`` and ``vec[N]``.
 TYPES = ("scalar", "bool")
 #: Where an input is read from (`from SOURCE`, optionally after ``prev.``).
-SOURCES = ("achieved_goal", "desired_goal", "observation", "action", "info")
+SOURCES = ("achieved_goal", "desired_goal", "observation", "action", "info", "episode")
 #: MuJoCo state read by name or address (`from qpos.NAME`, `from sensor[A:B]`).
 MUJOCO_SOURCES = (
     "qpos",
@@ -142,6 +147,11 @@ class RewardLexer(RegexLexer):
             (r"\n", Whitespace),
             # `success` opens a declaration at the start of a line; elsewhere it is the success value.
             (r"^([ \t]*)(success)\b", _groups(Whitespace, Keyword.Declaration)),
+            # `state`, `machine` and `stage` open one at a line's start only: elsewhere they are names.
+            (
+                rf"^([ \t]*)({'|'.join(LINE_DECLARATIONS)})\b(\s+)({_IDENT})",
+                _groups(Whitespace, Keyword.Declaration, Whitespace, Name.Variable),
+            ),
             (r"[ \t\r]+", Whitespace),
             (r"#.*$", Comment.Single),
             (rf"\b(reward)(\s+)({_IDENT})", _groups(Keyword.Declaration, Whitespace, Name.Class)),
@@ -149,6 +159,8 @@ class RewardLexer(RegexLexer):
                 rf"\b({'|'.join(DECLARATIONS)})\b(\s+)({_IDENT})",
                 _groups(Keyword.Declaration, Whitespace, Name.Variable),
             ),
+            # After an operand and one space: `init`, `when`, `pays` (elsewhere they are names).
+            (rf"(?<=[\w\])][ \t])({'|'.join(CONTEXTUAL)})\b", Keyword),
             (
                 rf"(:)(\s*)(\b(?:{'|'.join(TYPES)}|vec\d+|vec(?=\s*\[)))\b",
                 _groups(Punctuation, Whitespace, Keyword.Type),
@@ -161,7 +173,7 @@ class RewardLexer(RegexLexer):
             ),
             (words(("if", "then", "else"), suffix=r"\b"), Keyword),
             (words(("and", "or", "not"), suffix=r"\b"), Operator.Word),
-            (words(("in", "from"), suffix=r"\b"), Keyword),
+            (words(("in", "from", "next"), suffix=r"\b"), Keyword),
             (words(("true", "false"), suffix=r"\b"), Keyword.Constant),
             (r"\bsuccess\b", Name.Builtin.Pseudo),
             (words(CONSTANTS, prefix=r"\b", suffix=r"\b"), Name.Constant),
@@ -174,9 +186,10 @@ class RewardLexer(RegexLexer):
             (r"\d+", Number.Integer),
             (rf"(?<=\.){_IDENT}", Name.Attribute),
             (r"\.\.", Operator),
+            (r"->", Operator),
             (r"<=|>=|==|!=|<|>", Operator),
             (r"[-+*/^=]", Operator),
-            (r"[.,:()\[\]]", Punctuation),
+            (r"[.,:()\[\]{}]", Punctuation),
             (rf"\b(?:{'|'.join(TYPES)}|vec\d+)\b", Keyword.Type),
             (words(SOURCES, prefix=r"\b", suffix=r"\b"), Name.Builtin.Pseudo),
             (_IDENT, Name),

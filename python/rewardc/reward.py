@@ -57,9 +57,12 @@ class Source:
     (``observation[start:end]``), ``"action"`` (``action[start:end]``) or
     ``"info"`` (``info.key``) or ``"mujoco"`` (MuJoCo state: ``field`` is
     ``"qpos"``, ``"sensor"``, ``"xpos"``, ..., read by element ``name`` or by
-    ``start:end``; bound by :mod:`rewardc.mujoco`). ``prev`` is true for
-    ``prev.observation[A:B]`` and ``prev.achieved_goal``, read from the
-    observation before the step.
+    ``start:end``; bound by :mod:`rewardc.mujoco`), ``"episode"``
+    (``episode.field``: ``"step"``, ``"terminated"`` or ``"truncated"``) or
+    ``"state"`` (a ``state``'s value before the step, the input named like
+    it). ``prev`` is true for ``prev.observation[A:B]`` and
+    ``prev.achieved_goal``, read from the observation before the step, and
+    for ``prev.action[A:B]``, the action of the step before.
     """
 
     kind: str
@@ -84,6 +87,8 @@ class Source:
         if self.kind == "mujoco":
             at = f".{self.name}" if self.name is not None else f"[{self.start}:{self.end}]"
             return f"{self.field}{at}"
+        if self.kind == "episode":
+            return f"episode.{self.field}"
         return before + self.kind
 
 

@@ -109,8 +109,9 @@ def test_keywords_are_the_grammars() -> None:
     body = re.search(r"^keyword\s*=\s*@\{\s*\((.*?)\)\s*~\s*!ident_char", PEST, re.M | re.S)
     assert body
     assert set(lexer.KEYWORDS) == set(re.findall(r'"([a-z_]+)"', body.group(1)))
-    # Every keyword the lexer knows is one the grammar has a `kw_` rule for, and `prev` besides.
-    assert set(re.findall(r"^kw_([a-z]+)\s*=", PEST, re.M)) == {*lexer.KEYWORDS, "prev"}
+    # Every keyword the lexer knows is one the grammar has a `kw_` rule for, and the contextual ones besides.
+    contextual = {*lexer.LINE_DECLARATIONS, *lexer.CONTEXTUAL, "prev"}
+    assert set(re.findall(r"^kw_([a-z]+)\s*=", PEST, re.M)) == {*lexer.KEYWORDS, *contextual}
 
 
 def test_declarations_are_the_grammars() -> None:
@@ -121,7 +122,8 @@ def test_declarations_are_the_grammars() -> None:
         first = re.search(rf"^{rule}\s*=\s*\{{\s*kw_([a-z]+)", PEST, re.M)
         assert first, rule
         words.add(first.group(1))
-    assert words == {*lexer.DECLARATIONS, "success"}
+    assert words == {*lexer.DECLARATIONS, "success", "state", "machine"}
+    assert {"state", "machine"} <= set(lexer.LINE_DECLARATIONS)
 
 
 def test_builtins_are_the_registrys() -> None:

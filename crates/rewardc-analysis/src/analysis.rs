@@ -281,9 +281,86 @@ pub fn analyze_partial(partial: &Partial) -> Ranges {
     run(partial.program(), ParamValues::Defaults)
 }
 
+/// Rounds of the state fixpoint before a state that still grows is widened.
+const STATE_ROUNDS: usize = 6;
+
 /// The analysis over IR whose nodes are well formed: validated, or built
-/// by the checker (a [`Partial`]).
+/// by the checker (a [`Partial`]). A state's old value (an input) ranges
+/// over the fixpoint of its `next` from its `init`: its init first, then
+/// joined with what `next` computes from it, round after round; one that
+/// still grows after [`STATE_ROUNDS`] rounds is widened to every value of
+/// its type. A machine's stage ranges over its stages' indices at once.
 fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
+    let mut assumed: Vec<Option<AbstractValue>> = vec![None; p.inputs.len()];
+    if !p.states.is_empty() {
+        let first = eval_nodes(p, params, &assumed);
+        let machine_stages = |k: usize| {
+            p.machines
+                .iter()
+                .find(|m| m.state as usize == k)
+                .map(|m| m.stages.len())
+        };
+        let valid_state = |s: &rewardc_ir::State| {
+            (s.slot as usize) < p.inputs.len()
+                && (s.init as usize) < first.len()
+                && (s.next as usize) < first.len()
+        };
+        for (k, s) in p.states.iter().enumerate() {
+            if !valid_state(s) {
+                continue;
+            }
+            assumed[s.slot as usize] = Some(match machine_stages(k) {
+                Some(n) => AbstractValue::Scalar(Interval::new(0.0, n.saturating_sub(1) as f64)),
+                None => first[s.init as usize].clone(),
+            });
+        }
+        let mut widened = vec![false; p.states.len()];
+        loop {
+            let mut growing = vec![false; p.states.len()];
+            for _ in 0..STATE_ROUNDS {
+                let nodes = eval_nodes(p, params, &assumed);
+                growing.fill(false);
+                for (k, s) in p.states.iter().enumerate() {
+                    if !valid_state(s) || widened[k] || machine_stages(k).is_some() {
+                        continue;
+                    }
+                    let slot = s.slot as usize;
+                    let old = assumed[slot]
+                        .clone()
+                        .unwrap_or_else(|| AbstractValue::any(s.ty));
+                    let joined = old.union(&nodes[s.next as usize]);
+                    if joined != old {
+                        assumed[slot] = Some(joined);
+                        growing[k] = true;
+                    }
+                }
+                if !growing.contains(&true) {
+                    break;
+                }
+            }
+            if !growing.contains(&true) {
+                break;
+            }
+            // Each pass widens at least one state, so this ends.
+            for (k, s) in p.states.iter().enumerate() {
+                if growing[k] {
+                    assumed[s.slot as usize] = Some(AbstractValue::any(s.ty));
+                    widened[k] = true;
+                }
+            }
+        }
+    }
+    let nodes = eval_nodes(p, params, &assumed);
+    summarize(p, nodes)
+}
+
+/// Every node's set, with the inputs in `assumed` (where given) instead of
+/// their declared ranges.
+fn eval_nodes(
+    p: &Program,
+    params: ParamValues<'_>,
+    assumed: &[Option<AbstractValue>],
+) -> Vec<AbstractValue> {
     let param = |index: usize| -> AbstractValue {
         let decl = &p.params[index];
         match params {
@@ -300,7 +377,10 @@ fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
         let at = |id: NodeId| &nodes[id as usize];
         let v = match &node.op {
             Op::Const { value } => AbstractValue::of(value),
-            Op::Input { index } => input_range(p, *index as usize),
+            Op::Input { index } => match assumed.get(*index as usize) {
+                Some(Some(v)) => v.clone(),
+                _ => input_range(p, *index as usize),
+            },
             Op::Param { index } => param(*index as usize),
             Op::Unary { op, arg } => unary(*op, at(*arg)),
             // `x * x` is `|x| * |x|` exactly (the sign of a product is the
@@ -358,6 +438,11 @@ fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
         };
         nodes.push(v);
     }
+    nodes
+}
+
+/// The terms, the total and `success` from every node's set.
+fn summarize(p: &Program, nodes: Vec<AbstractValue>) -> Ranges {
     let terms: Vec<Interval> = p
         .terms
         .iter()

@@ -339,23 +339,21 @@ fn balanced(s: &str) -> bool {
 
 /// Every expression in `file`, by span.
 fn index_exprs(file: &ast::File) -> HashMap<(usize, usize), Vec<&ast::Expr>> {
-    use ast::{DeclKind as D, ExprKind as K};
+    use ast::ExprKind as K;
     let mut map: HashMap<(usize, usize), Vec<&ast::Expr>> = HashMap::new();
     let mut stack: Vec<&ast::Expr> = Vec::new();
     for decl in &file.decls {
-        match &decl.kind {
-            D::Input { range, .. } => stack.extend(range.iter().flat_map(|(lo, hi)| [lo, hi])),
-            D::Param { value, .. }
-            | D::Let { value, .. }
-            | D::Term { value, .. }
-            | D::Shaping { value, .. }
-            | D::Success { value } => stack.push(value),
-        }
+        stack.extend(decl.kind.exprs());
     }
     while let Some(e) = stack.pop() {
         map.entry((e.span.start, e.span.end)).or_default().push(e);
         match &e.kind {
-            K::Number { .. } | K::Bool(_) | K::Name(_) | K::Success => {}
+            K::Number { .. }
+            | K::Bool(_)
+            | K::Name(_)
+            | K::Success
+            | K::Member { .. }
+            | K::Next { .. } => {}
             K::Unary { arg, .. } | K::Component { arg, .. } | K::Index { arg, .. } => {
                 stack.push(arg)
             }

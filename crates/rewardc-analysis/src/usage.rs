@@ -27,10 +27,7 @@ impl Usage {
         let mut roots = Vec::new();
         for decl in &file.decls {
             let (name, exprs): (String, Vec<&Expr>) = match &decl.kind {
-                DeclKind::Input { name, range, .. } => (
-                    name.name.clone(),
-                    range.iter().flat_map(|(lo, hi)| [lo, hi]).collect(),
-                ),
+                DeclKind::Input { name, .. } => (name.name.clone(), decl.kind.exprs()),
                 DeclKind::Param { name, value } | DeclKind::Let { name, value } => {
                     (name.name.clone(), vec![value])
                 }
@@ -47,6 +44,12 @@ impl Usage {
                 DeclKind::Success { value } => {
                     roots.push(SUCCESS.to_string());
                     (SUCCESS.to_string(), vec![value])
+                }
+                DeclKind::State { name, .. } => (name.name.clone(), decl.kind.exprs()),
+                DeclKind::Machine { name, .. } => {
+                    // A machine is a term: its reward.
+                    roots.push(name.name.clone());
+                    (name.name.clone(), decl.kind.exprs())
                 }
             };
             let entry = refs.entry(name).or_default();
@@ -94,7 +97,9 @@ impl Usage {
 /// Every name `e` mentions (`success` included).
 fn names_in(e: &Expr, out: &mut BTreeSet<String>) {
     e.walk(&mut |e| match &e.kind {
-        ExprKind::Name(id) => {
+        ExprKind::Name(id)
+        | ExprKind::Member { base: id, .. }
+        | ExprKind::Next { name: id, .. } => {
             out.insert(id.name.clone());
         }
         ExprKind::Success => {

@@ -96,6 +96,8 @@ fn random_program(rng: &mut Rng) -> Program {
         success: None,
         terms: vec![],
         nodes: vec![],
+        states: vec![],
+        machines: vec![],
     };
     let push = |p: &mut Program, ty: Type, op: Op| -> NodeId {
         p.nodes.push(Node { ty, op });
@@ -133,6 +135,7 @@ fn random_program(rng: &mut Rng) -> Program {
             range,
             source: None,
             prev_of: None,
+            init: None,
         });
         push(&mut p, ty, Op::Input { index: i as u32 });
     }

@@ -14,7 +14,17 @@ pub fn compact(mut program: Program, mut map: SourceMap) -> (Program, SourceMap)
         .chain(program.lets.iter().map(|l| l.value))
         .chain(program.terms.iter().map(|t| t.value))
         .chain(program.terms.iter().filter_map(|t| t.potential))
-        .chain(program.success);
+        .chain(program.success)
+        .chain(program.states.iter().flat_map(|s| [s.init, s.next]))
+        .chain(program.inputs.iter().filter_map(|i| i.init))
+        .chain(program.machines.iter().flat_map(|m| {
+            let stages = m.stages.iter().filter_map(|s| s.pays);
+            let edges = m
+                .edges
+                .iter()
+                .flat_map(|e| std::iter::once(e.guard).chain(e.pays));
+            stages.chain(edges).collect::<Vec<_>>()
+        }));
     let mut stack: Vec<NodeId> = roots.collect();
     // Param and input nodes stay even when unused, so lints can see them.
     for (i, node) in program.nodes.iter().enumerate() {
@@ -53,6 +63,27 @@ pub fn compact(mut program: Program, mut map: SourceMap) -> (Program, SourceMap)
     });
     if let Some(s) = program.success.as_mut() {
         r(s);
+    }
+    for s in &mut program.states {
+        r(&mut s.init);
+        r(&mut s.next);
+    }
+    program
+        .inputs
+        .iter_mut()
+        .filter_map(|i| i.init.as_mut())
+        .for_each(r);
+    for m in &mut program.machines {
+        m.stages
+            .iter_mut()
+            .filter_map(|s| s.pays.as_mut())
+            .for_each(r);
+        for e in &mut m.edges {
+            r(&mut e.guard);
+            if let Some(p) = e.pays.as_mut() {
+                r(p);
+            }
+        }
     }
     (program, map)
 }

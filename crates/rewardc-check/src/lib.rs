@@ -79,6 +79,11 @@ pub enum Slot {
     Term(usize),
     /// `program.success`.
     Success,
+    /// `program.states[i]`.
+    State(usize),
+    /// A machine whose stage is `program.states[i]` (and whose reward is the
+    /// term of its name).
+    Machine(usize),
 }
 
 /// What the checker knows about a declaration that checked.
@@ -178,6 +183,8 @@ impl Partial {
                 success: None,
                 terms: vec![],
                 nodes: vec![],
+                states: vec![],
+                machines: vec![],
             },
             source_map: SourceMap {
                 header,

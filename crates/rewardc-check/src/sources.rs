@@ -1,7 +1,7 @@
 //! `from` clauses: where a host finds an input.
 
 use rewardc_diagnostics::{suggest, Code, Diagnostic};
-use rewardc_ir::{MjAt, MjField, Source, Type};
+use rewardc_ir::{EpisodeField, MjAt, MjField, Source, Type};
 use rewardc_syntax::ast::SourceRef;
 
 const BASES: &[&str] = &[
@@ -10,6 +10,7 @@ const BASES: &[&str] = &[
     "observation",
     "action",
     "info",
+    "episode",
 ];
 
 /// Resolves a `from` clause for an input of type `ty`.
@@ -22,6 +23,14 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
     // values it keeps for a `shaping` potential's previous state.
     let why = match source {
         Source::AchievedGoal { .. } => return Ok(Source::AchievedGoal { prev: true }),
+        // The host keeps the step's action for the next one.
+        Source::Action { start, end, .. } => {
+            return Ok(Source::Action {
+                start,
+                end,
+                prev: true,
+            })
+        }
         Source::Observation { start, end, .. } => {
             return Ok(Source::Observation {
                 start,
@@ -30,13 +39,14 @@ pub fn resolve(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagnos
             })
         }
         Source::DesiredGoal => "the desired goal is the same before and after a step",
-        Source::Action { .. } => "a transition holds the action of this step only",
         Source::Info { .. } => "a transition holds the info of this step only",
         Source::Mujoco { .. } => "MuJoCo state is read from the simulator after the step",
+        Source::Episode { .. } => "the episode's time and end are those of this step",
+        Source::State => "a state's value is read by its name",
     };
     let help = match source {
         Source::DesiredGoal => format!("write `from {source}`"),
-        _ => format!("write `from {source}`; `prev.` reads `observation[A:B]` and `achieved_goal` before the step"),
+        _ => format!("write `from {source}`; `prev.` reads `observation[A:B]`, `achieved_goal` and `action[A:B]` before the step"),
     };
     Err(Diagnostic::new(
         Code::InvalidPrevSource,
@@ -111,8 +121,42 @@ fn resolve_after(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagn
                     prev: false,
                 })
             } else {
-                slice(a, b, |start, end| Source::Action { start, end })
+                slice(a, b, |start, end| Source::Action {
+                    start,
+                    end,
+                    prev: false,
+                })
             }
+        }
+        "episode" => {
+            let Some(f) = src.field.as_ref().filter(|_| src.slice.is_none()) else {
+                return Err(shape_error("episode.step"));
+            };
+            let Some(field) = EpisodeField::from_name(&f.name) else {
+                let mut d = Diagnostic::new(
+                    Code::InvalidSource,
+                    format!("unknown source `episode.{}`", f.name),
+                )
+                .primary(f.span, "not a field of `episode`")
+                .note("`episode.step` is the transition's index in its episode (0 for the first), `episode.terminated` and `episode.truncated` how it ends there");
+                if let Some(s) = suggest(&f.name, EpisodeField::ALL.iter().map(|f| f.name())) {
+                    d = d.help(format!("did you mean `episode.{s}`?"));
+                }
+                return Err(d);
+            };
+            if field.ty() != ty {
+                return Err(Diagnostic::new(
+                    Code::InvalidSource,
+                    format!(
+                        "`episode.{}` is {}, but input `{input}` is {ty}",
+                        field.name(),
+                        field.ty()
+                    ),
+                )
+                .primary(src.span, format!("a {} source", field.ty()))
+                .help(format!("declare `input {input}: {}`", field.ty())));
+            }
+            Ok(Source::Episode { field })
         }
         "info" => match &src.field {
             Some(f) if src.slice.is_none() => Ok(Source::Info {
@@ -127,7 +171,7 @@ fn resolve_after(src: &SourceRef, ty: Type, input: &str) -> Result<Source, Diagn
         _ => {
             let mut d = Diagnostic::new(Code::InvalidSource, format!("unknown source `{base}`"))
                 .primary(src.base.span, "not a source")
-                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`, `prev.observation[A:B]` and `prev.achieved_goal` before the step, and MuJoCo state by name (`qpos.NAME`, `sensor.NAME`, `xpos.NAME`, ...)");
+                .note("sources are `achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` and `info.NAME`, `prev.observation[A:B]`, `prev.achieved_goal` and `prev.action[A:B]` before the step, `episode.step`, `episode.terminated` and `episode.truncated`, and MuJoCo state by name (`qpos.NAME`, `sensor.NAME`, `xpos.NAME`, ...)");
             let names = BASES
                 .iter()
                 .copied()
@@ -198,8 +242,13 @@ fn mujoco(
         (None, Some((a, b))) if field.takes_slice() => {
             // `slice` checks the width and builds a placeholder; the field is
             // put back here (a plain `fn` cannot capture it).
-            slice(a, b, |start, end| Source::Action { start, end }).map(|s| match s {
-                Source::Action { start, end } => Source::Mujoco {
+            slice(a, b, |start, end| Source::Action {
+                start,
+                end,
+                prev: false,
+            })
+            .map(|s| match s {
+                Source::Action { start, end, .. } => Source::Mujoco {
                     field,
                     at: MjAt::Slice { start, end },
                 },

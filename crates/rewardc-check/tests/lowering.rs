@@ -132,6 +132,11 @@ fn every_declaration_of_every_valid_program_reaches_the_ir() {
                 D::Success { .. } => p.success.is_some(),
                 D::Input { name, .. } => p.inputs.iter().any(|i| i.name == name.name),
                 D::Param { name, .. } => p.params.iter().any(|i| i.name == name.name),
+                D::State { name, .. } => p.states.iter().any(|s| s.name == name.name),
+                D::Machine { name, .. } => {
+                    p.machines.iter().any(|m| m.name == name.name)
+                        && p.terms.iter().any(|t| t.name == name.name)
+                }
             };
             assert!(
                 found,

@@ -37,6 +37,7 @@ fn assert_slot_fits(p: &Program, k: &Known) {
         Slot::Let(i) => p.lets[i].ty,
         Slot::Term(i) => p.nodes[p.terms[i].value as usize].ty,
         Slot::Success => p.nodes[p.success.expect("a success") as usize].ty,
+        Slot::State(i) | Slot::Machine(i) => p.states[i].ty,
     };
     assert_eq!(ty, k.ty, "{k:?}");
 }

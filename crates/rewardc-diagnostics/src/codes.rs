@@ -88,6 +88,15 @@ registry! {
     IndexOutOfRange = "E0025", "index-out-of-range", Error, "an index, slice or component lies outside a vector's width";
     InvalidTolerance = "E0026", "invalid-tolerance", Error, "a `tolerance` call's constant arguments are outside the domain dm_control accepts";
     InvalidPrevSource = "E0027", "invalid-prev-source", Error, "a `prev.` source has no value before the step, or a `shaping` potential reads one";
+    StateTypeMismatch = "E0028", "state-type-mismatch", Error, "a state's `init` or `next`, or an input's `init`, is not of the declared type";
+    NonConstantInit = "E0029", "non-constant-init", Error, "an `init` reads something that is not constant";
+    StateCycle = "E0030", "state-cycle", Error, "a state's update reads its own value after the update";
+    UnknownStage = "E0031", "unknown-stage", Error, "a machine's stage is named that the machine does not declare";
+    DuplicateStage = "E0032", "duplicate-stage", Error, "a machine declares a stage, or an edge between two stages, twice";
+    EmptyMachine = "E0033", "empty-machine", Error, "a machine declares no stage";
+    GuardNotBool = "E0034", "guard-not-bool", Error, "a machine edge's guard is not bool";
+    InvalidStateRead = "E0035", "invalid-state-read", Error, "`next.` of something that is not a state, or a machine used as a value";
+    InitWithoutPrevAction = "E0036", "init-without-prev-action", Error, "an `init` clause on an input that does not read `prev.action`";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";

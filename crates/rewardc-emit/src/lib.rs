@@ -7,7 +7,7 @@
 //! or `numpy`) and the standard library's `typing`, and defines
 //!
 //! ```python
-//! def reward(inputs, params=None) -> Output   # Output(total, terms, success)
+//! def reward(inputs, params=None) -> Output   # Output(total, terms, success, state)
 //! ```
 //!
 //! over arrays with any leading batch shape (including none). Its
@@ -135,9 +135,11 @@ fn docstring(p: &Program, target: Target) -> String {
 Call `reward(inputs, params=None)`. `inputs` maps each input's name to an
 array; every array has the same leading batch shape `...` (possibly empty:
 one transition), followed by the input's width for a vector. Bool inputs
-are true where non-zero. The result is `Output(total, terms, success)`:
-`total` and each of `terms[NAME]` have shape `...`, and `success` is a bool
-array of shape `...` (None when the reward declares no success).
+are true where non-zero. The result is `Output(total, terms, success, state)`:
+`total` and each of `terms[NAME]` have shape `...`, `success` is a bool
+array of shape `...` (None when the reward declares no success), and
+`state[NAME]` is each state's value after the step (an input named like the
+state holds its value before; at an episode's start, its init).
 
 Everything is computed in the floating dtype of the inputs (float64 when
 none is floating); constants and params are cast to it. Params default to
@@ -180,6 +182,13 @@ Inputs:
         };
         let _ = writeln!(d, "    {}{shaping}", term.name);
     }
+    d.push_str("\nStates (`state[NAME]` after the step; the input NAME before):\n");
+    if p.states.is_empty() {
+        d.push_str("    (none)\n");
+    }
+    for state in &p.states {
+        let _ = writeln!(d, "    {}: {} {}", state.name, state.ty, shape(state.ty));
+    }
     let _ = writeln!(
         d,
         "\nSuccess: {}",
@@ -199,11 +208,7 @@ fn tables(p: &Program) -> String {
     let mut t = String::new();
     t.push_str("#: Each input's width: 0 for a scalar, -1 for a bool, N for a vecN.\nINPUTS: dict[str, int] = {\n");
     for input in &p.inputs {
-        let w = match input.ty {
-            Type::Scalar => 0,
-            Type::Bool => -1,
-            Type::Vec(n) => n as i64,
-        };
+        let w = width_code(input.ty);
         let _ = writeln!(t, "    {}: {w},", string(&input.name));
     }
     t.push_str("}\n#: Each param's default, as the source's constant folding computes it.\nPARAMS: dict[str, Any] = {\n");
@@ -225,7 +230,23 @@ fn tables(p: &Program) -> String {
         "HAS_SUCCESS: bool = {}",
         if p.success.is_some() { "True" } else { "False" }
     );
+    t.push_str(
+        "#: Each state's width (as for inputs), in declaration order.\nSTATES: dict[str, int] = {",
+    );
+    for state in &p.states {
+        let _ = write!(t, "{}: {}, ", string(&state.name), width_code(state.ty));
+    }
+    t.push_str("}\n");
     t
+}
+
+/// An input's or a state's width in the tables: 0 for a scalar, -1 for a bool, N for a vecN.
+fn width_code(ty: Type) -> i64 {
+    match ty {
+        Type::Scalar => 0,
+        Type::Bool => -1,
+        Type::Vec(n) => i64::from(n),
+    }
 }
 
 /// What each target's module defines before `reward`: imports, the result
@@ -426,6 +447,7 @@ class Output(NamedTuple):
     total: Any
     terms: dict[str, Any]
     success: Any
+    state: dict[str, Any]
 
 
 def _dtype(arrays: list[Any]) -> Any:
@@ -538,6 +560,7 @@ class Output(NamedTuple):
     total: Any
     terms: dict[str, Any]
     success: Any
+    state: dict[str, Any]
 
 
 def _dtype(arrays: list[Any]) -> Any:
@@ -681,7 +704,19 @@ impl Emitter<'_> {
             Some(s) => format!("_broadcast({}, batch)", var(s)),
             None => "None".into(),
         };
-        self.line(format!("return Output(total, terms, {success})"));
+        let states: Vec<String> = p
+            .states
+            .iter()
+            .map(|s| {
+                let shape = match s.ty {
+                    Type::Vec(n) => format!("tuple(batch) + ({n},)"),
+                    _ => "batch".into(),
+                };
+                format!("{}: _broadcast({}, {shape})", string(&s.name), var(s.next))
+            })
+            .collect();
+        self.line(format!("state = {{{}}}", states.join(", ")));
+        self.line(format!("return Output(total, terms, {success}, state)"));
     }
 
     /// Assigns every node `id` depends on, then `id`, in arena order.

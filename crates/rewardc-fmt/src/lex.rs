@@ -34,7 +34,7 @@ impl Token {
     }
 }
 
-const TWO_CHAR: &[&str] = &["<=", ">=", "==", "!=", ".."];
+const TWO_CHAR: &[&str] = &["<=", ">=", "==", "!=", "..", "->"];
 
 /// Splits `text` into tokens.
 pub fn lex(text: &str) -> Vec<Token> {

@@ -6,7 +6,8 @@
 //! spacing rules of its tokens. The rules:
 //!
 //! - declarations keep their order, one per line; one blank line where the
-//!   source had one or more, none elsewhere;
+//!   source had one or more, none elsewhere; a machine's stages and edges
+//!   one per line inside its braces, indented by four spaces;
 //! - every comment is kept where it was: on its own line or after code;
 //!   trailing comments of consecutive lines are aligned two spaces after
 //!   the longest line's code;
@@ -61,8 +62,41 @@ fn format_here(text: &str) -> Result<String, Diagnostic> {
         .iter()
         .find(|t| t.kind != TokenKind::Comment)
         .map_or(0, |t| t.span.start);
-    let mut items = vec![(first_code, file.name.span.end)];
-    items.extend(file.decls.iter().map(|d| (d.span.start, d.span.end)));
+    let mut items = vec![(first_code, file.name.span.end, 0)];
+    for d in &file.decls {
+        let rewardc_syntax::ast::DeclKind::Machine {
+            items: parts, end, ..
+        } = &d.kind
+        else {
+            items.push((d.span.start, d.span.end, 0));
+            continue;
+        };
+        // `machine NAME {`, each stage and edge, then `}`.
+        let open = text[d.span.start..end.start]
+            .find('{')
+            .map_or(end.start, |k| d.span.start + k + 1);
+        items.push((d.span.start, open, 0));
+        for part in parts {
+            let (start, stop) = match part {
+                rewardc_syntax::ast::MachineItem::Stage {
+                    keyword_span,
+                    name,
+                    pays,
+                } => (
+                    keyword_span.start,
+                    pays.as_ref().map_or(name.span.end, |p| p.span.end),
+                ),
+                rewardc_syntax::ast::MachineItem::Edge {
+                    from, guard, pays, ..
+                } => (
+                    from.span.start,
+                    pays.as_ref().map_or(guard.span.end, |p| p.span.end),
+                ),
+            };
+            items.push((start, stop, 1));
+        }
+        items.push((end.start, end.end, 0));
+    }
     Ok(Formatter {
         text,
         tokens: &tokens,
@@ -93,6 +127,8 @@ struct Tok {
     space_before: bool,
     /// A `-` with a left operand.
     binary: bool,
+    /// A name that stands where only a keyword can (`init`, `when`, ...).
+    keyword: bool,
 }
 
 impl<'a> Formatter<'a> {
@@ -104,10 +140,10 @@ impl<'a> Formatter<'a> {
         self.text[from..to].bytes().filter(|&b| b == b'\n').count()
     }
 
-    fn run(mut self, items: &[(usize, usize)]) -> String {
+    fn run(mut self, items: &[(usize, usize, usize)]) -> String {
         let mut cursor = 0;
         let mut next_token = 0;
-        for &(start, end) in items {
+        for &(start, end, indent) in items {
             // The comments between the previous item and this one.
             while next_token < self.tokens.len() && self.tokens[next_token].span.start < start {
                 let t = self.tokens[next_token];
@@ -120,7 +156,7 @@ impl<'a> Formatter<'a> {
             while next_token < self.tokens.len() && self.tokens[next_token].span.start < end {
                 next_token += 1;
             }
-            self.item(first, next_token);
+            self.item(first, next_token, indent);
             cursor = end;
         }
         while next_token < self.tokens.len() {
@@ -154,8 +190,9 @@ impl<'a> Formatter<'a> {
         }
     }
 
-    /// Lays out the tokens `first..end` of one item (header or declaration).
-    fn item(&mut self, first: usize, end: usize) {
+    /// Lays out the tokens `first..end` of one item (header, declaration,
+    /// or a machine's line) at `indent`.
+    fn item(&mut self, first: usize, end: usize, indent: usize) {
         let mut toks: Vec<Tok> = Vec::new();
         let mut stack: Vec<&str> = Vec::new();
         let mut prev: Option<&str> = None;
@@ -168,10 +205,17 @@ impl<'a> Formatter<'a> {
                     depth: stack.len(),
                     space_before: true,
                     binary: false,
+                    keyword: false,
                 });
                 continue;
             }
             let s = self.text_of(&t);
+            // `init`, `when`, `pays`, `stage`, `state` and `machine` are not
+            // reserved: each is a keyword where a name cannot stand (at the
+            // start of an item, or right after an operand).
+            let keyword = t.kind == TokenKind::Ident
+                && CONTEXTUAL.contains(&s)
+                && (index == first || prev_operand);
             let in_brackets = stack.last() == Some(&"[");
             let binary = s == "-" && prev_operand;
             let space_before = match (prev, s) {
@@ -198,9 +242,11 @@ impl<'a> Formatter<'a> {
                 depth: outside.min(stack.len()),
                 space_before,
                 binary,
+                keyword,
             });
             prev_operand = match t.kind {
-                TokenKind::Ident | TokenKind::Number => true,
+                TokenKind::Ident => !keyword,
+                TokenKind::Number => true,
                 TokenKind::Keyword => {
                     matches!(s, "true" | "false") || (s == "success" && index != first)
                 }
@@ -209,7 +255,7 @@ impl<'a> Formatter<'a> {
             prev_binary = binary;
             prev = Some(s);
         }
-        self.layout(&toks, 0, 0, 0);
+        self.layout(&toks, indent, 0, 0);
     }
 
     fn is_comment(&self, t: &Tok) -> bool {
@@ -322,10 +368,17 @@ impl<'a> Formatter<'a> {
     fn breaks_at(&self, t: &Tok, level: usize) -> bool {
         let token = &self.tokens[t.index];
         let s = self.text_of(token);
+        // `next.NAME` reads a state; only the `next` of a `state` breaks.
+        let reads_state = s == "next"
+            && self
+                .tokens
+                .get(t.index + 1)
+                .is_some_and(|n| self.text_of(n) == ".");
         match token.kind {
             TokenKind::Keyword | TokenKind::Punct => {
-                LEVELS[level].contains(&s) && (s != "-" || t.binary)
+                LEVELS[level].contains(&s) && (s != "-" || t.binary) && !reads_state
             }
+            TokenKind::Ident if t.keyword => LEVELS[level].contains(&s),
             _ => false,
         }
     }
@@ -432,9 +485,12 @@ impl<'a> Formatter<'a> {
     }
 }
 
+/// The names that are keywords where they stand (see [`Formatter::item`]).
+const CONTEXTUAL: &[&str] = &["init", "when", "pays", "stage", "state", "machine"];
+
 /// The break levels, loosest first.
 const LEVELS: &[&[&str]] = &[
-    &["in", "from"],
+    &["in", "from", "init", "next", "when", "pays"],
     &[".."],
     &["else"],
     &["then"],
@@ -547,6 +603,17 @@ mod tests {
             fmt("reward r\ninput o: vec3 from prev . observation [ 0 : 3 ]\ninput a: vec3 from prev .achieved_goal\nterm t = sum(o - a)\n"),
             "reward r\ninput o: vec3 from prev.observation[0:3]\ninput a: vec3 from prev.achieved_goal\nterm t = sum(o - a)\n"
         );
+    }
+
+    #[test]
+    fn states_and_machines_have_one_item_per_line() {
+        let messy = "reward r\ninput d: scalar\ninput a: vec2 from prev.action [0:2] init vec(0,-1)\nstate  c : scalar init -1 next c+1\nmachine m{stage a pays -1 stage b\n\n\na->b when d<1 and m.a pays -2}\nterm t = next.c+next.m.b\n";
+        let tidy = "reward r\ninput d: scalar\ninput a: vec2 from prev.action[0:2] init vec(0, -1)\nstate c: scalar init -1 next c + 1\nmachine m {\n    stage a pays -1\n    stage b\n\n    a -> b when d < 1 and m.a pays -2\n}\nterm t = next.c + next.m.b\n";
+        assert_eq!(fmt(messy), tidy);
+        assert_eq!(fmt(tidy), tidy);
+        // A name spelt like a contextual keyword stays a name.
+        let names = "reward r\ninput init: scalar\nlet when = init - 1\nterm t = when - init\n";
+        assert_eq!(fmt(names), names);
     }
 
     #[test]

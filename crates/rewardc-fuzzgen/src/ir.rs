@@ -3,13 +3,14 @@
 //! it (every op kind, every unary and binary op, scalar/vector broadcasting
 //! over vectors of widths 1 to 7,
 //! nested selects, bool inputs and params, several terms, with or without
-//! success).
+//! success, and states of every type whose updates read their old values
+//! and whose new values terms read).
 
 use crate::values::SPECIAL;
 use arbitrary::{Result, Unstructured};
 use rewardc_ir::{
-    validate, BinaryOp, Input, MjpcNorm, Node, NodeId, Op, Param, Program, Sigmoid, Term, Type,
-    UnaryOp, ValidProgram, Value, IR_VERSION,
+    validate, BinaryOp, Input, MjpcNorm, Node, NodeId, Op, Param, Program, Sigmoid, State, Term,
+    Type, UnaryOp, ValidProgram, Value, IR_VERSION,
 };
 use std::collections::HashMap;
 
@@ -30,6 +31,8 @@ impl Builder {
                 success: None,
                 terms: vec![],
                 nodes: vec![],
+                states: vec![],
+                machines: vec![],
             },
         }
     }
@@ -135,6 +138,33 @@ impl Builder {
 
     pub fn success(&mut self, value: NodeId) {
         self.p.success = Some(value);
+    }
+
+    /// A state's old value: an input of its name and type from a state.
+    pub fn state_input(&mut self, name: &str, ty: Type) -> NodeId {
+        let input: Input = serde_json::from_value(
+            serde_json::json!({ "name": name, "ty": ty, "source": { "kind": "state" } }),
+        )
+        .expect("a state's input");
+        self.p.inputs.push(input);
+        let index = (self.p.inputs.len() - 1) as u32;
+        self.push(ty, Op::Input { index })
+    }
+
+    /// Declares state `name`, whose old value is node `old` (from
+    /// [`Builder::state_input`]), starting at `init` and updated to `next`.
+    pub fn state(&mut self, name: &str, old: NodeId, init: NodeId, next: NodeId) {
+        let Op::Input { index } = self.p.nodes[old as usize].op else {
+            panic!("a state's old value is an input node")
+        };
+        let ty = self.ty(old);
+        self.p.states.push(State {
+            name: name.into(),
+            ty,
+            init,
+            next,
+            slot: index,
+        });
     }
 
     /// Validates the program; the builder only makes valid ones, so a
@@ -397,6 +427,57 @@ pub fn program(u: &mut Unstructured<'_>, max_steps: usize) -> Result<ValidProgra
     if u.arbitrary()? {
         let id = p.pick(Type::Bool, u.arbitrary()?);
         p.b.success(id);
+    }
+    // States last, so the draws above are those of a program without them.
+    for i in 0..u.int_in_range(0..=3)? {
+        let ty = any_type(u)?;
+        let old = p.b.state_input(&format!("s{i}"), ty);
+        let (a, b): (u16, u16) = (u.arbitrary()?, u.arbitrary()?);
+        // The init: a constant (or param) of the type; the update mixes the
+        // old value with a node of the program.
+        let init = match p.pools.get(&ty).and_then(|pool| {
+            pool.iter().copied().find(|&n| {
+                matches!(
+                    p.b.p.nodes[n as usize].op,
+                    Op::Const { .. } | Op::Param { .. }
+                )
+            })
+        }) {
+            Some(n) if a & 1 == 0 => n,
+            _ => {
+                let x = |k: usize| SPECIAL[(a as usize + k) % SPECIAL.len()];
+                p.b.constant(match ty {
+                    Type::Scalar => Value::Scalar(x(0)),
+                    Type::Bool => Value::Bool(a & 2 == 0),
+                    Type::Vec(n) => Value::Vec((0..n as usize).map(|k| x(3 * k)).collect()),
+                })
+            }
+        };
+        let other = p.pick(ty, b);
+        let next = match ty {
+            Type::Bool if a & 4 == 0 => p.b.binary(BinaryOp::Or, old, other),
+            Type::Bool => p.b.binary(BinaryOp::And, old, other),
+            _ if a & 4 == 0 => {
+                p.b.binary(ARITH[(a as usize / 8) % ARITH.len()], old, other)
+            }
+            _ => {
+                let cond = p.pick(Type::Bool, a);
+                p.b.select(cond, old, other)
+            }
+        };
+        p.b.state(&format!("s{i}"), old, init, next);
+        // A term reads the state before and after its update.
+        let (before, after) = match ty {
+            Type::Bool => {
+                let zero = p.b.scalar(0.0);
+                let one = p.b.scalar(1.0);
+                (p.b.select(old, one, zero), p.b.select(next, one, zero))
+            }
+            Type::Scalar => (old, next),
+            Type::Vec(_) => (p.b.unary(UnaryOp::Sum, old), p.b.unary(UnaryOp::Sum, next)),
+        };
+        let both = p.b.binary(BinaryOp::Sub, after, before);
+        p.b.term(&format!("state{i}"), both);
     }
     Ok(p.b.finish())
 }

@@ -1,5 +1,7 @@
 //! Grammar-aware `.reward` sources: well-formed, well-typed programs (every
-//! declaration kind, every operator and built-in, keyword-prefixed names,
+//! declaration kind, states and reward machines among them, `next.` reads,
+//! the previous action and the episode's sources, every operator and
+//! built-in, keyword-prefixed names,
 //! edge-value literals, comments and odd whitespace) and near-well-formed
 //! ones (the same with a few token-level mutations).
 
@@ -165,11 +167,35 @@ const TOKENS: &[&str] = &[
     "action[0:3]",
     "info.k",
     "observation[2:1]",
+    "state ",
+    "machine ",
+    "stage ",
+    " init ",
+    " next ",
+    "next.",
+    " when ",
+    " pays ",
+    "->",
+    "{",
+    "}",
+    "prev.action[0:1]",
+    "episode.step",
 ];
+
+/// A state or machine declared so far, for `next.NAME` and `MACHINE.STAGE`.
+struct Memory {
+    name: String,
+    /// A state's type; `None` for a machine.
+    ty: Option<Ty>,
+    stages: Vec<String>,
+    /// Its update is being generated: `next.NAME` would be a cycle.
+    updating: bool,
+}
 
 struct Gen<'a, 'b> {
     u: &'a mut Unstructured<'b>,
     names: Vec<Name>,
+    memory: Vec<Memory>,
     success: bool,
     /// Set when an expression reads something that is not state.
     read_non_state: bool,
@@ -219,7 +245,39 @@ impl Gen<'_, '_> {
         })
     }
 
+    /// `next.NAME` of a state of type `ty`, `MACHINE.STAGE` or
+    /// `next.MACHINE.STAGE` (for a bool): a read of what persists across steps.
+    fn memory_read(&mut self, ty: Ty) -> Result<Option<Expr>> {
+        let fits: Vec<usize> = (0..self.memory.len())
+            .filter(|&i| {
+                let m = &self.memory[i];
+                m.ty == Some(ty) || (m.ty.is_none() && ty == Ty::Bool)
+            })
+            .collect();
+        if fits.is_empty() || !self.u.ratio(1, 3)? {
+            return Ok(None);
+        }
+        let m = &self.memory[*self.u.choose(&fits)?];
+        let next = !m.updating && self.u.arbitrary()?;
+        let text = match (&m.ty, next) {
+            (Some(_), _) if m.updating => return Ok(None),
+            (Some(_), _) => format!("next.{}", m.name),
+            (None, next) => {
+                let stage = self.u.choose(&m.stages)?;
+                let prefix = if next { "next." } else { "" };
+                format!("{prefix}{}.{stage}", m.name)
+            }
+        };
+        self.read_non_state = true;
+        Ok(Some(Expr { text, prec: P_ATOM }))
+    }
+
     fn leaf(&mut self, ty: Ty, scope: Scope) -> Result<Expr> {
+        if scope == Scope::Any {
+            if let Some(e) = self.memory_read(ty)? {
+                return Ok(e);
+            }
+        }
         let visible: Vec<usize> = (0..self.names.len())
             .filter(|&i| {
                 let n = &self.names[i];
@@ -430,12 +488,7 @@ impl Gen<'_, '_> {
     fn input(&mut self, out: &mut String) -> Result<()> {
         let name = self.fresh()?;
         let ty = *self.u.choose(&TYS)?;
-        let type_name = match ty {
-            Ty::Scalar => "scalar",
-            Ty::Bool => "bool",
-            Ty::Vec3 => "vec3",
-        };
-        out.push_str(&format!("input {name}: {type_name}"));
+        out.push_str(&format!("input {name}: {}", type_name(ty)));
         if ty != Ty::Bool && self.u.arbitrary()? {
             let mut lo = Vec::new();
             let mut hi = Vec::new();
@@ -462,16 +515,26 @@ impl Gen<'_, '_> {
         if self.u.arbitrary()? {
             let at = self.u.int_in_range(0u8..=20)?;
             let width = if ty == Ty::Vec3 { 3 } else { 1 };
-            let choice = self.u.int_in_range(0u8..=3)?;
+            let choice = self.u.int_in_range(0u8..=5)?;
             let source = match (ty, choice) {
                 (Ty::Vec3, 0) => "achieved_goal".to_string(),
                 (Ty::Vec3, 1) => "desired_goal".to_string(),
+                (Ty::Bool, 4) => "episode.terminated".to_string(),
+                (Ty::Bool, 5) => "episode.truncated".to_string(),
                 (Ty::Bool, _) | (Ty::Scalar, 0 | 1) => "info.is_success".to_string(),
+                (Ty::Scalar, 5) => "episode.step".to_string(),
                 (_, 2) => format!("observation[{at}:{}]", at + width),
+                (_, 4) => format!("prev.action[{at}:{}]", at + width),
                 _ => format!("action[{at}:{}]", at + width),
             };
-            state = !(source.starts_with("action") || source.starts_with("info"));
+            state = !["action", "info", "prev.action", "episode"]
+                .iter()
+                .any(|p| source.starts_with(p));
             out.push_str(&format!(" from {source}"));
+            if source.starts_with("prev.action") && self.u.arbitrary()? {
+                let (init, _) = self.value(ty, Scope::Const)?;
+                out.push_str(&format!(" init {init}"));
+            }
         }
         self.names.push(Name {
             name,
@@ -481,6 +544,86 @@ impl Gen<'_, '_> {
         });
         Ok(())
     }
+
+    /// `state NAME: TYPE init EXPR next EXPR`, its update reading its old value.
+    fn state(&mut self, out: &mut String) -> Result<()> {
+        let name = self.fresh()?;
+        let ty = *self.u.choose(&TYS)?;
+        let (init, _) = self.value(ty, Scope::Const)?;
+        self.names.push(Name {
+            name: name.clone(),
+            ty,
+            constant: false,
+            state: false,
+        });
+        self.memory.push(Memory {
+            name: name.clone(),
+            ty: Some(ty),
+            stages: Vec::new(),
+            updating: true,
+        });
+        let (next, _) = self.value(ty, Scope::Any)?;
+        self.memory.last_mut().expect("just pushed").updating = false;
+        out.push_str(&format!(
+            "state {name}: {} init {init} next {next}",
+            type_name(ty)
+        ));
+        Ok(())
+    }
+
+    /// `machine NAME { ... }` with one to three stages and edges between
+    /// them (no two with the same ends); returns its name (its term's).
+    fn machine(&mut self, out: &mut String) -> Result<String> {
+        let name = self.fresh()?;
+        let stages: Vec<String> = (0..self.u.int_in_range(1..=3)?)
+            .map(|k| format!("s{k}"))
+            .collect();
+        self.memory.push(Memory {
+            name: name.clone(),
+            ty: None,
+            stages: stages.clone(),
+            updating: true,
+        });
+        out.push_str(&format!("machine {name} {{"));
+        for stage in &stages {
+            out.push_str(self.separator()?);
+            out.push_str(&format!("stage {stage}"));
+            if self.u.arbitrary()? {
+                let (pays, _) = self.value(Ty::Scalar, Scope::Any)?;
+                out.push_str(&format!(" pays {pays}"));
+            }
+        }
+        let mut ends = Vec::new();
+        for _ in 0..self.u.int_in_range(0..=3)? {
+            let (from, to) = (
+                self.u.choose(&stages)?.clone(),
+                self.u.choose(&stages)?.clone(),
+            );
+            if ends.contains(&(from.clone(), to.clone())) {
+                continue;
+            }
+            ends.push((from.clone(), to.clone()));
+            let (guard, _) = self.value(Ty::Bool, Scope::Any)?;
+            out.push_str(self.separator()?);
+            out.push_str(&format!("{from} -> {to} when {guard}"));
+            if self.u.arbitrary()? {
+                let (pays, _) = self.value(Ty::Scalar, Scope::Any)?;
+                out.push_str(&format!(" pays {pays}"));
+            }
+        }
+        out.push_str(self.separator()?);
+        out.push('}');
+        self.memory.last_mut().expect("just pushed").updating = false;
+        Ok(name)
+    }
+}
+
+fn type_name(ty: Ty) -> &'static str {
+    match ty {
+        Ty::Scalar => "scalar",
+        Ty::Bool => "bool",
+        Ty::Vec3 => "vec3",
+    }
 }
 
 /// A program: well-formed, or (when `mutate`) with a few mutations.
@@ -488,6 +631,7 @@ pub fn program(u: &mut Unstructured<'_>, mutate: bool) -> Result<Generated> {
     let mut g = Gen {
         u,
         names: Vec::new(),
+        memory: Vec::new(),
         success: false,
         read_non_state: false,
         budget: 120,
@@ -533,7 +677,7 @@ pub fn program(u: &mut Unstructured<'_>, mutate: bool) -> Result<Generated> {
         let kind = if i + 1 == decls && terms.is_empty() {
             0
         } else {
-            g.u.int_in_range(0u8..=4)?
+            g.u.int_in_range(0u8..=6)?
         };
         match kind {
             0 | 1 => {
@@ -559,6 +703,11 @@ pub fn program(u: &mut Unstructured<'_>, mutate: bool) -> Result<Generated> {
                 let (value, _) = g.value(Ty::Bool, Scope::Any)?;
                 out.push_str(&format!("success {value}"));
                 g.success = true;
+            }
+            5 => g.state(&mut out)?,
+            6 => {
+                let name = g.machine(&mut out)?;
+                terms.push(name);
             }
             _ => {
                 let name = g.fresh()?;

@@ -268,9 +268,10 @@ fn compiled_invariants(compiled: &Compiled) {
             .decls
             .iter()
             .filter_map(|d| match &d.kind {
-                DeclKind::Term { name, .. } | DeclKind::Shaping { name, .. } => {
-                    Some(name.name.as_str())
-                }
+                // A machine's reward is a term of its name.
+                DeclKind::Term { name, .. }
+                | DeclKind::Shaping { name, .. }
+                | DeclKind::Machine { name, .. } => Some(name.name.as_str()),
                 _ => None,
             })
             .collect();

@@ -211,6 +211,7 @@ fn layouts() {
             total,
             terms: vec![sparse, axes],
             success: Some(success),
+            states: vec![],
         };
         let mut t = Timer {
             n,

@@ -178,6 +178,7 @@ fn success_buffer_for_a_program_without_success() {
         total: &mut total,
         terms: vec![&mut term],
         success: Some(&mut success),
+        states: vec![],
     };
     let e = kernel.evaluate_into(&[], &batch, &mut out).unwrap_err();
     assert!(matches!(e, BatchError::OutputShape(_)), "{e}");

@@ -10,7 +10,7 @@
 
 pub use rewardc_ir::eval::{eval_constant, eval_constant_with, resolve_params};
 use rewardc_ir::eval::{eval_node, lane_of, offsets};
-use rewardc_ir::{Batch, BatchError, Column, Evaluation, NodeId, Outputs, ValidProgram};
+use rewardc_ir::{Batch, BatchError, Column, ColumnMut, Evaluation, NodeId, Outputs, ValidProgram};
 
 /// Evaluates every transition of `batch` into `out`, after checking that
 /// `params`, `batch` and `out` fit the program.
@@ -55,6 +55,17 @@ pub fn evaluate_into(
         out.total[row] = total;
         if let (Some(s), Some(buf)) = (p.success, out.success.as_deref_mut()) {
             buf[row] = u8::from(value(s, &vals) != 0.0);
+        }
+        // Each state's value after the step, in its input's layout.
+        for (state, buf) in p.states.iter().zip(out.states.iter_mut()) {
+            let at = offsets[state.next as usize];
+            match buf {
+                ColumnMut::Bool(b) => b[row] = u8::from(vals[at] != 0.0),
+                ColumnMut::Lanes(l) => {
+                    let w = state.ty.width();
+                    l[w * row..w * (row + 1)].copy_from_slice(&vals[at..at + w]);
+                }
+            }
         }
     }
     Ok(())

@@ -4,7 +4,8 @@
 //! copying): a scalar input is `[N]` f64, a bool input `[N]` bytes (non-zero
 //! is true), a `vecK` input `[N, K]` f64 row-major, i.e. `K * N` values.
 //! Outputs are `[N]` f64 for the total and each term, `[N]` bytes (0 or 1)
-//! for success.
+//! for success, and each state's value after the step in the layout of an
+//! input of its type (a bool state's bytes 0 or 1).
 
 use crate::{Type, ValidProgram};
 
@@ -39,6 +40,44 @@ impl Column<'_> {
             Column::Scalar(s) => s.len(),
             Column::Bool(s) => s.len(),
             Column::Vec(_, s) => s.len(),
+        }
+    }
+}
+
+/// An output buffer of a state: `[N]` or `[N, K]` f64, or `[N]` bytes for a bool.
+#[derive(Debug)]
+pub enum ColumnMut<'a> {
+    Lanes(&'a mut [f64]),
+    Bool(&'a mut [u8]),
+}
+
+impl<'a> ColumnMut<'a> {
+    /// The same buffer, borrowed again for a shorter time.
+    pub fn reborrow(&mut self) -> ColumnMut<'_> {
+        match self {
+            ColumnMut::Lanes(s) => ColumnMut::Lanes(s),
+            ColumnMut::Bool(s) => ColumnMut::Bool(s),
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            ColumnMut::Lanes(s) => s.len(),
+            ColumnMut::Bool(s) => s.len(),
+        }
+    }
+
+    /// The first `rows` rows (of `width` lanes each), and the rest.
+    fn split_rows(self, rows: usize, width: usize) -> (ColumnMut<'a>, ColumnMut<'a>) {
+        match self {
+            ColumnMut::Lanes(s) => {
+                let (a, b) = s.split_at_mut(rows * width);
+                (ColumnMut::Lanes(a), ColumnMut::Lanes(b))
+            }
+            ColumnMut::Bool(s) => {
+                let (a, b) = s.split_at_mut(rows);
+                (ColumnMut::Bool(a), ColumnMut::Bool(b))
+            }
         }
     }
 }
@@ -98,27 +137,41 @@ pub struct Outputs<'a> {
     pub terms: Vec<&'a mut [f64]>,
     /// Present exactly when the program declares success.
     pub success: Option<&'a mut [u8]>,
+    /// Each state's value after the step, in declaration order.
+    pub states: Vec<ColumnMut<'a>>,
 }
 
 impl<'a> Outputs<'a> {
-    /// The first `len` rows of every buffer, and the rest.
+    /// The first `len` rows of every buffer, and the rest. (A state
+    /// buffer's lanes per row are its length over the total's.)
     pub fn split_at(self, len: usize) -> (Outputs<'a>, Outputs<'a>) {
+        let rows = self.total.len().max(1);
         let (total, total_rest) = self.total.split_at_mut(len);
         let (terms, terms_rest) = self.terms.into_iter().map(|t| t.split_at_mut(len)).unzip();
         let (success, success_rest) = match self.success.map(|s| s.split_at_mut(len)) {
             Some((a, b)) => (Some(a), Some(b)),
             None => (None, None),
         };
+        let (states, states_rest) = self
+            .states
+            .into_iter()
+            .map(|s| {
+                let width = (s.len() / rows).max(1);
+                s.split_rows(len, width)
+            })
+            .unzip();
         (
             Outputs {
                 total,
                 terms,
                 success,
+                states,
             },
             Outputs {
                 total: total_rest,
                 terms: terms_rest,
                 success: success_rest,
+                states: states_rest,
             },
         )
     }
@@ -245,6 +298,38 @@ impl ValidProgram {
                 )));
             }
         }
+        if out.states.len() != p.states.len() {
+            return Err(BatchError::OutputShape(format!(
+                "{} state buffers for {} states",
+                out.states.len(),
+                p.states.len()
+            )));
+        }
+        for (s, buf) in p.states.iter().zip(&out.states) {
+            let fits = matches!(
+                (s.ty, buf),
+                (Type::Bool, ColumnMut::Bool(_))
+                    | (Type::Scalar | Type::Vec(_), ColumnMut::Lanes(_))
+            );
+            if !fits || Some(buf.len()) != n.checked_mul(s.ty.width()) {
+                return Err(BatchError::OutputShape(format!(
+                    "state `{}` needs {} {}, got {} {}",
+                    s.name,
+                    n * s.ty.width(),
+                    if s.ty == Type::Bool {
+                        "bytes"
+                    } else {
+                        "f64 values"
+                    },
+                    buf.len(),
+                    if matches!(buf, ColumnMut::Bool(_)) {
+                        "bytes"
+                    } else {
+                        "f64 values"
+                    },
+                )));
+            }
+        }
         match (&p.success, &out.success) {
             (Some(_), Some(s)) if s.len() == n => Ok(()),
             (Some(_), Some(s)) => Err(BatchError::OutputShape(format!(
@@ -262,12 +347,47 @@ impl ValidProgram {
     }
 }
 
+/// An owned state column: lanes (`[N]` or `[N, K]` f64) or bool bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StateColumn {
+    Lanes(Vec<f64>),
+    Bool(Vec<u8>),
+}
+
+impl StateColumn {
+    /// Zeros for `n` rows of a state of type `ty`.
+    pub fn zeros(ty: Type, n: usize) -> StateColumn {
+        match ty {
+            Type::Bool => StateColumn::Bool(vec![0; n]),
+            _ => StateColumn::Lanes(vec![0.0; n * ty.width()]),
+        }
+    }
+
+    pub fn as_mut(&mut self) -> ColumnMut<'_> {
+        match self {
+            StateColumn::Lanes(v) => ColumnMut::Lanes(v),
+            StateColumn::Bool(v) => ColumnMut::Bool(v),
+        }
+    }
+
+    /// The column as an input column of type `ty` (the next step's old value).
+    pub fn as_column(&self, ty: Type) -> Column<'_> {
+        match (self, ty) {
+            (StateColumn::Bool(v), _) => Column::Bool(v),
+            (StateColumn::Lanes(v), Type::Vec(w)) => Column::Vec(w, v),
+            (StateColumn::Lanes(v), _) => Column::Scalar(v),
+        }
+    }
+}
+
 /// Owned results of evaluating `n` transitions.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluation {
     pub total: Vec<f64>,
     pub terms: Vec<Vec<f64>>,
     pub success: Option<Vec<u8>>,
+    /// Each state's value after the step.
+    pub states: Vec<StateColumn>,
 }
 
 impl Evaluation {
@@ -278,6 +398,11 @@ impl Evaluation {
             total: vec![0.0; n],
             terms: vec![vec![0.0; n]; p.terms.len()],
             success: p.success.map(|_| vec![0; n]),
+            states: p
+                .states
+                .iter()
+                .map(|s| StateColumn::zeros(s.ty, n))
+                .collect(),
         }
     }
 
@@ -286,6 +411,7 @@ impl Evaluation {
             total: &mut self.total,
             terms: self.terms.iter_mut().map(|t| t.as_mut_slice()).collect(),
             success: self.success.as_deref_mut(),
+            states: self.states.iter_mut().map(StateColumn::as_mut).collect(),
         }
     }
 
@@ -301,5 +427,14 @@ impl Evaluation {
             && self.terms.len() == other.terms.len()
             && self.terms.iter().zip(&other.terms).all(|(a, b)| same(a, b))
             && self.success == other.success
+            && self.states.len() == other.states.len()
+            && self
+                .states
+                .iter()
+                .zip(&other.states)
+                .all(|(a, b)| match (a, b) {
+                    (StateColumn::Lanes(a), StateColumn::Lanes(b)) => same(a, b),
+                    (a, b) => a == b,
+                })
     }
 }

@@ -187,6 +187,35 @@ pub fn resolve_params(
     (values, flat)
 }
 
+/// What a host sets at an episode's start, given the param values
+/// ([`resolve_params`]): each state's `init`, then each `prev.action`
+/// input's (its `init`, or zeros), as `(input index, value)` pairs in input
+/// order (a state's pair names its old-value input).
+pub fn initial_values(program: &ValidProgram, params: &[Value]) -> Vec<(usize, Value)> {
+    let p = program.program();
+    let zeros = |ty: Type| Value::from_lanes(ty, &vec![0.0; ty.width()]).expect("the width fits");
+    let mut out: Vec<(usize, Value)> = p
+        .states
+        .iter()
+        .map(|s| {
+            // Validation guarantees `init` reads only constants and params.
+            let v = eval_constant(&p.nodes, params, s.init).unwrap_or_else(|| zeros(s.ty));
+            (s.slot as usize, v)
+        })
+        .collect();
+    for (i, input) in p.inputs.iter().enumerate() {
+        if let Some(crate::Source::Action { prev: true, .. }) = input.source {
+            let v = input
+                .init
+                .and_then(|n| eval_constant(&p.nodes, params, n))
+                .unwrap_or_else(|| zeros(input.ty));
+            out.push((i, v));
+        }
+    }
+    out.sort_by_key(|(i, _)| *i);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,7 +17,7 @@ pub mod ops;
 pub mod table;
 mod validate;
 
-pub use batch::{Batch, BatchError, Column, Evaluation, Outputs};
+pub use batch::{Batch, BatchError, Column, ColumnMut, Evaluation, Outputs, StateColumn};
 pub use validate::{validate, Layout, ValidProgram};
 
 use ops::{Libm, OneLane};
@@ -241,10 +241,12 @@ impl<'de> Deserialize<'de> for Value {
 ///
 /// `prev` marks a source read from the observation *before* the step
 /// (`prev.observation[A:B]`, `prev.achieved_goal`), as hosts already read
-/// the previous-state copies of a `shaping` potential's inputs. Only those
-/// two kinds have it: the desired goal is the same before and after a step,
-/// and a transition holds one action and one info. It is left out of the
-/// JSON when false, so IR written before it existed loads unchanged.
+/// the previous-state copies of a `shaping` potential's inputs, or the
+/// action of the step before (`prev.action[A:B]`, which a host keeps per
+/// environment and sets to the input's `init` at an episode's start). The
+/// desired goal is the same before and after a step, and a transition holds
+/// one info. It is left out of the JSON when false, so IR written before it
+/// existed loads unchanged.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Source {
@@ -262,10 +264,21 @@ pub enum Source {
         #[serde(default, skip_serializing_if = "is_false")]
         prev: bool,
     },
-    /// `action[start:end]`.
+    /// `action[start:end]`, or of the step before when `prev`.
     Action {
         start: usize,
         end: usize,
+        #[serde(default, skip_serializing_if = "is_false")]
+        prev: bool,
+    },
+    /// The value before the step of the state declared with the input's
+    /// name ([`Program::states`]): the host keeps it per environment, sets
+    /// it to the state's `init` at an episode's start and to the kernel's
+    /// new value after each step.
+    State,
+    /// What the host knows of the episode (see [`EpisodeField`]).
+    Episode {
+        field: EpisodeField,
     },
     /// `info.KEY`: the step's info dict. Not recomputable when HER relabels a goal.
     Info {
@@ -281,6 +294,48 @@ pub enum Source {
         #[serde(flatten)]
         at: MjAt,
     },
+}
+
+/// What a [`Source::Episode`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeField {
+    /// The transition's index in its episode: 0 for the first (scalar).
+    Step,
+    /// Whether the episode ends at this transition in a terminal state, as
+    /// Gymnasium's `terminated` (bool).
+    Terminated,
+    /// Whether the episode is cut at this transition, as Gymnasium's `truncated` (bool).
+    Truncated,
+}
+
+impl EpisodeField {
+    pub const ALL: [EpisodeField; 3] = [
+        EpisodeField::Step,
+        EpisodeField::Terminated,
+        EpisodeField::Truncated,
+    ];
+
+    /// The name written after `episode.`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EpisodeField::Step => "step",
+            EpisodeField::Terminated => "terminated",
+            EpisodeField::Truncated => "truncated",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<EpisodeField> {
+        EpisodeField::ALL.into_iter().find(|f| f.name() == name)
+    }
+
+    /// The type of the value it reads.
+    pub fn ty(self) -> Type {
+        match self {
+            EpisodeField::Step => Type::Scalar,
+            EpisodeField::Terminated | EpisodeField::Truncated => Type::Bool,
+        }
+    }
 }
 
 /// The `mjData` array a [`Source::Mujoco`] reads, and how its rows are named.
@@ -411,7 +466,9 @@ impl Source {
     pub fn is_prev(&self) -> bool {
         matches!(
             self,
-            Source::AchievedGoal { prev: true } | Source::Observation { prev: true, .. }
+            Source::AchievedGoal { prev: true }
+                | Source::Observation { prev: true, .. }
+                | Source::Action { prev: true, .. }
         )
     }
 }
@@ -425,7 +482,9 @@ impl std::fmt::Display for Source {
             Source::AchievedGoal { .. } => f.write_str("achieved_goal"),
             Source::DesiredGoal => f.write_str("desired_goal"),
             Source::Observation { start, end, .. } => write!(f, "observation[{start}:{end}]"),
-            Source::Action { start, end } => write!(f, "action[{start}:{end}]"),
+            Source::Action { start, end, .. } => write!(f, "action[{start}:{end}]"),
+            Source::State => f.write_str("state"),
+            Source::Episode { field } => write!(f, "episode.{}", field.name()),
             Source::Info { key } => write!(f, "info.{key}"),
             Source::Mujoco { field, at } => match at {
                 MjAt::Name { name } => write!(f, "{}.{name}", field.name()),
@@ -457,6 +516,58 @@ pub struct Input {
     /// (named `prev.NAME`). Hosts fill it from the previous observation.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prev_of: Option<u32>,
+    /// For an input from `prev.action[A:B]`: the node (constants and params
+    /// only) of its value before an episode's first step; zeros when `None`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<NodeId>,
+}
+
+/// A value that persists across the steps of an episode: `state NAME: TYPE
+/// init EXPR next EXPR`. Its value before the step is input `slot` (whose
+/// source is [`Source::State`] and whose name is the state's); the kernel
+/// returns its value after the step, node `next`, beside the terms. `init`
+/// (constants and params only) is its value at an episode's start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub name: String,
+    pub ty: Type,
+    pub init: NodeId,
+    pub next: NodeId,
+    pub slot: u32,
+}
+
+/// A reward machine as declared, kept for analysis: it has already been
+/// lowered to `state` (the index of the scalar state holding the stage's
+/// index, 0 at an episode's start), whose `next` takes the first edge in
+/// file order whose guard holds, and to `term`, the index of the term
+/// (named like the machine) that pays the stage's and the taken edge's rewards.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    pub name: String,
+    pub state: u32,
+    pub term: u32,
+    pub stages: Vec<Stage>,
+    pub edges: Vec<Edge>,
+}
+
+/// A stage of a [`Machine`]; `pays` (scalar) is paid on each step the
+/// machine is in it before the step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Stage {
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pays: Option<NodeId>,
+}
+
+/// An edge `from -> to when guard [pays pays]` of a [`Machine`] (stage
+/// indices; `guard` is bool, `pays` scalar, both over the transition).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Edge {
+    pub from: u32,
+    pub to: u32,
+    pub guard: NodeId,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pays: Option<NodeId>,
 }
 
 /// A runtime argument with a default. `value` is the node computing the
@@ -1111,6 +1222,11 @@ pub struct Program {
     pub success: Option<NodeId>,
     pub terms: Vec<Term>,
     pub nodes: Vec<Node>,
+    /// The states, in declaration order (a machine's stage is one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub states: Vec<State>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub machines: Vec<Machine>,
 }
 
 impl Program {
@@ -1124,6 +1240,10 @@ impl Program {
 
     pub fn input_index(&self, name: &str) -> Option<usize> {
         self.inputs.iter().position(|i| i.name == name)
+    }
+
+    pub fn state_index(&self, name: &str) -> Option<usize> {
+        self.states.iter().position(|s| s.name == name)
     }
 
     pub fn param_index(&self, name: &str) -> Option<usize> {

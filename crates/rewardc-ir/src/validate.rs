@@ -4,7 +4,9 @@
 //! file), a backend may rely on: node operands precede their users and are
 //! in bounds, every node's type follows from its op and operands, input and
 //! param indices exist, params depend only on constants and earlier params,
-//! terms are scalar and success is bool.
+//! terms are scalar and success is bool; each state's old value is an input
+//! of its name and type, its `init` is constant and its `next` of its type;
+//! a machine's stages, edges, state and term fit together.
 
 use crate::{
     BinaryOp, Node, NodeId, Op, Program, Source, Type, UnaryOp, Value, IR_VERSION, MAX_WIDTH,
@@ -17,7 +19,8 @@ pub struct Layout {
     pub param_offsets: Vec<usize>,
     /// Length of the flat params array.
     pub param_len: usize,
-    /// Nodes needed per transition (reachable from a term or success).
+    /// Nodes needed per transition (reachable from a term, success or a
+    /// state's `next`).
     pub live: Vec<bool>,
 }
 
@@ -260,6 +263,39 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
                 ));
             }
         }
+        match &input.source {
+            Some(Source::State) if !program.states.iter().any(|s| s.name == input.name) => {
+                return Err(format!(
+                    "input `{}` reads a state, but no state is named `{}`",
+                    input.name, input.name
+                ));
+            }
+            Some(Source::Episode { field }) if field.ty() != input.ty => {
+                return Err(format!(
+                    "input `{}` is {} but `episode.{}` is {}",
+                    input.name,
+                    input.ty,
+                    field.name(),
+                    field.ty()
+                ));
+            }
+            _ => {}
+        }
+        if let Some(init) = input.init {
+            if !matches!(input.source, Some(Source::Action { prev: true, .. })) {
+                return Err(format!(
+                    "input `{}` has an initial value but does not read `prev.action`",
+                    input.name
+                ));
+            }
+            let node = in_bounds(init, &format!("the init of input `{}`", input.name))?;
+            if node.ty != input.ty || !constant[init as usize] {
+                return Err(format!(
+                    "the init of input `{}` is not a constant {}",
+                    input.name, input.ty
+                ));
+            }
+        }
         if let Some(r) = &input.range {
             // A vector's bounds may be scalars, the same for every component.
             let fits =
@@ -335,12 +371,15 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
             return Err(format!("term `{}` is not scalar", t.name));
         }
     }
+    validate_states(&program, &constant)?;
+    validate_machines(&program)?;
     let mut live = vec![false; nodes.len()];
     let mut stack: Vec<NodeId> = program
         .terms
         .iter()
         .map(|t| t.value)
         .chain(program.success)
+        .chain(program.states.iter().map(|s| s.next))
         .collect();
     while let Some(id) = stack.pop() {
         if !std::mem::replace(&mut live[id as usize], true) {
@@ -355,6 +394,139 @@ pub fn validate(program: Program) -> Result<ValidProgram, String> {
         },
         program,
     })
+}
+
+/// Each state: a name of its own, its old value an input of its name, type
+/// and [`Source::State`] (so no two states share one), a constant `init`
+/// and a `next` of its type.
+fn validate_states(program: &Program, constant: &[bool]) -> Result<(), String> {
+    let nodes = &program.nodes;
+    for (k, s) in program.states.iter().enumerate() {
+        if program.states[..k].iter().any(|o| o.name == s.name) {
+            return Err(format!("state `{}` is declared twice", s.name));
+        }
+        check_width(s.ty, &|| format!("state `{}`", s.name))?;
+        let slot = program.inputs.get(s.slot as usize).ok_or_else(|| {
+            format!(
+                "state `{}` reads input {}, which does not exist",
+                s.name, s.slot
+            )
+        })?;
+        if slot.name != s.name || slot.ty != s.ty || slot.source != Some(Source::State) {
+            return Err(format!(
+                "state `{}` reads input `{}`, which is not its old value (an input of its name and type from a state)",
+                s.name, slot.name
+            ));
+        }
+        for (what, id) in [("init", s.init), ("next", s.next)] {
+            let node = nodes.get(id as usize).ok_or_else(|| {
+                format!(
+                    "the {what} of state `{}` refers to node {id}, which does not exist",
+                    s.name
+                )
+            })?;
+            if node.ty != s.ty {
+                return Err(format!(
+                    "the {what} of state `{}` is {}, but the state is {}",
+                    s.name, node.ty, s.ty
+                ));
+            }
+        }
+        if !constant[s.init as usize] {
+            return Err(format!(
+                "the init of state `{}` depends on an input",
+                s.name
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Each machine: stages (at least one, names unique), edges between them
+/// with a bool guard and a scalar reward, a scalar state that starts at
+/// stage 0, and a term named like the machine.
+fn validate_machines(program: &Program) -> Result<(), String> {
+    let nodes = &program.nodes;
+    let ty = |id: NodeId, what: &dyn Fn() -> String| -> Result<Type, String> {
+        nodes
+            .get(id as usize)
+            .map(|n| n.ty)
+            .ok_or_else(|| format!("{} refers to node {id}, which does not exist", what()))
+    };
+    for (k, m) in program.machines.iter().enumerate() {
+        if program.machines[..k].iter().any(|o| o.name == m.name) {
+            return Err(format!("machine `{}` is declared twice", m.name));
+        }
+        if m.stages.is_empty() {
+            return Err(format!("machine `{}` has no stage", m.name));
+        }
+        for (i, stage) in m.stages.iter().enumerate() {
+            if m.stages[..i].iter().any(|o| o.name == stage.name) {
+                return Err(format!(
+                    "machine `{}` has two stages named `{}`",
+                    m.name, stage.name
+                ));
+            }
+            if let Some(p) = stage.pays {
+                if ty(p, &|| format!("the reward of stage `{}`", stage.name))? != Type::Scalar {
+                    return Err(format!(
+                        "the reward of stage `{}` is not scalar",
+                        stage.name
+                    ));
+                }
+            }
+        }
+        for (i, e) in m.edges.iter().enumerate() {
+            let stages = m.stages.len() as u32;
+            if e.from >= stages || e.to >= stages {
+                return Err(format!(
+                    "edge {i} of machine `{}` joins stages {} and {}, of {stages}",
+                    m.name, e.from, e.to
+                ));
+            }
+            if ty(e.guard, &|| format!("the guard of edge {i}"))? != Type::Bool {
+                return Err(format!(
+                    "the guard of edge {i} of machine `{}` is not bool",
+                    m.name
+                ));
+            }
+            if let Some(p) = e.pays {
+                if ty(p, &|| format!("the reward of edge {i}"))? != Type::Scalar {
+                    return Err(format!(
+                        "the reward of edge {i} of machine `{}` is not scalar",
+                        m.name
+                    ));
+                }
+            }
+        }
+        let state = program.states.get(m.state as usize).ok_or_else(|| {
+            format!(
+                "machine `{}` keeps its stage in state {}, which does not exist",
+                m.name, m.state
+            )
+        })?;
+        let starts_at_zero = matches!(
+            &nodes[state.init as usize].op,
+            Op::Const { value: Value::Scalar(x) } if x.to_bits() == 0
+        );
+        if state.ty != Type::Scalar || !starts_at_zero {
+            return Err(format!(
+                "machine `{}` keeps its stage in state `{}`, which is not a scalar starting at 0",
+                m.name, state.name
+            ));
+        }
+        if program
+            .terms
+            .get(m.term as usize)
+            .is_none_or(|t| t.name != m.name)
+        {
+            return Err(format!(
+                "machine `{}` pays through term {}, which is not named `{}`",
+                m.name, m.term, m.name
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl ValidProgram {

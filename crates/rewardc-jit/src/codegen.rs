@@ -155,7 +155,7 @@ pub(crate) fn build_kernel(
     let inputs: Vec<Value> = (0..p.inputs.len())
         .map(|k| b.ins().load(ptr, table, inputs_arg, offset(k, 8)))
         .collect();
-    let n_outputs = 1 + p.terms.len() + usize::from(p.success.is_some());
+    let n_outputs = 1 + p.terms.len() + usize::from(p.success.is_some()) + p.states.len();
     let outputs: Vec<Value> = (0..n_outputs)
         .map(|k| b.ins().load(ptr, table, outputs_arg, offset(k, 8)))
         .collect();
@@ -360,9 +360,21 @@ impl Emitter<'_> {
         }
         let total = total.expect("validated IR: at least one term");
         self.store_f64(outputs[0], total, rows);
+        let mut at = 1 + p.terms.len();
         if let Some(s) = p.success {
             let mask = self.ensure(s, &mut vals, rows).mask();
-            self.store_bool(outputs[1 + p.terms.len()], mask, rows);
+            self.store_bool(outputs[at], mask, rows);
+            at += 1;
+        }
+        // Each state's value after the step, in its input's layout.
+        for (k, state) in p.states.iter().enumerate() {
+            let v = self.ensure(state.next, &mut vals, rows);
+            let base = outputs[at + k];
+            match state.ty {
+                Type::Bool => self.store_bool(base, v.mask(), rows),
+                Type::Scalar => self.store_f64(base, v.scalar(), rows),
+                Type::Vec(n) => self.store_vec(base, &v, n as usize, rows),
+            }
         }
     }
 
@@ -939,6 +951,33 @@ impl Emitter<'_> {
                 self.b.ins().store(flags, x, addr, 0);
             }
             Rows::Uniform => unreachable!("outputs are stored per row"),
+        }
+    }
+
+    /// Stores a vector of width `n` as `[rows, n]` f64, row-major.
+    fn store_vec(&mut self, base: Value, v: &Val, n: usize, rows: Rows) {
+        let flags = MemFlagsData::new().with_notrap();
+        let (i, pair) = match rows {
+            Rows::Pair(i) => (i, true),
+            Rows::Single(i) => (i, false),
+            Rows::Uniform => unreachable!("outputs are stored per row"),
+        };
+        let addr = self.row_addr(base, i, 8 * n as i64);
+        if let (Val::Rows(r), true) = (v, pair) {
+            // Rows i, i+1 are already the 2n consecutive f64 they are stored as.
+            for (j, &reg) in r.iter().enumerate() {
+                self.b.ins().store(flags, reg, addr, offset(j, 16));
+            }
+            return;
+        }
+        let components = self.components(v);
+        for (k, c) in components.into_iter().enumerate() {
+            let x = self.b.ins().extractlane(c, 0);
+            self.b.ins().store(flags, x, addr, offset(k, 8));
+            if pair {
+                let y = self.b.ins().extractlane(c, 1);
+                self.b.ins().store(flags, y, addr, offset(n + k, 8));
+            }
         }
     }
 

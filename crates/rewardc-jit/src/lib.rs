@@ -14,7 +14,7 @@
 //! extern "C" fn kernel(
 //!     inputs: *const *const u8,  // one pointer per input, in declaration order
 //!     params: *const f64,        // the flat params array (`Layout::param_offsets`)
-//!     outputs: *const *mut u8,   // total, each term in order, then success if declared
+//!     outputs: *const *mut u8,   // total, each term in order, success if declared, each state
 //!     n: usize,                  // rows
 //! )
 //! ```
@@ -22,7 +22,8 @@
 //! Columns use the layout of [`rewardc_ir::batch`]: a scalar input is `[n]`
 //! f64, a bool input `[n]` bytes (non-zero is true), a `vecK` input
 //! `[n, K]` f64 row-major; the total and the terms are `[n]` f64, success `[n]`
-//! bytes written as 0 or 1. A bool param is true when its f64 is `!= 0.0`
+//! bytes written as 0 or 1, and each state's value after the step is
+//! written in the layout of an input of its type. A bool param is true when its f64 is `!= 0.0`
 //! (as the interpreter reads it: NaN is true). The kernel reads and writes
 //! nothing else (with `n = 0` it touches no column), keeps no pointer after
 //! it returns, and needs no alignment beyond that of the element types. It
@@ -59,7 +60,7 @@ use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, Linkage, Module};
 use rewardc_diagnostics::{Code, Diagnostic};
 use rewardc_ir::ops::Libm;
-use rewardc_ir::{Batch, BatchError, Column, Evaluation, Outputs, ValidProgram};
+use rewardc_ir::{Batch, BatchError, Column, ColumnMut, Evaluation, Outputs, ValidProgram};
 
 /// A compiled reward: native code for one [`ValidProgram`].
 ///
@@ -189,15 +190,20 @@ impl Kernel {
         });
         let outputs = std::iter::once(out.total.as_mut_ptr().cast::<u8>())
             .chain(out.terms.iter_mut().map(|t| t.as_mut_ptr().cast::<u8>()))
-            .chain(out.success.as_deref_mut().map(<[u8]>::as_mut_ptr));
+            .chain(out.success.as_deref_mut().map(<[u8]>::as_mut_ptr))
+            .chain(out.states.iter_mut().map(|s| match s {
+                ColumnMut::Lanes(l) => l.as_mut_ptr().cast::<u8>(),
+                ColumnMut::Bool(b) => b.as_mut_ptr(),
+            }));
         with_table(inputs, std::ptr::null(), |inputs| {
             with_table(outputs, std::ptr::null_mut(), |outputs| {
                 // SAFETY: `entry` is the kernel compiled from `self.program`,
                 // kept alive by `self.memory`. `check_call` has just verified
                 // that `params` has `param_len` values, that there is one
                 // column per input of its type with `n` rows, one output
-                // buffer of `n` rows for the total, for each term and (when
-                // declared) for success; the tables list exactly those
+                // buffer of `n` rows for the total, for each term, (when
+                // declared) for success and for each state in its type's
+                // layout; the tables list exactly those
                 // buffers in ABI order, and every buffer outlives the call.
                 #[allow(unsafe_code)]
                 unsafe {
@@ -224,8 +230,9 @@ impl Kernel {
 /// from a program `p`, and for `p`: `params` holds `param_len` values;
 /// `inputs` holds one pointer per input of `p`, each valid for reads of `n`
 /// rows of that input's type in the [`rewardc_ir::batch`] layout; `outputs`
-/// holds the total's, each term's and (if `p` declares success) success's
-/// buffer, each valid for writes of `n` rows and aliasing no input.
+/// holds the total's, each term's, (if `p` declares success) success's and
+/// each state's buffer, each valid for writes of `n` rows of its type and
+/// aliasing no input.
 #[allow(unsafe_code)]
 unsafe fn call_kernel(
     entry: usize,

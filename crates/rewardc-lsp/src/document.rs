@@ -194,8 +194,14 @@ impl Document {
         if let Some(d) = self.decls.iter().find(|d| d.name_span == t.span) {
             return Some(d);
         }
+        // `next.NAME` names a state (`.` after `next` is no field access).
+        let after_next = self.prev_text(i) == Some(".")
+            && self
+                .prev_code(i)
+                .and_then(|j| self.prev_text(j))
+                .is_some_and(|w| w == "next");
         if t.kind != TokenKind::Ident
-            || self.prev_text(i) == Some(".")
+            || (self.prev_text(i) == Some(".") && !after_next)
             || self.prev_text(i) == Some("from")
             || self.next_text(i) == Some("(")
         {
@@ -231,7 +237,9 @@ impl Document {
         let computed = match known.slot {
             Slot::Let(i) => Some(describe(known.ty, ranges.node(p.lets[i].value))),
             Slot::Term(i) => Some(ranges.node(p.terms[i].value).scalar().to_string()),
-            Slot::Input(_) | Slot::Param(_) | Slot::Success => None,
+            Slot::Input(_) | Slot::Param(_) | Slot::Success | Slot::State(_) | Slot::Machine(_) => {
+                None
+            }
         };
         (Some(known.ty), computed)
     }
@@ -328,6 +336,7 @@ fn declarations(file: &File, text: &str) -> Vec<Decl> {
                     range.as_ref().map(|(lo, hi)| slice(lo.span.to(hi.span))),
                     source.as_ref().map(|s| slice(s.span)),
                 ),
+                DeclKind::State { ty, .. } => (Some(ty.name.clone()), None, None),
                 _ => (None, None, None),
             };
             Some(Decl {

@@ -72,9 +72,36 @@ const SOURCES: &[(&str, &str)] = &[
         "prev.achieved_goal",
         "the goal the agent had achieved before the step",
     ),
+    (
+        "prev.action[",
+        "a slice `prev.action[A:B]` of the action of the step before (zeros, or the input's `init`, at an episode's start)",
+    ),
+    (
+        "episode.step",
+        "the transition's index in its episode: 0 for the first (scalar)",
+    ),
+    (
+        "episode.terminated",
+        "whether the episode ends at this transition in a terminal state (bool)",
+    ),
+    (
+        "episode.truncated",
+        "whether the episode is cut at this transition, e.g. by a time limit (bool)",
+    ),
 ];
 /// What `prev.` in a source means, for hover.
-const PREV: &str = "`prev.`: read from the observation before the step (`prev.observation[A:B]`, `prev.achieved_goal`)";
+const PREV: &str = "`prev.`: read before the step (`prev.observation[A:B]`, `prev.achieved_goal`), or the action of the step before (`prev.action[A:B]`)";
+/// The words that declare or read what persists across steps, for hover
+/// (`next` is reserved; the others are keywords only where they stand).
+const MEMORY_WORDS: &[(&str, &str)] = &[
+    ("state", "`state NAME: TYPE init EXPR next EXPR`: a value kept across the steps of an episode; `init` at its start, `next` after each step"),
+    ("init", "`init EXPR`: the value of a `state` (or a `prev.action` input) at an episode's start; constants and params only"),
+    ("next", "`next EXPR` updates a `state`; `next.NAME` reads a state's value after this step's update (`NAME` alone: before it)"),
+    ("machine", "`machine NAME { stage ... FROM -> TO when GUARD ... }`: a reward machine; its reward is the term `NAME`, `NAME.STAGE` whether it is in a stage"),
+    ("stage", "`stage NAME [pays EXPR]`: a stage of a machine (the first is where it starts), paying EXPR on each step it is in it"),
+    ("when", "`FROM -> TO when GUARD`: the edge is taken when GUARD holds (the first such edge, in file order)"),
+    ("pays", "`pays EXPR`: what a stage pays on each step in it, or an edge when it is taken"),
+];
 const TYPES: &[(&str, &str)] = &[
     ("scalar", "a number (f64)"),
     ("bool", "true or false"),
@@ -569,6 +596,9 @@ fn hover(doc: &Document, offset: usize) -> Option<Hover> {
     if word == "prev" && doc.next_text(i) == Some(".") {
         return Some(markdown(PREV.to_string()));
     }
+    if let Some((_, what)) = MEMORY_WORDS.iter().find(|(w, _)| *w == word) {
+        return Some(markdown(what.to_string()));
+    }
     if let Some((_, what)) = SOURCES
         .iter()
         .find(|(s, _)| s.trim_end_matches(['[', '.']) == word)
@@ -583,7 +613,7 @@ fn completions(doc: &Document) -> Vec<CompletionItem> {
     for d in &doc.decls {
         let (ty, _) = doc.facts(d);
         let kind = match d.keyword {
-            "input" => CompletionItemKind::VARIABLE,
+            "input" | "state" => CompletionItemKind::VARIABLE,
             "param" => CompletionItemKind::CONSTANT,
             _ => CompletionItemKind::FIELD,
         };
@@ -638,6 +668,16 @@ fn completions(doc: &Document) -> Vec<CompletionItem> {
             kind: Some(CompletionItemKind::KEYWORD),
             ..Default::default()
         });
+    }
+    for (k, what) in MEMORY_WORDS {
+        if !rewardc_syntax::KEYWORDS.contains(k) {
+            items.push(CompletionItem {
+                label: k.to_string(),
+                kind: Some(CompletionItemKind::KEYWORD),
+                detail: Some(what.to_string()),
+                ..Default::default()
+            });
+        }
     }
     items
 }
@@ -773,5 +813,40 @@ mod tests {
             labels.iter().any(|l| l == "prev.observation["),
             "{labels:?}"
         );
+    }
+
+    #[test]
+    fn state_words_hover_and_complete_and_next_names_the_state() {
+        let text = "reward r\ninput d: scalar\nstate best: scalar init 0 next max(best, d)\nmachine m {\n    stage a\n    stage b\n    a -> b when d > 1\n}\nterm t = next.best\n";
+        let doc = Document::new(text.to_string(), 1, no_diagnostics, "r.reward");
+        let hover_text = |at: usize| match hover(&doc, at) {
+            Some(Hover {
+                contents: HoverContents::Markup(m),
+                ..
+            }) => m.value,
+            _ => panic!("no hover at {at}"),
+        };
+        assert!(hover_text(text.find("machine").unwrap()).starts_with("`machine NAME {"));
+        assert!(hover_text(text.find("when").unwrap()).contains("GUARD"));
+        // `best` in `next.best` is the state, not a field.
+        let used = text.rfind("best").unwrap();
+        let declared = text.find("best").unwrap();
+        let i = doc.ident_at(used).expect("a name");
+        assert_eq!(doc.resolve(i).map(|d| d.name_span.start), Some(declared));
+        assert!(hover_text(used).contains("state `best`"));
+        let labels: Vec<String> = completions(&doc).into_iter().map(|c| c.label).collect();
+        for word in [
+            "state",
+            "machine",
+            "stage",
+            "init",
+            "next",
+            "when",
+            "pays",
+            "episode.step",
+            "prev.action[",
+        ] {
+            assert!(labels.iter().any(|l| l == word), "{word}: {labels:?}");
+        }
     }
 }

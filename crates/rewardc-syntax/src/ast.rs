@@ -36,6 +36,9 @@ pub enum DeclKind {
         ty: Ident,
         range: Option<(Expr, Expr)>,
         source: Option<SourceRef>,
+        /// `init EXPR` after the source: a `prev.action` input's value
+        /// before an episode's first step.
+        init: Option<Expr>,
     },
     Param {
         name: Ident,
@@ -57,6 +60,39 @@ pub enum DeclKind {
         name: Ident,
         value: Expr,
     },
+    /// `state NAME: TYPE init EXPR next EXPR`.
+    State {
+        name: Ident,
+        ty: Ident,
+        init: Expr,
+        next: Expr,
+    },
+    /// `machine NAME { ... }`: its stages and edges in file order.
+    Machine {
+        name: Ident,
+        items: Vec<MachineItem>,
+        /// The closing `}`.
+        end: Span,
+    },
+}
+
+/// A stage or an edge of a machine.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MachineItem {
+    /// `stage NAME [pays EXPR]`
+    Stage {
+        name: Ident,
+        pays: Option<Expr>,
+        /// The `stage` keyword.
+        keyword_span: Span,
+    },
+    /// `FROM -> TO when GUARD [pays EXPR]`
+    Edge {
+        from: Ident,
+        to: Ident,
+        guard: Expr,
+        pays: Option<Expr>,
+    },
 }
 
 impl DeclKind {
@@ -67,8 +103,38 @@ impl DeclKind {
             | DeclKind::Param { name, .. }
             | DeclKind::Let { name, .. }
             | DeclKind::Term { name, .. }
-            | DeclKind::Shaping { name, .. } => Some(name),
+            | DeclKind::Shaping { name, .. }
+            | DeclKind::State { name, .. }
+            | DeclKind::Machine { name, .. } => Some(name),
             DeclKind::Success { .. } => None,
+        }
+    }
+
+    /// Every expression the declaration holds, in source order (an input's
+    /// range bounds and `init`, a state's `init` and `next`, a machine's
+    /// rewards and guards).
+    pub fn exprs(&self) -> Vec<&Expr> {
+        match self {
+            DeclKind::Input { range, init, .. } => range
+                .iter()
+                .flat_map(|(lo, hi)| [lo, hi])
+                .chain(init.as_ref())
+                .collect(),
+            DeclKind::Param { value, .. }
+            | DeclKind::Let { value, .. }
+            | DeclKind::Success { value }
+            | DeclKind::Term { value, .. }
+            | DeclKind::Shaping { value, .. } => vec![value],
+            DeclKind::State { init, next, .. } => vec![init, next],
+            DeclKind::Machine { items, .. } => items
+                .iter()
+                .flat_map(|item| match item {
+                    MachineItem::Stage { pays, .. } => pays.iter().collect::<Vec<_>>(),
+                    MachineItem::Edge { guard, pays, .. } => {
+                        std::iter::once(guard).chain(pays.iter()).collect()
+                    }
+                })
+                .collect(),
         }
     }
 
@@ -80,6 +146,8 @@ impl DeclKind {
             DeclKind::Success { .. } => "success",
             DeclKind::Term { .. } => "term",
             DeclKind::Shaping { .. } => "shaping",
+            DeclKind::State { .. } => "state",
+            DeclKind::Machine { .. } => "machine",
         }
     }
 }
@@ -156,6 +224,17 @@ pub enum ExprKind {
     Name(Ident),
     /// The name `success`, denoting the success predicate.
     Success,
+    /// `base.member` with a member other than `x`, `y`, `z`: a machine's
+    /// stage (`reach.grasped`, true while the machine is in it before the step).
+    Member {
+        base: Ident,
+        member: Ident,
+    },
+    /// `next.NAME`, a state's value after the step, or `next.MACHINE.STAGE`.
+    Next {
+        name: Ident,
+        member: Option<Ident>,
+    },
     Unary {
         op: UnaryOp,
         arg: Box<Expr>,
@@ -198,8 +277,12 @@ impl Expr {
     pub fn walk<'e>(&'e self, f: &mut impl FnMut(&'e Expr)) {
         f(self);
         match &self.kind {
-            ExprKind::Number { .. } | ExprKind::Bool(_) | ExprKind::Name(_) | ExprKind::Success => {
-            }
+            ExprKind::Number { .. }
+            | ExprKind::Bool(_)
+            | ExprKind::Name(_)
+            | ExprKind::Success
+            | ExprKind::Member { .. }
+            | ExprKind::Next { .. } => {}
             ExprKind::Unary { arg, .. }
             | ExprKind::Component { arg, .. }
             | ExprKind::Index { arg, .. } => arg.walk(f),

@@ -14,7 +14,7 @@ pub use parser::{
 /// The keywords of the language; none may be used as a declared name.
 pub const KEYWORDS: &[&str] = &[
     "reward", "input", "param", "let", "success", "term", "shaping", "in", "from", "if", "then",
-    "else", "and", "or", "not", "true", "false",
+    "else", "and", "or", "not", "true", "false", "next",
 ];
 
 pub use rewardc_diagnostics::{Diagnostic, Span};

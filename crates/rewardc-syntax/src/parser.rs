@@ -135,7 +135,8 @@ fn prescan_nesting(text: &str) -> Result<usize, Diagnostic> {
                 let word = &text[start..i];
                 let declaration = match word {
                     "input" | "param" | "let" | "term" | "shaping" => true,
-                    "success" => !operand_expected,
+                    // Names too: a declaration only where no operand is due.
+                    "success" | "state" | "machine" => !operand_expected,
                     _ => false,
                 };
                 if word == "if" {
@@ -144,7 +145,19 @@ fn prescan_nesting(text: &str) -> Result<usize, Diagnostic> {
                     ifs = 0;
                 }
                 operand_expected = declaration
-                    || matches!(word, "if" | "then" | "else" | "and" | "or" | "not" | "in");
+                    || matches!(
+                        word,
+                        "if" | "then"
+                            | "else"
+                            | "and"
+                            | "or"
+                            | "not"
+                            | "in"
+                            | "init"
+                            | "next"
+                            | "when"
+                            | "pays"
+                    );
                 if depth > MAX_NESTING {
                     return Err(too_deep(Span::new(start, i)));
                 }
@@ -176,6 +189,17 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::success_decl | Rule::kw_success => "`success`",
         Rule::term_decl | Rule::kw_term => "`term`",
         Rule::shaping_decl | Rule::kw_shaping => "`shaping`",
+        Rule::state_decl | Rule::kw_state => "`state`",
+        Rule::machine_decl | Rule::kw_machine => "`machine`",
+        Rule::stage_decl | Rule::kw_stage => "`stage`",
+        Rule::edge_decl => "an edge (`FROM -> TO when GUARD`)",
+        Rule::init_clause | Rule::kw_init => "`init`",
+        Rule::kw_next => "`next`",
+        Rule::kw_when => "`when`",
+        Rule::pays_clause | Rule::kw_pays => "`pays`",
+        Rule::lbrace => "`{`",
+        Rule::rbrace => "`}`",
+        Rule::arrow => "`->`",
         Rule::range_clause | Rule::kw_in => "`in`",
         Rule::from_clause | Rule::kw_from => "`from`",
         Rule::source | Rule::source_prev | Rule::kw_prev => "a source (`achieved_goal`, `desired_goal`, `observation[A:B]`, `action[A:B]` or `info.NAME`, after `prev.` for the observation before the step)",
@@ -199,6 +223,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         | Rule::kw_true
         | Rule::kw_false
         | Rule::kw_if
+        | Rule::next_ref
+        | Rule::member
         | Rule::not_op
         | Rule::kw_not
         | Rule::neg_op => "an expression",
@@ -280,17 +306,19 @@ fn syntax_error(text: &str, err: pest::error::Error<Rule>) -> Diagnostic {
     });
     // Where a new declaration could start, say so once instead of listing
     // every keyword (and the end of the file).
-    const DECLS: [&str; 6] = [
+    const DECLS: [&str; 8] = [
         "`input`",
         "`param`",
         "`let`",
         "`success`",
         "`term`",
         "`shaping`",
+        "`state`",
+        "`machine`",
     ];
     if expected.iter().any(|e| DECLS.contains(e)) {
         expected.retain(|e| !DECLS.contains(e) && *e != "end of file");
-        expected.push("a declaration (`input`, `param`, `let`, `success`, `term` or `shaping`)");
+        expected.push("a declaration (`input`, `param`, `let`, `success`, `term`, `shaping`, `state` or `machine`)");
     }
     if expected.contains(&"an operator") {
         expected.retain(|e| *e != "`.x`, `.y` or `.z`");
@@ -371,6 +399,8 @@ fn inner(pair: Pair<'_, Rule>) -> impl Iterator<Item = Pair<'_, Rule>> {
                 | Rule::lbracket
                 | Rule::index_open
                 | Rule::rbracket
+                | Rule::lbrace
+                | Rule::arrow
         )
     })
 }
@@ -420,7 +450,7 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
         Rule::input_decl => {
             let name = ident(it.next().unwrap());
             let ty = type_name(it.next().unwrap());
-            let (mut range, mut source) = (None, None);
+            let (mut range, mut source, mut init) = (None, None, None);
             for clause in it {
                 match clause.as_rule() {
                     Rule::range_clause => {
@@ -430,6 +460,7 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
                         range = Some((lo, hi));
                     }
                     Rule::from_clause => source = Some(build_source(inner(clause).nth(1).unwrap())),
+                    Rule::init_clause => init = Some(build_expr(inner(clause).nth(1).unwrap())?),
                     r => unreachable!("input clause {r:?}"),
                 }
             }
@@ -438,7 +469,56 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
                 ty,
                 range,
                 source,
+                init,
             }
+        }
+        Rule::state_decl => {
+            let name = ident(it.next().unwrap());
+            let ty = type_name(it.next().unwrap());
+            let init = build_expr(it.nth(1).unwrap())?;
+            let next = build_expr(it.nth(1).unwrap())?;
+            DeclKind::State {
+                name,
+                ty,
+                init,
+                next,
+            }
+        }
+        Rule::machine_decl => {
+            let name = ident(it.next().unwrap());
+            let mut items = Vec::new();
+            let mut end = span;
+            for item in it {
+                match item.as_rule() {
+                    Rule::stage_decl => {
+                        let mut parts = inner(item);
+                        let keyword_span = span_of(&parts.next().unwrap());
+                        let name = ident(parts.next().unwrap());
+                        let pays = parts.next().map(pays).transpose()?;
+                        items.push(MachineItem::Stage {
+                            name,
+                            pays,
+                            keyword_span,
+                        });
+                    }
+                    Rule::edge_decl => {
+                        let mut parts = inner(item);
+                        let from = ident(parts.next().unwrap());
+                        let to = ident(parts.next().unwrap());
+                        let guard = build_expr(parts.nth(1).unwrap())?;
+                        let pays = parts.next().map(pays).transpose()?;
+                        items.push(MachineItem::Edge {
+                            from,
+                            to,
+                            guard,
+                            pays,
+                        });
+                    }
+                    Rule::rbrace => end = span_of(&item),
+                    r => unreachable!("machine item {r:?}"),
+                }
+            }
+            DeclKind::Machine { name, items, end }
         }
         Rule::param_decl => DeclKind::Param {
             name: ident(it.next().unwrap()),
@@ -466,6 +546,11 @@ fn build_decl(pair: Pair<'_, Rule>) -> Result<Decl, Diagnostic> {
         span,
         keyword_span,
     })
+}
+
+/// The expression of a `pays EXPR` clause.
+fn pays(clause: Pair<'_, Rule>) -> Result<Expr, Diagnostic> {
+    build_expr(inner(clause).nth(1).unwrap())
 }
 
 fn build_source(pair: Pair<'_, Rule>) -> SourceRef {
@@ -712,6 +797,18 @@ fn expr(pair: Pair<'_, Rule>) -> Result<Built, Diagnostic> {
         Rule::kw_false => node(ExprKind::Bool(false), span, 1),
         Rule::kw_success => node(ExprKind::Success, span, 1),
         Rule::ident => node(ExprKind::Name(ident(pair)), span, 1),
+        Rule::member => {
+            let mut it = inner(pair);
+            let base = ident(it.next().unwrap());
+            let member = ident(it.next().unwrap());
+            node(ExprKind::Member { base, member }, span, 1)
+        }
+        Rule::next_ref => {
+            let mut it = inner(pair).skip(1);
+            let name = ident(it.next().unwrap());
+            let member = it.next().map(ident);
+            node(ExprKind::Next { name, member }, span, 1)
+        }
         r => unreachable!("expression rule {r:?}"),
     }
 }

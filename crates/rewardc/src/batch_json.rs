@@ -1,6 +1,6 @@
 //! Batches as JSON: `{"input": [row, ...], ...}` in, results out.
 
-use crate::ir::{Batch, Column, Evaluation, Program, Type};
+use crate::ir::{Batch, Column, Evaluation, Program, StateColumn, Type};
 use serde_json::{Map, Value as Json};
 
 /// Owned input columns in the layout of `rewardc_ir::batch`.
@@ -164,7 +164,9 @@ fn num(x: f64) -> Json {
     }
 }
 
-/// The result object `{"total": [...], "terms": {...}, "success": [...] | null}`.
+/// The result object `{"total": [...], "terms": {...}, "success": [...] | null}`,
+/// and for a reward with state `"state": {NAME: [...]}`, each state's value
+/// after the step (a vector's as a list per row).
 pub fn result(program: &Program, ev: &Evaluation) -> Json {
     let list = |v: &[f64]| Json::Array(v.iter().map(|&x| num(x)).collect());
     let mut terms = Map::new();
@@ -180,6 +182,22 @@ pub fn result(program: &Program, ev: &Evaluation) -> Json {
             Json::Array(s.iter().map(|&b| Json::Bool(b != 0)).collect())
         }),
     );
+    if !program.states.is_empty() {
+        let mut state = Map::new();
+        for (s, column) in program.states.iter().zip(&ev.states) {
+            let values = match column {
+                StateColumn::Bool(b) => {
+                    Json::Array(b.iter().map(|&b| Json::Bool(b != 0)).collect())
+                }
+                StateColumn::Lanes(l) if s.ty.is_vec() => {
+                    Json::Array(l.chunks(s.ty.width()).map(list).collect())
+                }
+                StateColumn::Lanes(l) => list(l),
+            };
+            state.insert(s.name.clone(), values);
+        }
+        out.insert("state".into(), Json::Object(state));
+    }
     Json::Object(out)
 }
 

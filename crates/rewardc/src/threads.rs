@@ -14,7 +14,7 @@
 //! than kept in a pool, so nothing survives a call: a process that forks
 //! (Python's multiprocessing) inherits no pool it cannot use.
 
-use rewardc_ir::{Batch, BatchError, Outputs};
+use rewardc_ir::{Batch, BatchError, ColumnMut, Outputs};
 use std::sync::OnceLock;
 
 /// Batches with fewer rows are evaluated on the calling thread. Measured
@@ -91,6 +91,7 @@ where
         total: &mut *out.total,
         terms: out.terms.iter_mut().map(|t| &mut **t).collect(),
         success: out.success.as_deref_mut(),
+        states: out.states.iter_mut().map(ColumnMut::reborrow).collect(),
     };
     let mut start = 0;
     while start < n {
@@ -146,6 +147,7 @@ mod tests {
             total: &mut total,
             terms: vec![&mut term],
             success: Some(&mut success),
+            states: vec![],
         };
         let seen = std::sync::Mutex::new(Vec::new());
         evaluate_blocks(&batch, &mut out, 3, |b, o| {

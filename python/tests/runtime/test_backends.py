@@ -217,6 +217,22 @@ def test_float64_matches_the_interpreter(path: Path, target: str) -> None:
         assert out.success is None
     else:
         np.testing.assert_array_equal(_np(out.success), success)
+    # Each state's value after the step: the interpreter's, bit for bit (within the bound with libm).
+    state = reward.evaluate(**inputs).state
+    assert list(out.state) == list(state)
+    for name, w in state.items():
+        g, w = _np(out.state[name]), np.asarray(w)
+        if not reward.inputs:
+            w = w.reshape(w.shape[1:])
+        assert g.shape == w.shape, name
+        if w.dtype == bool:
+            np.testing.assert_array_equal(g, w, err_msg=name)
+            continue
+        ok = _close(g, w, LIBM_RTOL, 1.0) if uses_libm else _same_bits(g, w)
+        bad = np.flatnonzero(~ok.reshape(-1))
+        assert bad.size == 0, (
+            f"state {name}: lanes {bad[:5]}: got {g.reshape(-1)[bad[:5]]}, want {w.reshape(-1)[bad[:5]]}"
+        )
 
 
 @pytest.mark.parametrize(("path", "target"), list(_cases("float32")))

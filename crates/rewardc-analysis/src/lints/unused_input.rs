@@ -51,18 +51,30 @@ impl Lint for UnusedInput {
             if input.prev_of.is_some() || cx.usage.is_used(&input.name) {
                 continue;
             }
+            // A machine is a term (its reward), so only a `state` is a state here.
+            let (what, help) = if input.source == Some(rewardc_ir::Source::State) {
+                (
+                    "state",
+                    format!("read it (or `next.{}`) in a term: a host keeps and feeds back every state on every step", input.name),
+                )
+            } else {
+                (
+                    "input",
+                    "use it in a term: a host must supply every declared input on every step".to_string(),
+                )
+            };
             let d = Diagnostic::new(
                 Code::UnusedInput,
                 format!(
-                    "input `{}` is not used by any term or `success`",
+                    "{what} `{}` is not used by any term or `success`",
                     input.name
                 ),
             )
             .primary(cx.input_span(i as u32), "never used");
-            out.push(super::unused_note(cx, d, &input.name).help(format!(
-                "remove `{}`, or use it in a term: a host must supply every declared input on every step",
-                input.name
-            )));
+            out.push(
+                super::unused_note(cx, d, &input.name)
+                    .help(format!("remove `{}`, or {help}", input.name)),
+            );
         }
     }
 }

@@ -288,6 +288,7 @@ impl<'f> Lowerer<'f> {
                 a,
                 Context::Constant {
                     what: "the margin of `tolerance`",
+                    code: Code::NonConstantParam,
                 },
             ),
             None => Ok(self.emit(
@@ -326,6 +327,7 @@ impl<'f> Lowerer<'f> {
                 a,
                 Context::Constant {
                     what: "the value_at_margin of `tolerance`",
+                    code: Code::NonConstantParam,
                 },
             ),
             None => Ok(self.emit(

@@ -115,7 +115,7 @@ pub(super) fn evaluate_ranges(
 
 impl<'f> Lowerer<'f> {
     /// Declares `name`, reporting keywords and redefinitions.
-    fn declare(
+    pub(super) fn declare(
         &mut self,
         name: &ast::Ident,
         kind: Kind<'f>,
@@ -177,10 +177,24 @@ impl<'f> Lowerer<'f> {
                 ty,
                 range,
                 source,
-            } => self.input(name, ty, range.as_ref(), source.as_ref()),
+                init,
+            } => self.input(name, ty, range.as_ref(), source.as_ref(), init.as_ref()),
+            ast::DeclKind::State {
+                name,
+                ty,
+                init,
+                next,
+            } => self.state(name, ty, init, next),
+            ast::DeclKind::Machine { name, items, .. } => self.machine(name, items),
             ast::DeclKind::Param { name, value } => {
                 let what = format!("param `{}`", name.name);
-                let v = self.expr(value, Context::Constant { what: &what });
+                let v = self.expr(
+                    value,
+                    Context::Constant {
+                        what: &what,
+                        code: Code::NonConstantParam,
+                    },
+                );
                 let index = self.program.params.len();
                 let typed = v.map(|v| {
                     let index = index as u32;
@@ -336,16 +350,9 @@ impl<'f> Lowerer<'f> {
         }
     }
 
-    fn input(
-        &mut self,
-        name: &ast::Ident,
-        ty: &ast::Ident,
-        range: Option<&(ast::Expr, ast::Expr)>,
-        source: Option<&ast::SourceRef>,
-    ) -> (Result<(), ErrorGuaranteed>, Facts) {
-        // Errors that leave the input usable (a bad source or range).
-        let mut status = Ok(());
-        let t = match parse_type(&ty.name) {
+    /// The type an input or a state declares.
+    pub(super) fn declared_type(&mut self, ty: &ast::Ident) -> Result<Type, ErrorGuaranteed> {
+        match parse_type(&ty.name) {
             Ok(t) => Ok(t),
             Err(width) => {
                 let other = ty.name.as_str();
@@ -364,7 +371,20 @@ impl<'f> Lowerer<'f> {
                 }
                 Err(self.error(d))
             }
-        };
+        }
+    }
+
+    fn input(
+        &mut self,
+        name: &ast::Ident,
+        ty: &ast::Ident,
+        range: Option<&(ast::Expr, ast::Expr)>,
+        source: Option<&ast::SourceRef>,
+        init: Option<&'f ast::Expr>,
+    ) -> (Result<(), ErrorGuaranteed>, Facts) {
+        // Errors that leave the input usable (a bad source or range).
+        let mut status = Ok(());
+        let t = self.declared_type(ty);
         let source = match (source, t) {
             (Some(src), Ok(t)) => match sources::resolve(src, t, &name.name) {
                 Ok(s) => Some(s),
@@ -379,8 +399,12 @@ impl<'f> Lowerer<'f> {
         let mut bounds = None;
         if let Some((lo, hi)) = range {
             let what = format!("the range of input `{}`", name.name);
-            let a = self.expr(lo, Context::Constant { what: &what });
-            let b = self.expr(hi, Context::Constant { what: &what });
+            let constant = Context::Constant {
+                what: &what,
+                code: Code::NonConstantParam,
+            };
+            let a = self.expr(lo, constant);
+            let b = self.expr(hi, constant);
             match (t, a, b) {
                 (Ok(t), Ok(a), Ok(b)) => {
                     let span = lo.span.to(hi.span);
@@ -417,6 +441,16 @@ impl<'f> Lowerer<'f> {
                 (Err(e), ..) | (_, Err(e), _) | (.., Err(e)) => status = Err(e),
             }
         }
+        let init = match (init, t) {
+            (Some(e), Ok(t)) => match self.input_init(name, t, source.as_ref(), e) {
+                Ok(node) => Some(node),
+                Err(e) => {
+                    status = Err(e);
+                    None
+                }
+            },
+            _ => None,
+        };
         let value = t.map(|t| {
             self.program.inputs.push(ir::Input {
                 name: name.name.clone(),
@@ -424,6 +458,7 @@ impl<'f> Lowerer<'f> {
                 range: None,
                 source,
                 prev_of: None,
+                init,
             });
             self.map.inputs.push(name.span);
             if let Some((a, b, span)) = bounds {

@@ -54,27 +54,45 @@ impl<'f> Lowerer<'f> {
                 if self.potential.is_some() {
                     return self.potential_name(name, &b, ctx);
                 }
-                if let Context::Constant { what } = ctx {
+                if let Context::Constant { what, code } = ctx {
                     if !matches!(b.kind, Kind::Param) {
                         return Err(self.error(
-                            Diagnostic::new(Code::NonConstantParam, format!("{what} must be constant, but it uses {} `{}`", b.kind.word(), name.name))
-                                .primary(name.span, format!("{} `{}` is not a constant", b.kind.word(), name.name))
-                                .secondary(b.span, format!("`{}` declared here", name.name))
-                                .help("params and ranges may use only literals and earlier params; compute values from inputs with `let`"),
+                            Diagnostic::new(
+                                code,
+                                format!(
+                                    "{what} must be constant, but it uses {} `{}`",
+                                    b.kind.word(),
+                                    name.name
+                                ),
+                            )
+                            .primary(
+                                name.span,
+                                format!("{} `{}` is not a constant", b.kind.word(), name.name),
+                            )
+                            .secondary(b.span, format!("`{}` declared here", name.name))
+                            .help(constant_help(
+                                code,
+                                "; compute values from inputs with `let`",
+                            )),
                         ));
                     }
                 }
+                if let Kind::Machine { .. } = b.kind {
+                    return Err(self.machine_as_value(name, &b));
+                }
                 b.value
             }
+            K::Member { base, member } => self.member(base, member, ctx),
+            K::Next { name, member } => self.next_value(e, name, member.as_ref(), ctx),
             K::Success => {
-                if let Context::Constant { what } = ctx {
+                if let Context::Constant { what, code } = ctx {
                     return Err(self.error(
                         Diagnostic::new(
-                            Code::NonConstantParam,
+                            code,
                             format!("{what} must be constant, but it uses `success`"),
                         )
                         .primary(e.span, "`success` is not a constant")
-                        .help("params and ranges may use only literals and earlier params"),
+                        .help(constant_help(code, "")),
                     ));
                 }
                 if self.potential.as_ref().is_some_and(|p| p.prev) {
@@ -438,7 +456,7 @@ impl<'f> Lowerer<'f> {
         ))
     }
 
-    fn unknown_name(&mut self, name: &ast::Ident) -> ErrorGuaranteed {
+    pub(super) fn unknown_name(&mut self, name: &ast::Ident) -> ErrorGuaranteed {
         let mut d = Diagnostic::new(Code::UnknownName, format!("unknown name `{}`", name.name))
             .primary(name.span, "not declared before this use");
         if let Some(later) = self.all_names.get(name.name.as_str()) {
@@ -467,5 +485,13 @@ impl<'f> Lowerer<'f> {
             ));
         }
         self.error(d)
+    }
+}
+
+/// What a constant context may read, for the help of an error `code` there.
+pub(super) fn constant_help(code: Code, more: &str) -> String {
+    match code {
+        Code::NonConstantInit => "an `init` is the value before an episode's first transition: it may use only literals and params".to_string(),
+        _ => format!("params and ranges may use only literals and earlier params{more}"),
     }
 }

@@ -18,11 +18,15 @@
 //! - [`expr`]: expressions (literals, names, operators, `if`, components,
 //!   indexing and slices);
 //! - [`calls`]: calls of built-in functions, from the registry, and
-//!   `tolerance` with its constant arguments and domains.
+//!   `tolerance` with its constant arguments and domains;
+//! - [`memory`]: what persists across steps: `state` declarations, reward
+//!   machines (lowered to a stage state, nested selects and a term),
+//!   `next.NAME` and `MACHINE.STAGE`, and a `prev.action` input's `init`.
 
 mod calls;
 mod decls;
 mod expr;
+mod memory;
 mod shaping;
 
 use crate::{Known, Partial, SourceMap};
@@ -52,6 +56,15 @@ enum Kind<'f> {
     /// A `shaping` term: its value reads two states, so it has no
     /// expression over one.
     Shaping,
+    /// A `state`: its value is the one before the step; `memory` indexes
+    /// [`Lowerer::memory`].
+    State {
+        memory: usize,
+    },
+    /// A reward machine: its value is the stage index before the step.
+    Machine {
+        memory: usize,
+    },
 }
 
 impl Kind<'_> {
@@ -62,6 +75,8 @@ impl Kind<'_> {
             Kind::Let { .. } => "let",
             Kind::Term { .. } => "term",
             Kind::Shaping => "shaping term",
+            Kind::State { .. } => "state",
+            Kind::Machine { .. } => "machine",
         }
     }
 }
@@ -86,10 +101,21 @@ struct Typed {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Context<'a> {
     Transition,
-    /// A param's value or an input's range: literals and earlier params only.
+    /// A param's value, an input's range or an `init`: literals and
+    /// earlier params only; `code` is the error's when something else is read.
     Constant {
         what: &'a str,
+        code: Code,
     },
+}
+
+/// What the checker keeps of a state or machine while lowering the rest.
+#[derive(Debug, Clone)]
+struct Memory {
+    /// The value after the step (`next.NAME`), once the update has lowered.
+    next: Option<Lowered>,
+    /// A machine's stage names, in order.
+    stages: Vec<String>,
 }
 
 struct Lowerer<'f> {
@@ -115,6 +141,8 @@ struct Lowerer<'f> {
     /// How many unknown names have been searched for a suggestion
     /// (at most [`crate::MAX_NAME_SUGGESTIONS`]).
     suggestions: usize,
+    /// Each state and machine declared so far.
+    memory: Vec<Memory>,
 }
 
 /// What each declaration gives: its type and IR slot, or the proof of an
@@ -154,6 +182,8 @@ pub(crate) fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize)
             success: None,
             terms: vec![],
             nodes: vec![],
+            states: vec![],
+            machines: vec![],
         },
         map: SourceMap {
             header: file.name.span,
@@ -162,6 +192,7 @@ pub(crate) fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize)
         ranges: Vec::new(),
         line_of,
         suggestions: 0,
+        memory: Vec::new(),
     };
     let mut results = Vec::with_capacity(file.decls.len());
     let mut facts = Vec::with_capacity(file.decls.len());
@@ -174,7 +205,9 @@ pub(crate) fn lower<'f>(file: &'f ast::File, line_of: &'f dyn Fn(Span) -> usize)
     if file.decls.iter().all(|d| {
         !matches!(
             d.kind,
-            ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. }
+            ast::DeclKind::Term { .. }
+                | ast::DeclKind::Shaping { .. }
+                | ast::DeclKind::Machine { .. }
         )
     }) {
         l.error(
@@ -248,6 +281,8 @@ fn unlowered(
     let params: HashSet<&str> = program.params.iter().map(|p| p.name.as_str()).collect();
     let lets: HashSet<&str> = program.lets.iter().map(|l| l.name.as_str()).collect();
     let terms: HashSet<&str> = program.terms.iter().map(|t| t.name.as_str()).collect();
+    let states: HashSet<&str> = program.states.iter().map(|s| s.name.as_str()).collect();
+    let machines: HashSet<&str> = program.machines.iter().map(|m| m.name.as_str()).collect();
     let mut out = Vec::new();
     for (decl, result) in file.decls.iter().zip(results) {
         if result.is_err() {
@@ -260,6 +295,10 @@ fn unlowered(
             ast::DeclKind::Let { .. } => lets.contains(name),
             ast::DeclKind::Term { .. } | ast::DeclKind::Shaping { .. } => terms.contains(name),
             ast::DeclKind::Success { .. } => program.success.is_some(),
+            ast::DeclKind::State { .. } => states.contains(name),
+            ast::DeclKind::Machine { .. } => {
+                machines.contains(name) && states.contains(name) && terms.contains(name)
+            }
         };
         if !reached {
             let (what, span) = match decl.kind.name() {

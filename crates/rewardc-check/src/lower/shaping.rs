@@ -27,7 +27,9 @@ enum Read<'e> {
 /// The names and `success`s `e` reads, in source order.
 fn reads<'e>(e: &'e ast::Expr, out: &mut Vec<Read<'e>>) {
     e.walk(&mut |e| match &e.kind {
-        ast::ExprKind::Name(name) => out.push(Read::Name(name)),
+        ast::ExprKind::Name(name)
+        | ast::ExprKind::Member { base: name, .. }
+        | ast::ExprKind::Next { name, .. } => out.push(Read::Name(name)),
         ast::ExprKind::Success => out.push(Read::Success(e.span)),
         _ => {}
     });
@@ -195,6 +197,13 @@ impl<'f> Lowerer<'f> {
                 };
                 let (code, message, label, note, help) = match kind {
                     Kind::Param => continue,
+                    Kind::State { .. } | Kind::Machine { .. } => (
+                        Code::PotentialNotState,
+                        format!("reads {} `{key}`, which is kept across steps", kind.word()),
+                        format!("`{key}` is a {}", kind.word()),
+                        "`PHI(prev)` reads every input as it was before the step; a state's value before that is one step older still, which no host keeps".to_string(),
+                        format!("use `{key}` in a plain `term`, or a potential over observations and goals"),
+                    ),
                     Kind::Let { expr } | Kind::Term { expr } => {
                         if seen.insert(key) {
                             let order = match read {
@@ -211,19 +220,19 @@ impl<'f> Lowerer<'f> {
                         continue;
                     }
                     Kind::Input { index } => match &self.program.inputs[index].source {
+                        Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. } | ir::Source::Episode { .. })) => (
+                            Code::PotentialNotState,
+                            format!("reads `{key}`, which is not part of the state"),
+                            format!("`{key}` comes from `{src}`"),
+                            "a potential is a function of the state; one that reads actions, step info or the episode's time is not potential-based".to_string(),
+                            "use a plain `term` for it, or a potential over observations and goals".to_string(),
+                        ),
                         Some(src) if src.is_prev() => (
                             Code::InvalidPrevSource,
                             format!("reads `{key}`, which is read before the step"),
                             format!("`{key}` comes from `{src}`"),
                             "`PHI(prev)` is computed from the observation before the step, so on this input it would need the one two steps back, which no host keeps".to_string(),
                             format!("read `{}` in the potential instead (its `PHI(prev)` reads it before the step), or use `{key}` in a plain `term`", src.to_string().trim_start_matches("prev.")),
-                        ),
-                        Some(src @ (ir::Source::Action { .. } | ir::Source::Info { .. })) => (
-                            Code::PotentialNotState,
-                            format!("reads `{key}`, which is not part of the state"),
-                            format!("`{key}` comes from `{src}`"),
-                            "a potential is a function of the state; one that reads actions or step info is not potential-based".to_string(),
-                            "use a plain `term` for it, or a potential over observations and goals".to_string(),
                         ),
                         _ => continue,
                     },
@@ -273,7 +282,13 @@ impl<'f> Lowerer<'f> {
                 if !prev || source == Some(ir::Source::DesiredGoal) {
                     return Ok(value);
                 }
-                if let Some(ir::Source::Action { .. } | ir::Source::Info { .. }) = &source {
+                if let Some(
+                    ir::Source::Action { .. }
+                    | ir::Source::Info { .. }
+                    | ir::Source::Episode { .. }
+                    | ir::Source::State,
+                ) = &source
+                {
                     return Err(self.error(internal_error(
                         name.span,
                         "a potential's previous state reads an input that is not state",
@@ -303,7 +318,19 @@ impl<'f> Lowerer<'f> {
                 self.prev_inputs.insert(index, t);
                 Ok(t)
             }
-            Kind::Let { .. } | Kind::Term { .. } | Kind::Shaping if !prev => b.value,
+            Kind::Let { .. }
+            | Kind::Term { .. }
+            | Kind::Shaping
+            | Kind::State { .. }
+            | Kind::Machine { .. }
+                if !prev =>
+            {
+                b.value
+            }
+            Kind::State { .. } | Kind::Machine { .. } => Err(self.error(internal_error(
+                name.span,
+                "a potential's previous state reads a state",
+            ))),
             Kind::Let { expr } | Kind::Term { expr } => self.prev_of_expr(&name.name, expr, ctx),
             Kind::Shaping => Err(self.error(internal_error(
                 name.span,

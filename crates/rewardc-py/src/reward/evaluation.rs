@@ -178,6 +178,9 @@ pub struct Evaluation {
     flags: Option<Box<[bool]>>,
     total: PyOnceLock<Py<PyArray1<f64>>>,
     terms: PyOnceLock<Py<PyDict>>,
+    /// Each state's value after the step, by name (set by each run; None
+    /// for a reward without state).
+    state: Mutex<Option<Py<PyDict>>>,
 }
 
 /// A `PyOnceLock` holding `value`, if any.
@@ -238,6 +241,7 @@ impl Evaluation {
             flags: None,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
+            state: Mutex::new(None),
         }
     }
 
@@ -262,7 +266,13 @@ impl Evaluation {
             flags,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
+            state: Mutex::new(None),
         })
+    }
+
+    /// Sets the states' values after the step (a dict of arrays by name).
+    pub(super) fn set_state(&self, state: Option<Py<PyDict>>) {
+        *lock(&self.state) = state;
     }
 
     /// Row `k` of the block (0 is the total, `1 + i` term `i`), as a view.
@@ -349,13 +359,23 @@ impl Evaluation {
         self.success_array(py)
     }
 
-    /// Pickles as the reward's name, the term names, the block and the success flags.
+    /// Each state's value after the step by name: float64 `(N,)` or `(N, K)`,
+    /// bool `(N,)`; empty for a reward without state.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyDict> {
+        match &*lock(&self.state) {
+            Some(d) => d.bind(py).clone(),
+            None => PyDict::new(py),
+        }
+    }
+
+    /// Pickles as the reward's name, the term names, the block, the success flags and the state.
     #[allow(clippy::type_complexity)]
     fn __reduce__<'py>(
         slf: &Bound<'py, Self>,
     ) -> PyResult<(
         Bound<'py, PyAny>,
-        (String, Vec<String>, Py<PyAny>, Py<PyAny>),
+        (String, Vec<String>, Py<PyAny>, Py<PyAny>, Py<PyAny>),
     )> {
         let py = slf.py();
         let ev = slf.get();
@@ -370,18 +390,25 @@ impl Evaluation {
                 ev.names.term_strings.clone(),
                 ev.block.clone_ref(py).into_any(),
                 success,
+                match &*lock(&ev.state) {
+                    Some(d) => d.clone_ref(py).into_any(),
+                    None => py.None(),
+                },
             ),
         ))
     }
 
-    /// Unpickles a result (see `__reduce__`), checking that its arrays fit each other.
+    /// Unpickles a result (see `__reduce__`), checking that its arrays fit
+    /// each other (a result pickled before states existed has none).
     #[staticmethod]
+    #[pyo3(signature = (reward, terms, block, success, state=None))]
     fn _rebuild(
         py: Python<'_>,
         reward: String,
         terms: Vec<String>,
         block: Bound<'_, PyAny>,
         success: Option<Bound<'_, PyAny>>,
+        state: Option<Bound<'_, PyDict>>,
     ) -> PyResult<Evaluation> {
         let bad = || value_error("not a pickled result: its arrays do not fit its terms");
         let block = block.cast_into::<PyArray2<f64>>().map_err(|_| bad())?;
@@ -420,6 +447,7 @@ impl Evaluation {
             flags: None,
             total: PyOnceLock::new(),
             terms: PyOnceLock::new(),
+            state: Mutex::new(state.map(Bound::unbind)),
         })
     }
 

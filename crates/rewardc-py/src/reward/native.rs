@@ -13,7 +13,7 @@ use pyo3::exceptions::PyMemoryError;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple};
-use rewardc::ir::{Batch, Outputs, Type, Value};
+use rewardc::ir::{Batch, Outputs, StateColumn, Type, Value};
 use serde_json::Value as Json;
 use std::cell::Cell;
 use std::sync::Arc;
@@ -208,6 +208,12 @@ impl NativeReward {
                 success_rw = Some(s.try_readwrite().map_err(overlap)?);
             }
         }
+        // The states' new values, in Rust memory (numpy takes them over after the run).
+        let mut states: Vec<StateColumn> = program
+            .states
+            .iter()
+            .map(|s| StateColumn::zeros(s.ty, n))
+            .collect();
         let mut bytes = SUCCESS_BYTES.with(Cell::take);
         if self.names.has_success {
             bytes.clear();
@@ -235,6 +241,7 @@ impl NativeReward {
                 total,
                 terms,
                 success: self.names.has_success.then_some(&mut bytes[..]),
+                states: states.iter_mut().map(StateColumn::as_mut).collect(),
             };
             let evaluated = if release {
                 // Without the GIL the kernel reads only the private copies and
@@ -269,7 +276,41 @@ impl NativeReward {
         if bytes.capacity() <= KEEP_SCRATCH_BYTES {
             SUCCESS_BYTES.with(|b| b.set(bytes));
         }
+        result.get().set_state(self.state_dict(py, states, n)?);
         Ok(result)
+    }
+}
+
+impl NativeReward {
+    /// The states' new values as numpy arrays by name (None without state).
+    fn state_dict(
+        &self,
+        py: Python<'_>,
+        states: Vec<StateColumn>,
+        n: usize,
+    ) -> PyResult<Option<Py<PyDict>>> {
+        if states.is_empty() {
+            return Ok(None);
+        }
+        let dict = PyDict::new(py);
+        for (s, column) in self.program().states.iter().zip(states) {
+            let array = match (column, s.ty) {
+                (StateColumn::Bool(bytes), _) => {
+                    let flags: Vec<bool> = bytes.iter().map(|&b| b != 0).collect();
+                    numpy::PyArray1::from_vec(py, flags).into_any()
+                }
+                (StateColumn::Lanes(lanes), Type::Vec(w)) => {
+                    let a = numpy::ndarray::Array2::from_shape_vec((n, w as usize), lanes)
+                        .map_err(|e| {
+                            value_error(format!("internal error: state `{}`: {e}", s.name))
+                        })?;
+                    numpy::PyArray2::from_owned_array(py, a).into_any()
+                }
+                (StateColumn::Lanes(lanes), _) => numpy::PyArray1::from_vec(py, lanes).into_any(),
+            };
+            dict.set_item(&s.name, array)?;
+        }
+        Ok(Some(dict.unbind()))
     }
 }
 

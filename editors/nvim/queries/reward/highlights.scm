@@ -17,6 +17,13 @@
   "shaping"
   "in"
   "from"
+  "state"
+  "init"
+  "next"
+  "machine"
+  "stage"
+  "when"
+  "pays"
 ] @keyword
 
 [
@@ -58,6 +65,24 @@
 
 (shaping_declaration
   name: (identifier) @variable)
+
+(state_declaration
+  name: (identifier) @variable)
+
+(machine_declaration
+  name: (identifier) @variable)
+
+; A machine's stages.
+
+(stage_declaration
+  name: (identifier) @constant)
+
+(edge_declaration
+  from: (identifier) @constant
+  to: (identifier) @constant)
+
+(member_expression
+  member: (identifier) @property)
 
 (param_declaration
   name: (identifier) @constant)
@@ -144,6 +169,7 @@
   "!="
   "="
   ".."
+  "->"
 ] @operator
 
 [
@@ -151,6 +177,8 @@
   ")"
   "["
   "]"
+  "{"
+  "}"
 ] @punctuation.bracket
 
 [
