@@ -60,7 +60,8 @@ impl Lint for UnusedInput {
             } else {
                 (
                     "input",
-                    "use it in a term: a host must supply every declared input on every step".to_string(),
+                    "use it in a term: a host must supply every declared input on every step"
+                        .to_string(),
                 )
             };
             let d = Diagnostic::new(
