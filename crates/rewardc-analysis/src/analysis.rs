@@ -350,13 +350,43 @@ fn run(p: &Program, params: ParamValues<'_>) -> Ranges {
             }
         }
     }
+    refine_stages(p, params, &mut assumed);
     let nodes = eval_nodes(p, params, &assumed);
     summarize(p, nodes)
 }
 
+/// Narrows each machine's stage, once the fixpoint has settled, to the
+/// stages a run of edges can reach (from stage 0 through edges whose
+/// guards can hold, [`crate::machines::Runs`]): up to the last of them.
+/// Sound, since the guards' sets hold every value they take.
+fn refine_stages(p: &Program, params: ParamValues<'_>, assumed: &mut [Option<AbstractValue>]) {
+    if p.machines.is_empty() {
+        return;
+    }
+    let nodes = eval_nodes(p, params, assumed);
+    for m in &p.machines {
+        let Some(state) = p.states.get(m.state as usize) else {
+            continue;
+        };
+        if (state.slot as usize) >= assumed.len()
+            || m.edges.iter().any(|e| e.guard as usize >= nodes.len())
+        {
+            continue;
+        }
+        let runs = crate::machines::Runs::of(m, |g| match &nodes[g as usize] {
+            AbstractValue::Bool(b) => *b,
+            _ => BoolSet::BOTH,
+        });
+        if let Some(last) = runs.reachable.iter().rposition(|&r| r) {
+            assumed[state.slot as usize] =
+                Some(AbstractValue::Scalar(Interval::new(0.0, last as f64)));
+        }
+    }
+}
+
 /// Every node's set, with the inputs in `assumed` (where given) instead of
 /// their declared ranges.
-fn eval_nodes(
+pub(crate) fn eval_nodes(
     p: &Program,
     params: ParamValues<'_>,
     assumed: &[Option<AbstractValue>],
@@ -490,7 +520,7 @@ fn unary(op: UnaryOp, a: &AbstractValue) -> AbstractValue {
 /// How deep [`same_value`] looks: enough for a square spelled twice
 /// (`s[0] * s[0]`, `(x - 1) * (x - 1)`), bounded so a product costs a few
 /// comparisons however large the program.
-const SAME_VALUE_DEPTH: u8 = 6;
+pub(crate) const SAME_VALUE_DEPTH: u8 = 6;
 
 /// Whether nodes `a` and `b` always have the same value: the same node, or
 /// the same operation (type, op and every field but the operands) on
@@ -498,7 +528,7 @@ const SAME_VALUE_DEPTH: u8 = 6;
 /// the same operation on the same values is the same value, NaN included.
 /// A constant equals only an equal constant (a NaN constant none): a miss
 /// only loses precision.
-fn same_value(p: &Program, a: NodeId, b: NodeId, depth: u8) -> bool {
+pub(crate) fn same_value(p: &Program, a: NodeId, b: NodeId, depth: u8) -> bool {
     if a == b {
         return true;
     }

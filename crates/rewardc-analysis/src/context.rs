@@ -5,6 +5,7 @@ use crate::analysis::{analyze_with, ParamValues, Ranges};
 use crate::deps::Deps;
 use crate::fmt;
 use crate::interval::Interval;
+use crate::machines::MachineFacts;
 use crate::usage::Usage;
 use crate::LintConfig;
 use rewardc_check::{Checked, SourceMap};
@@ -25,6 +26,8 @@ pub struct Context<'a> {
     pub any_params: Ranges,
     pub deps: Deps,
     pub usage: Usage,
+    /// Every reward machine, with its sites and what the analysis says of it.
+    pub machines: Vec<MachineFacts<'a>>,
     /// Every expression of the AST by its span, to find where a node's
     /// operands are written (an IR operand that is a name has the span of
     /// its declaration, not of its use).
@@ -53,13 +56,15 @@ impl<'a> Context<'a> {
         config: &'a LintConfig,
     ) -> Context<'a> {
         let program = checked.program.program();
+        let ranges = analyze_with(&checked.program, ParamValues::Defaults);
         Context {
             file,
             program,
             map: &checked.source_map,
             source,
             config,
-            ranges: analyze_with(&checked.program, ParamValues::Defaults),
+            machines: MachineFacts::of(program, file, &ranges),
+            ranges,
             any_params: analyze_with(&checked.program, ParamValues::Unknown),
             deps: Deps::of(program),
             usage: Usage::of(file),
@@ -132,6 +137,14 @@ impl<'a> Context<'a> {
         } else {
             one_line
         }
+    }
+
+    /// Whether node `id` is one the checker made to lower a machine (its
+    /// stage tests, the selects of its next stage and of its reward), which
+    /// the source shows only as the machine's name.
+    pub fn is_machine_internal(&self, id: NodeId) -> bool {
+        let span = self.node_span(id);
+        self.machines.iter().any(|m| m.name_span == span)
     }
 
     pub fn node_span(&self, id: NodeId) -> Span {

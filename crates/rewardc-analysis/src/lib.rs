@@ -21,8 +21,10 @@ pub mod analysis;
 mod context;
 mod deps;
 pub mod fmt;
+mod guards;
 pub mod interval;
 pub mod lints;
+pub mod machines;
 mod suppress;
 mod usage;
 

@@ -97,6 +97,7 @@ registry! {
     GuardNotBool = "E0034", "guard-not-bool", Error, "a machine edge's guard is not bool";
     InvalidStateRead = "E0035", "invalid-state-read", Error, "`next.` of something that is not a state, or a machine used as a value";
     InitWithoutPrevAction = "E0036", "init-without-prev-action", Error, "an `init` clause on an input that does not read `prev.action`";
+    InvalidStagePotential = "E0037", "invalid-stage-potential", Error, "`potential(...)` names no machine, stands outside `shaping NAME = potential(MACHINE)`, or has a discount outside [0, 1)";
     // Lints (crates/rewardc-analysis): each has its pass in `src/lints/NAME.rs`.
     DominantTerm = "W0001", "dominant-term", Warning, "a term's magnitude dwarfs the success signal's";
     PositiveLivingReward = "W0002", "positive-living-reward", Warning, "a term pays a constant positive reward on every step";
@@ -115,6 +116,11 @@ registry! {
     SuccessNotGoalSpace = "W0015", "success-not-goal-space", Warning, "`success` reads inputs outside goal space";
     PolicyInvariance = "W0016", "policy-invariance", Note, "a state-dependent term is not potential-based and may change the optimal policy";
     AsinAcosDomain = "W0017", "asin-acos-domain", Warning, "`asin` or `acos` of a value that can lie outside [-1, 1] (NaN)";
+    OverlappingGuards = "W0018", "overlapping-guards", Warning, "two edges out of one machine stage have guards that can hold on the same step";
+    UnreachableStage = "W0019", "unreachable-stage", Warning, "no run of a machine's edges from its first stage reaches a stage";
+    InescapableStage = "W0020", "inescapable-stage", Note, "no edge can leave a machine stage that is neither its last nor read by name";
+    MachineLivingBonus = "W0021", "machine-living-bonus", Warning, "a machine pays a positive reward forever: in a stage it never leaves, or around a cycle of stages";
+    StagePotential = "W0022", "stage-potential", Note, "a `shaping` term is potential-based over a machine's stages, so it leaves the optimal policy unchanged";
 }
 
 impl Code {

@@ -12,7 +12,7 @@ use rewardc_diagnostics::CODES;
 
 /// The codes whose pages show the rendered errors and are held to them.
 const RENDERED: &[&str] = &[
-    "E0028", "E0029", "E0030", "E0031", "E0032", "E0033", "E0034", "E0035", "E0036",
+    "E0028", "E0029", "E0030", "E0031", "E0032", "E0033", "E0034", "E0035", "E0036", "E0037",
 ];
 
 /// The codes whose example is not a source that fails to check: bytes that

@@ -7,6 +7,8 @@
 //!   give `valid/NAME.expected.json` (the `rewardc eval` output shape, values
 //!   computed independently of rewardc), compared with a 1e-12 relative
 //!   tolerance on numbers and exactly on strings and bools.
+//! - `lints/NAME.reward` must compile without errors; the lints' rendered
+//!   warnings and notes must equal `lints/NAME.stderr`.
 //! - every file under `rewards/` must compile without errors.
 //!
 //! `BLESS=1 cargo test --test ui` rewrites the `.stderr` snapshots (review
@@ -42,6 +44,28 @@ fn rel(p: &Path) -> String {
     p.strip_prefix(root()).unwrap().display().to_string()
 }
 
+/// Compares `rendered` with `case`'s `.stderr` snapshot (or, when
+/// blessing, writes it): the failure, if any.
+fn snapshot(case: &Path, rendered: &str, bless: bool) -> Option<String> {
+    let snap = case.with_extension("stderr");
+    if bless {
+        std::fs::write(&snap, rendered).unwrap();
+        return None;
+    }
+    match std::fs::read_to_string(&snap) {
+        Ok(expected) if expected == rendered => None,
+        Ok(expected) => Some(format!(
+            "{}:\n--- expected\n{expected}\n+++ got\n{rendered}",
+            rel(case)
+        )),
+        Err(_) => Some(format!(
+            "{}: no snapshot {} (run with BLESS=1)\n{rendered}",
+            rel(case),
+            rel(&snap)
+        )),
+    }
+}
+
 #[test]
 fn invalid_programs_match_their_snapshots() {
     let dir = root().join("tests/ui/invalid");
@@ -58,23 +82,7 @@ fn invalid_programs_match_their_snapshots() {
             }
             Err(f) => f.render(),
         };
-        let snap = case.with_extension("stderr");
-        if bless {
-            std::fs::write(&snap, &rendered).unwrap();
-            continue;
-        }
-        match std::fs::read_to_string(&snap) {
-            Ok(expected) if expected == rendered => {}
-            Ok(expected) => failures.push(format!(
-                "{}:\n--- expected\n{expected}\n+++ got\n{rendered}",
-                rel(case)
-            )),
-            Err(_) => failures.push(format!(
-                "{}: no snapshot {} (run with BLESS=1)\n{rendered}",
-                rel(case),
-                rel(&snap)
-            )),
-        }
+        failures.extend(snapshot(case, &rendered, bless));
     }
     assert!(
         failures.is_empty(),
@@ -91,6 +99,33 @@ fn compile_ok(path: &Path) -> rewardc::Compiled {
         Ok(c) => c,
         Err(f) => panic!("{} does not compile:\n{}", rel(path), f.render()),
     }
+}
+
+#[test]
+fn lint_programs_match_their_snapshots() {
+    let dir = root().join("tests/ui/lints");
+    let cases = files(&dir, "reward");
+    assert!(!cases.is_empty(), "no cases under {}", dir.display());
+    let bless = std::env::var_os("BLESS").is_some();
+    let mut failures = Vec::new();
+    for case in &cases {
+        let bytes = std::fs::read(case).unwrap();
+        let compiled = match rewardc::compile_bytes(&rel(case), &bytes) {
+            Ok(c) => c,
+            Err(f) => {
+                failures.push(format!("{}: does not compile:\n{}", rel(case), f.render()));
+                continue;
+            }
+        };
+        let rendered = compiled
+            .warnings
+            .iter()
+            .map(|d| rewardc::diagnostics::render_human(d, &compiled.source))
+            .collect::<Vec<_>>()
+            .join("\n");
+        failures.extend(snapshot(case, &rendered, bless));
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 #[test]

@@ -53,7 +53,10 @@ impl Lint for ConstantCondition {
             };
             let id = id as u32;
             let deps = cx.deps.node(cond);
+            // A machine's own selects (taking an edge, paying a stage) are
+            // the machine lints' concern, which name the edge and the stage.
             if deps.success
+                || cx.is_machine_internal(cond)
                 || (deps.inputs.is_empty() && !deps.params.is_empty())
                 || !seen.insert(cond)
             {

@@ -18,14 +18,19 @@ mod division_by_zero;
 mod domain;
 mod dominant_term;
 mod her_unrecomputable;
+mod inescapable_stage;
 mod log_of_non_positive;
+mod machine_living_bonus;
 mod nan_power;
+mod overlapping_guards;
 mod policy_invariance;
 mod positive_living_reward;
 mod sqrt_of_negative;
+mod stage_potential;
 mod success_certain;
 mod success_impossible;
 mod success_not_goal_space;
+mod unreachable_stage;
 mod unused_input;
 mod unused_let;
 mod unused_param;
@@ -36,14 +41,19 @@ pub use constant_condition::ConstantCondition;
 pub use division_by_zero::DivisionByZero;
 pub use dominant_term::DominantTerm;
 pub use her_unrecomputable::HerUnrecomputable;
+pub use inescapable_stage::InescapableStage;
 pub use log_of_non_positive::LogOfNonPositive;
+pub use machine_living_bonus::MachineLivingBonus;
 pub use nan_power::NanPower;
+pub use overlapping_guards::OverlappingGuards;
 pub use policy_invariance::PolicyInvariance;
 pub use positive_living_reward::PositiveLivingReward;
 pub use sqrt_of_negative::SqrtOfNegative;
+pub use stage_potential::StagePotential;
 pub use success_certain::SuccessCertain;
 pub use success_impossible::SuccessImpossible;
 pub use success_not_goal_space::SuccessNotGoalSpace;
+pub use unreachable_stage::UnreachableStage;
 pub use unused_input::UnusedInput;
 pub use unused_let::UnusedLet;
 pub use unused_param::UnusedParam;
@@ -78,6 +88,11 @@ pub static LINTS: &[&dyn Lint] = &[
     &SuccessNotGoalSpace,
     &PolicyInvariance,
     &AsinAcosDomain,
+    &OverlappingGuards,
+    &UnreachableStage,
+    &InescapableStage,
+    &MachineLivingBonus,
+    &StagePotential,
 ];
 
 /// The lint registered under `code`, if any.

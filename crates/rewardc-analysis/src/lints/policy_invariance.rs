@@ -67,7 +67,9 @@ impl Lint for PolicyInvariance {
         }
         for (k, term) in cx.program.terms.iter().enumerate() {
             let deps = cx.deps.node(term.value);
-            if signal.contains(&k) || cx.is_shaping(k) || deps.inputs.is_empty() {
+            // A machine's own term is the task's reward, as the success signal is.
+            let machine = cx.machines.iter().any(|m| m.machine.term as usize == k);
+            if signal.contains(&k) || cx.is_shaping(k) || machine || deps.inputs.is_empty() {
                 continue;
             }
             let mut names: Vec<String> = Vec::new();

@@ -19,6 +19,10 @@ impl<'f> Lowerer<'f> {
         ctx: Context<'_>,
     ) -> Lowered {
         let (entries, width) = builtins::lookup(&func.name);
+        if entries.is_empty() && func.name == "potential" {
+            let d = self.misplaced_potential(func);
+            return Err(self.error(d));
+        }
         if entries.is_empty() {
             let mut d = Diagnostic::new(
                 Code::UnknownFunction,

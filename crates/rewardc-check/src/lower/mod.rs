@@ -21,13 +21,16 @@
 //!   `tolerance` with its constant arguments and domains;
 //! - [`memory`]: what persists across steps: `state` declarations, reward
 //!   machines (lowered to a stage state, nested selects and a term),
-//!   `next.NAME` and `MACHINE.STAGE`, and a `prev.action` input's `init`.
+//!   `next.NAME` and `MACHINE.STAGE`, and a `prev.action` input's `init`;
+//! - [`stage_potential`]: `shaping NAME = potential(MACHINE)`, the value
+//!   iteration over a machine's stages and the shaping term over them.
 
 mod calls;
 mod decls;
 mod expr;
 mod memory;
 mod shaping;
+mod stage_potential;
 
 use crate::{Known, Partial, SourceMap};
 use rewardc_diagnostics::{Code, Diagnostic, ErrorGuaranteed, Sink, Span};

@@ -24,12 +24,26 @@ enum Read<'e> {
     Success(Span),
 }
 
-/// The names and `success`s `e` reads, in source order.
+/// The names and `success`s `e` reads, in source order. The argument of a
+/// `potential(...)` call is not read: such a call has its own error.
 fn reads<'e>(e: &'e ast::Expr, out: &mut Vec<Read<'e>>) {
+    let mut skipped: Vec<Span> = Vec::new();
+    e.walk(&mut |e| {
+        if let ast::ExprKind::Call { func, args } = &e.kind {
+            if func.name == "potential" {
+                skipped.extend(args.iter().map(|a| a.span));
+            }
+        }
+    });
+    let inside = |s: Span| skipped.iter().any(|k| k.start <= s.start && s.end <= k.end);
     e.walk(&mut |e| match &e.kind {
         ast::ExprKind::Name(name)
         | ast::ExprKind::Member { base: name, .. }
-        | ast::ExprKind::Next { name, .. } => out.push(Read::Name(name)),
+        | ast::ExprKind::Next { name, .. }
+            if !inside(e.span) =>
+        {
+            out.push(Read::Name(name))
+        }
         ast::ExprKind::Success => out.push(Read::Success(e.span)),
         _ => {}
     });
@@ -87,6 +101,11 @@ impl<'f> Lowerer<'f> {
                     .help("declare it before this term, e.g. `param gamma = 0.95`"),
             )),
         };
+        if let ast::ExprKind::Call { func, args } = &value.kind {
+            if func.name == "potential" {
+                return self.stage_potential(name, value, func, args, gamma);
+            }
+        }
         let dependencies = self.potential_reads(name, value);
         self.potential = Some(Potential::default());
         let next = self.expr(value, Context::Transition);
