@@ -32,7 +32,8 @@ MuJoCo state (`qpos.JOINT`, `sensor.NAME`, `xmat.BODY`, ...: `rewardc.mujoco`) i
 the model and data of one MuJoCo environment: `InputBinding(..., mujoco_model=MODEL)` resolves
 every name against the model when it is built (an unknown name is a `SourceError` naming the
 model's nearest names), and `read(..., mujoco_data=DATA)` reads the `mjData` after the step.
-`rewardc.wrap` gives them from a Gymnasium MuJoCo env's `env.unwrapped`; the vector wrappers and
+`rewardc.wrap` gives them from a Gymnasium MuJoCo env's `env.unwrapped` (and from a robosuite env
+made a Gymnasium env by `rewardc.robosuite.GymEnv`, which has them there too); the vector wrappers and
 the HER buffer see only observations, so a reward that reads MuJoCo state is rejected there.
 
 A new kind of source is bound here: `InputBinding._check_source` says
@@ -264,7 +265,8 @@ class InputBinding:
             raise SourceError(
                 f"input `{b.name}` of reward `{self.reward.name}` reads `{b.source}`, MuJoCo state, but this "
                 "environment has no MuJoCo model: rewardc.wrap reads MuJoCo state from one Gymnasium MuJoCo "
-                "env's `env.unwrapped.model` and `.data`; wrap each sub-environment of a vector env instead"
+                "env's `env.unwrapped.model` and `.data` (a robosuite env: wrap `rewardc.robosuite.GymEnv(env)`); "
+                "wrap each sub-environment of a vector env instead"
             )
         try:
             return rmujoco.bind(self.reward, model, names=[b.name for b in reads])
