@@ -22,7 +22,7 @@ imported from here.
 from typing import TYPE_CHECKING, Any
 
 from rewardc._native import CompileError, __version__
-from rewardc.reward import Evaluation, Input, ParamValue, Reward, Source, from_ir, load, loads
+from rewardc.reward import Evaluation, Input, ParamValue, Reward, Source, State, from_ir, load, loads
 
 if TYPE_CHECKING:
     from rewardc.binding import RelabelError, SourceError
@@ -43,6 +43,7 @@ __all__ = [
     "RewardWrapper",
     "Source",
     "SourceError",
+    "State",
     "VecRewardWrapper",
     "__version__",
     "from_ir",

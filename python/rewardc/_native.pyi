@@ -51,6 +51,10 @@ class NativeReward:
     def params(self) -> list[tuple[str, str, _Value]]:
         """``(name, type, current value)`` per param."""
     @property
+    def initial_values(self) -> list[tuple[str, _Value]]:
+        """``(input name, value)`` a host sets at an episode's start, with the current params: each state's
+        ``init`` (under the state's name) and each ``prev.action`` input's ``init`` (or zeros), in input order."""
+    @property
     def overrides(self) -> list[tuple[str, _Value]]:
         """The overrides applied so far, oldest first."""
     @property

@@ -52,6 +52,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from .memory import EpisodeMemory, is_memory
 from .protocols import EvaluationLike, RewardLike
 from .reward import Source, vector_width
 
@@ -130,6 +131,12 @@ class BoundInput:
         """
         return self.source.kind != "info"
 
+    @functools.cached_property
+    def from_memory(self) -> bool:
+        """Whether the host's memory of the episode supplies the value (`rewardc.memory`): a state's old
+        value, `prev.action[A:B]`, `episode.FIELD`."""
+        return is_memory(self.source)
+
     @property
     def from_goals(self) -> bool:
         """Whether `compute_reward(achieved_goal, desired_goal, info)` gets the value from its goal arguments."""
@@ -182,8 +189,12 @@ class InputBinding:
         action_space: spaces.Space[Any] | None,
         *,
         mujoco_model: Any = None,
+        memory: bool = False,
     ):
         self.reward = reward
+        #: Whether the host keeps the episode's memory (`rewardc.memory.EpisodeMemory`) and supplies the
+        #: inputs that read it; without, such an input is a `SourceError`.
+        self.memory = memory
         self.observation_space = observation_space
         self.action_space = action_space
         self.goal_conditioned = isinstance(observation_space, spaces.Dict) and all(
@@ -208,6 +219,10 @@ class InputBinding:
             self._check_source(name, bound)
             inputs.append(bound)
         self.inputs: tuple[BoundInput, ...] = tuple(inputs)
+        #: The inputs read in the transition (`read`, `gather`): all but those the memory supplies.
+        self.transition_inputs = tuple(b for b in self.inputs if not b.from_memory)
+        #: Whether some input reads the episode's memory.
+        self.reads_memory = len(self.transition_inputs) < len(self.inputs)
         self.reads_prev = any(b.prev for b in self.inputs)
         #: The MuJoCo sources resolved against `mujoco_model` (None when the reward reads none).
         self.mujoco: MujocoInputs | None = self._bind_mujoco(mujoco_model)
@@ -217,14 +232,16 @@ class InputBinding:
     def _check_source(self, reward_name: str, bound: BoundInput) -> None:
         src, where = bound.source, f"input `{bound.name}` of reward `{reward_name}` reads `{bound.source}`"
         obs_space = self.observation_space
-        if src.kind in ("state", "episode") or (src.kind == "action" and src.prev):
+        if bound.from_memory and not self.memory:
             what = "a state" if src.kind == "state" else f"`{src}`"
             raise SourceError(
                 f"input `{bound.name}` of reward `{reward_name}` is {what}, which persists across the steps of "
                 "an episode; this host reads one transition at a time and keeps nothing between them: evaluate "
                 "the reward with `Reward.evaluate`, giving the values before the step"
             )
-        if bound.prev and src.kind in ("action", "info"):
+        if src.kind in ("state", "episode"):
+            return
+        if bound.prev and not bound.from_memory and src.kind in ("action", "info"):
             raise SourceError(f"{where}: a `shaping` potential can read observations and goals, not `{src.kind}`")
         if src.is_goal:
             if not self.goal_conditioned or not isinstance(obs_space, spaces.Dict):
@@ -343,11 +360,13 @@ class InputBinding:
         return as_column(np.asarray(info[src.key], dtype=np.float64).reshape(info_rows, -1), bound, 0, bound.width)
 
     def gather(self, **transition: Any) -> dict[str, np.ndarray]:
-        """Every input from batched transition arrays (see `read`), keyed by input name."""
-        return {b.name: self.read(b, **transition) for b in self.inputs}
+        """Every input read in the transition (all but the memory's) from batched transition arrays (see
+        `read`), keyed by input name."""
+        return {b.name: self.read(b, **transition) for b in self.transition_inputs}
 
     def evaluate(self, **transition: Any) -> EvaluationLike:
-        """`Reward.evaluate` on batched transition arrays (see `read`)."""
+        """`Reward.evaluate` on batched transition arrays (see `read`), for a reward without memory."""
+        assert not self.reads_memory, "the memory's inputs are the host's to supply"
         return self.reward.evaluate(**self.gather(**transition))
 
 
@@ -420,7 +439,9 @@ class VectorBinding:
         her: bool,
     ):
         self.reward = reward
-        self.binding = InputBinding(reward, observation_space, action_space)
+        self.binding = InputBinding(reward, observation_space, action_space, memory=True)
+        #: The episode memory of every sub-environment, for a reward that reads one (None otherwise).
+        self.memory = EpisodeMemory(reward, num_envs) if self.binding.reads_memory else None
         if her:
             self.binding.require_relabelable("rewardc.wrap(..., her=True)")
         self.num_envs = num_envs
@@ -444,7 +465,7 @@ class VectorBinding:
                     b, self.flat, num_envs, self._space(b, observation_space, action_space), b.name in beyond
                 ),
             )
-            for b in inputs
+            for b in self.binding.transition_inputs
         )
         self.fresh_beyond = tuple(b.name for b in self.beyond_goals if b.type != "bool")
         #: Whether each of `fresh_beyond` is a vecK (`(N, K)` rather than `(N,)`).
@@ -497,13 +518,16 @@ class VectorBinding:
         return patched
 
     def evaluate(
-        self, next_obs: Any, actions: Any, info: Mapping[str, Any] | None
+        self, next_obs: Any, actions: Any, info: Mapping[str, Any] | None, terminated: Any, truncated: Any
     ) -> tuple[dict[str, Any], EvaluationLike]:
-        """The inputs of the `num_envs` transitions and their evaluation, in one `evaluate` call."""
+        """The inputs of the `num_envs` transitions and their evaluation, in one `evaluate` call; the
+        memory's inputs (if any) as it holds them, with the step's `terminated` and `truncated`."""
         if self.prev_keys and self.prev is None:
             raise RuntimeError("reset() must be called before step()")
         prev = self.prev
         inputs = {name: read(next_obs, prev, actions, info) for name, read in self.readers}
+        if self.memory is not None:
+            inputs.update(self.memory.inputs(terminated, truncated))
         return inputs, self.reward.evaluate(**inputs)
 
     def missing_info(self, bound: BoundInput, keys: Any) -> SourceError:

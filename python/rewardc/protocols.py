@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Protocol, TypeAlias
+from typing import TYPE_CHECKING, Any, Protocol, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -18,7 +18,7 @@ import numpy.typing as npt
 if TYPE_CHECKING:
     from .reward import Reward, Source
 
-__all__ = ["EvaluationLike", "InputLike", "RewardLike", "RewardSpec"]
+__all__ = ["EvaluationLike", "InputLike", "RewardLike", "RewardSpec", "StateLike"]
 
 
 class EvaluationLike(Protocol):
@@ -30,6 +30,8 @@ class EvaluationLike(Protocol):
     def terms(self) -> Mapping[str, npt.NDArray[np.float64]]: ...
     @property
     def success(self) -> npt.NDArray[np.bool_] | None: ...
+    @property
+    def state(self) -> Mapping[str, npt.NDArray[Any]]: ...
 
 
 class InputLike(Protocol):
@@ -45,6 +47,15 @@ class InputLike(Protocol):
     def previous_of(self) -> str | None: ...
 
 
+class StateLike(Protocol):
+    """A value a reward keeps across an episode's steps (see :class:`rewardc.State`)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def type(self) -> str: ...
+
+
 class RewardLike(Protocol):
     """A compiled reward as the environment wrapper and the replay buffer use it."""
 
@@ -54,6 +65,9 @@ class RewardLike(Protocol):
     def inputs(self) -> Sequence[InputLike]: ...
     @property
     def term_names(self) -> Sequence[str]: ...
+    @property
+    def states(self) -> Sequence[StateLike]: ...
+    def initial_memory(self, n: int, /) -> Mapping[str, npt.NDArray[Any]]: ...
     def evaluate(self, /, **inputs: npt.ArrayLike) -> EvaluationLike: ...
 
 

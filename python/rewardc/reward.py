@@ -38,6 +38,7 @@ __all__ = [
     "Input",
     "Reward",
     "Source",
+    "State",
     "extension_path",
     "from_ir",
     "load",
@@ -108,6 +109,27 @@ class Input:
 
 
 @dataclass(frozen=True, slots=True)
+class State:
+    """A value the reward keeps across the steps of an episode: a ``state`` declaration, or a reward
+    machine's stage.
+
+    ``type`` is ``"scalar"``, ``"bool"`` or ``"vecN"``. A machine's stage is a scalar holding the index of
+    the stage the machine is in (0 for the first); ``stages`` names them in order (None for a ``state``).
+    Its value before the step is the input named like it, its value after the step
+    ``Evaluation.state[name]``.
+    """
+
+    name: str
+    type: str
+    stages: tuple[str, ...] | None = None
+
+    @property
+    def width(self) -> int:
+        """How many values one environment's state holds: 1 for scalar and bool, N for vecN."""
+        return vector_width(self.type) or 1
+
+
+@dataclass(frozen=True, slots=True)
 class _Spec:
     """What every :class:`Reward` compiled from one program shares."""
 
@@ -118,10 +140,14 @@ class _Spec:
     has_success: bool
     #: Whether `out=` is an input (the reward declares one of that name), not the result to write into.
     out_is_input: bool
+    states: tuple[State, ...]
 
     @staticmethod
     def of(native: _native.NativeReward) -> _Spec:
-        prev_of = [i.get("prev_of") for i in json.loads(native.ir)["inputs"]]
+        ir = json.loads(native.ir)
+        prev_of = [i.get("prev_of") for i in ir["inputs"]]
+        stages = {m["state"]: tuple(s["name"] for s in m["stages"]) for m in ir.get("machines", [])}
+        states = tuple(State(s["name"], s["ty"], stages.get(k)) for k, s in enumerate(ir.get("states", [])))
         declared = list(native.inputs)
         inputs = tuple(
             Input(name, ty, rng, None if src is None else Source(**src), None if p is None else declared[p][0])
@@ -134,6 +160,7 @@ class _Spec:
             term_names=tuple(native.term_names),
             has_success=native.has_success,
             out_is_input="out" in {i.name for i in inputs},
+            states=states,
         )
 
 
@@ -269,6 +296,31 @@ class Reward:
         return self._spec.has_success
 
     @property
+    def states(self) -> list[State]:
+        """The values kept across an episode's steps (``state`` declarations and reward machines' stages),
+        in declaration order (the order of :attr:`Evaluation.state`). Empty for a reward without memory."""
+        return list(self._spec.states)
+
+    def initial_state(self, n: int, /) -> dict[str, np.ndarray]:
+        """Each state's ``init`` (with the current param values) for ``n`` environments, by name, as the
+        arrays :meth:`evaluate` takes: float64 ``(n,)`` or ``(n, K)``, bool ``(n,)``."""
+        names = {s.name for s in self._spec.states}
+        return {name: a for name, a in self.initial_memory(n).items() if name in names}
+
+    def initial_memory(self, n: int, /) -> dict[str, np.ndarray]:
+        """What a host sets at an episode's start for ``n`` environments, by input name: each state's
+        ``init`` (see :meth:`initial_state`) and each ``prev.action[A:B]`` input's ``init`` (zeros when the
+        file gives none), in input order, with the current param values."""
+        if n < 0:
+            raise ValueError(f"`n` must be at least 0, got {n}")
+        types = {i.name: i.type for i in self._spec.inputs}
+        out: dict[str, np.ndarray] = {}
+        for name, value in self._native.initial_values:
+            row: np.ndarray = np.asarray(value, dtype=np.bool_ if types[name] == "bool" else np.float64)
+            out[name] = np.ascontiguousarray(np.broadcast_to(row, (n, *row.shape)))
+        return out
+
+    @property
     def params(self) -> dict[str, ParamValue]:
         """Each param's current value: a float, a bool, or a tuple of three floats for a vec3."""
         return {name: value for name, _ty, value in self._native.params}
@@ -369,6 +421,8 @@ class Reward:
         inputs = ", ".join(f"{i.name}: {i.type}" for i in spec.inputs)
         params = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
         parts = [f"inputs ({inputs})", f"terms ({', '.join(spec.term_names)})"]
+        if spec.states:
+            parts.append(f"state ({', '.join(f'{s.name}: {s.type}' for s in spec.states)})")
         if spec.has_success:
             parts.append("success")
         if params:

@@ -30,6 +30,13 @@ the state it left:
 
 In every mode the `prev.NAME` inputs of a `shaping` potential read the
 observation that started the transition, never one of an earlier episode.
+
+A reward with memory (`state`, a machine, `prev.action`, `episode.*`) is
+kept per sub-environment (`rewardc.memory.EpisodeMemory`), and each row's
+starts again where its episode does: at `reset()` (the rows of its
+`reset_mask`), on a NEXT_STEP reset step (which is no transition, so it
+does not advance the memory), and right after a SAME_STEP or SB3 done row's
+transition.
 """
 
 from __future__ import annotations
@@ -154,6 +161,8 @@ class RewardVectorWrapper(VectorRewardMixin, VectorWrapper):
             mask = np.asarray(mask, dtype=np.bool_)
             self._autoreset = self._autoreset & ~mask
             self._batch.remember(obs, mask)
+        if self._batch.memory is not None:
+            self._batch.memory.reset(mask)
         self._pending = bool(self._autoreset.any())
         return obs, infos
 
@@ -166,13 +175,17 @@ class RewardVectorWrapper(VectorRewardMixin, VectorWrapper):
         # step without a done in a fraction of what `ndarray.any` costs (a Python-level method).
         steps: npt.NDArray[np.bool_] | None = None
         finals: npt.NDArray[np.bool_] | None = None
+        memory = batch.memory
         done = np.count_nonzero(terminations) or np.count_nonzero(truncations)
         if self._mode is AutoresetMode.NEXT_STEP:
             if self._pending:
                 steps = ~self._autoreset
                 # Reset rows: their previous observation is their own reset one, so no input of the
-                # (discarded) evaluation spans two episodes.
+                # (discarded) evaluation spans two episodes; their memory starts the new episode, which
+                # this step (no transition) does not advance.
                 batch.remember(obs, self._autoreset)
+                if memory is not None:
+                    memory.reset(self._autoreset)
             self._pending = bool(done)
             self._autoreset = np.logical_or(terminations, truncations) if done else self._no_rows
         elif self._mode is AutoresetMode.SAME_STEP and done:
@@ -181,7 +194,9 @@ class RewardVectorWrapper(VectorRewardMixin, VectorWrapper):
         if steps is None and finals is None:
             # Every row is a transition to the observation returned: the common step.
             info_values = self._info_values(infos, None, None) if batch.info_inputs else None
-            inputs, ev = batch.evaluate(obs, actions, info_values)
+            inputs, ev = batch.evaluate(obs, actions, info_values, terminations, truncations)
+            if memory is not None:
+                memory.advance(ev, actions)
             self._add_every(infos, ev, env_rewards, inputs)
             batch.remember(obs)
             return obs, ev.total, terminations, truncations, infos
@@ -191,7 +206,12 @@ class RewardVectorWrapper(VectorRewardMixin, VectorWrapper):
             rows = np.flatnonzero(finals)
             next_obs = batch.final_obs(obs, rows, [infos["final_obs"][i] for i in rows])
         info_values = self._info_values(infos, steps, finals) if batch.info_inputs else None
-        inputs, ev = batch.evaluate(next_obs, actions, info_values)
+        inputs, ev = batch.evaluate(next_obs, actions, info_values, terminations, truncations)
+        if memory is not None:
+            # NEXT_STEP: only the transitions advance; SAME_STEP: the finished rows' new episodes start now.
+            memory.advance(ev, actions, steps)
+            if finals is not None:
+                memory.reset(finals)
         rewards = ev.total
         if steps is not None:
             rewards = np.where(steps, rewards, env_rewards)

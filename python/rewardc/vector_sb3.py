@@ -5,7 +5,10 @@ kept in its own module so that gymnasium's vector environments need neither
 SB3 nor torch. SB3's VecEnvs reset a done sub-environment in the same step
 and hand back its last observation as `info["terminal_observation"]`: that
 is the observation a done row's reward is computed from, and the reset
-observation the one the next transition starts from.
+observation the one the next transition starts from. A reward's memory
+(`rewardc.memory`) is kept per sub-environment and starts again right after
+a done row's transition; `episode.truncated` is a done row with
+`info["TimeLimit.truncated"]`, `episode.terminated` any other done row.
 """
 
 from __future__ import annotations
@@ -72,6 +75,8 @@ class VecRewardWrapper(VectorRewardMixin, VecEnvWrapper):
     def reset(self) -> VecEnvObs:
         obs = self.venv.reset()
         self._batch.remember(obs)
+        if self._batch.memory is not None:
+            self._batch.memory.reset()
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -92,7 +97,20 @@ class VecRewardWrapper(VectorRewardMixin, VecEnvWrapper):
             except KeyError:
                 missing = next(i for i in infos if b.source.key not in i)
                 raise batch.missing_info(b, missing) from None
-        inputs, ev = batch.evaluate(next_obs, self._actions, info_values)
+        memory = batch.memory
+        terminated: np.ndarray | None = None
+        truncated: np.ndarray | None = None
+        if memory is not None:
+            # SB3 reports one `done`; a time limit says in the info that it cut the episode.
+            cut = np.array([bool(i.get("TimeLimit.truncated", False)) for i in infos], dtype=np.bool_)
+            terminated = np.logical_and(dones, ~cut)
+            truncated = np.logical_and(dones, cut)
+        inputs, ev = batch.evaluate(next_obs, self._actions, info_values, terminated, truncated)
+        if memory is not None:
+            memory.advance(ev, self._actions)
+            if np.count_nonzero(dones):
+                # The done rows have been reset: their next step starts a new episode.
+                memory.reset(np.asarray(dones, dtype=np.bool_))
 
         # Per sub-environment, what `rewardc.wrap` puts in its info: Python floats for the terms and
         # success, a row or a numpy scalar per input beyond the goals (views of the fresh array each was

@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from .binding import INPUTS_INFO_KEY, BoundInput, InputBinding, RelabelError, SourceError
+from .memory import EpisodeMemory, goal_dependent_states
 from .protocols import RewardLike
 
 if TYPE_CHECKING:
@@ -77,6 +78,16 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     than compute a wrong reward. `rewardc.her.RewardHerReplayBuffer` needs no
     info: it reads them from the transitions it stores.
 
+    A reward with memory (`state`, a reward machine, `prev.action[A:B]`,
+    `episode.*`) is kept here (`self.memory`, a `rewardc.memory.EpisodeMemory`):
+    `reset()` starts it again (each state at its `init`, the previous action
+    at its `init` or zeros, `episode.step` at 0) and each `step` advances it.
+    `rewardc_inputs` then also holds each state's value before the step, the
+    previous action and the `episode.*` values, under their input names.
+    `compute_reward` recomputes from them only when no state depends on the
+    goal; otherwise it raises `RelabelError` (a relabeled goal changes the
+    state along the whole episode): use `rewardc.her.RewardHerReplayBuffer`.
+
     Apply this wrapper last (only `Monitor` and the VecEnv outside it): the
     reward reads observations as this wrapper sees them, and a HER replay
     buffer as it stores them, so a wrapper that changes observations or
@@ -91,8 +102,14 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._reward = reward
         # A Gymnasium MuJoCo env's model, for the inputs that read MuJoCo state by name.
         self.binding = InputBinding(
-            reward, env.observation_space, env.action_space, mujoco_model=getattr(env.unwrapped, "model", None)
+            reward,
+            env.observation_space,
+            env.action_space,
+            mujoco_model=getattr(env.unwrapped, "model", None),
+            memory=True,
         )
+        #: What the reward remembers of the episode (None for a reward that reads nothing of the past).
+        self.memory = EpisodeMemory(reward, 1) if self.binding.reads_memory else None
         if her:
             self.binding.require_relabelable("rewardc.wrap(..., her=True)")
         self._term_names = tuple(reward.term_names)
@@ -112,6 +129,8 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self._last_obs = obs
+        if self.memory is not None:
+            self.memory.reset()
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -132,7 +151,12 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 f"reward `{self._reward.name}` reads `info.{missing.args[0]}`, which the step's info "
                 f"does not have (its keys: {sorted(info)})"
             ) from None
+        memory = self.memory
+        if memory is not None:
+            inputs.update(memory.inputs(terminated, truncated))
         ev = self._reward.evaluate(**inputs)
+        if memory is not None:
+            memory.advance(ev, transition["action"])
         info = dict(info)
         info["env_reward"] = float(env_reward)
         info["reward_terms"] = {name: float(ev.terms[name][0]) for name in self._term_names}
@@ -147,6 +171,15 @@ class RewardWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if not self.binding.goal_conditioned:
             raise RelabelError(f"compute_reward: {self.env} is not goal-conditioned")
         self.binding.require_relabelable("compute_reward")
+        goal_states = () if self.memory is None else goal_dependent_states(self._reward)
+        if goal_states:
+            names = ", ".join(f"`{name}`" for name in goal_states)
+            raise RelabelError(
+                f"compute_reward: reward `{self._reward.name}` keeps state ({names}) that may depend on the "
+                "goal, so a relabeled goal changes it along the whole episode, and one stored transition is "
+                "not enough to recompute the reward; use rewardc.her.RewardHerReplayBuffer, which replays "
+                "the stored episode for the new goal"
+            )
         achieved = np.asarray(achieved_goal, dtype=np.float64)
         desired = np.asarray(desired_goal, dtype=np.float64)
         single = achieved.ndim == 1

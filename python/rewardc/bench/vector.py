@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -43,6 +43,10 @@ class _Recording:
         self.inner = reward
         self.calls: list[dict[str, Any]] = []
         self.name, self.inputs, self.term_names = reward.name, reward.inputs, reward.term_names
+        self.states = reward.states
+
+    def initial_memory(self, n: int, /) -> Mapping[str, Any]:
+        return self.inner.initial_memory(n)
 
     def evaluate(self, /, **inputs: Any) -> EvaluationLike:
         self.calls.append(inputs)

@@ -395,6 +395,19 @@ impl NativeReward {
             .collect()
     }
 
+    /// What a host sets at an episode's start, with the current param
+    /// values: `(input name, value)` for each state's old-value input (its
+    /// `init`) and each `prev.action` input (its `init`, or zeros), in input
+    /// order.
+    #[getter]
+    fn initial_values<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+        let inputs = &self.program().inputs;
+        rewardc::ir::eval::initial_values(self.inner.program(), self.inner.param_values())
+            .iter()
+            .map(|(i, v)| Ok((inputs[*i].name.clone(), value_to_py(py, v)?)))
+            .collect()
+    }
+
     /// The overrides applied so far as `(name, value)`, oldest first.
     #[getter]
     fn overrides<'py>(&self, py: Python<'py>) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
