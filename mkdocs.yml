@@ -30,6 +30,7 @@ nav:
   - Python guide: python.md
   - Python API: api.md
   - MuJoCo Playground: playground.md
+  - robosuite: robosuite.md
   - Editors: editors.md
   - Diagnostics:
       - codes/index.md

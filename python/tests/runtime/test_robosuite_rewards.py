@@ -4,7 +4,8 @@ Each env is made once (robosuite 1.5.2, Panda, `reward_shaping=True`, no rendere
 Gymnasium env by `rewardc.robosuite.GymEnv` (robosuite's `GymWrapper` with MuJoCo's model and
 data, and the finger pads' contacts in the info) and wrapped with its `.reward`. It runs a few
 short episodes of random actions and one of a scripted policy that reaches the object, grasps
-it and lifts it (PickPlaceCan: carries it over its bin and drops it in), and every step is
+it and lifts it (PickPlaceCan: carries it over its bin and drops it in; Lift: comes down off the
+cube's middle, so that one finger pad touches it before the other), and every step is
 held to the env: the file's total to the env's reward, its `success` to `_check_success()`, and
 its lets, read through a copy of the file with one term per let evaluated on the inputs
 `rewardc.wrap` read, to `staged_rewards()` (PickPlaceCan) or to the env's own reach and
@@ -75,6 +76,10 @@ def at(x: float, y: float, z: float) -> Callable[[np.ndarray], np.ndarray]:
     return lambda obj: np.array([x, y, z])
 
 
+def beside(dy: float) -> Callable[[np.ndarray], np.ndarray]:
+    return lambda obj: obj + np.array([0.0, dy, 0.0])
+
+
 def lifted_to(z: float) -> Callable[[np.ndarray], np.ndarray]:
     return lambda obj: np.array([obj[0], obj[1], z])
 
@@ -111,6 +116,7 @@ def rollout(name: str, policy: Callable[[GymEnv], Callable[[int], np.ndarray]], 
                 "success": bool(info["is_success"]),
                 "env_success": bool(raw._check_success()),
                 "lets": {k: float(terms[f"probe_{k}"][0]) for k in lets},
+                "pads": {k: v for k, v in info.items() if "_fingerpad_on_" in k},
             }
             if name == "PickPlaceCan":
                 row["env_lets"] = dict(zip(lets, map(float, raw.staged_rewards()), strict=True))
@@ -145,8 +151,12 @@ def pick_place_policy(env: GymEnv) -> Callable[[int], np.ndarray]:
 
 
 def lift_policy(env: GymEnv) -> Callable[[int], np.ndarray]:
+    # Down beside the cube's middle (1.2 cm off in y, the axis the fingers close along), so that
+    # closing touches it with one pad first and pushes it against the other; then up.
     return scripted(
-        env, "cube_main", [(40, above(0.10), -1), (60, above(0.0), -1), (70, above(0.0), 1), (95, lifted_to(1.0), 1)]
+        env,
+        "cube_main",
+        [(40, above(0.10), -1), (60, beside(0.012), -1), (75, beside(0.012), 1), (100, lifted_to(1.0), 1)],
     )
 
 
@@ -173,8 +183,9 @@ def test_pick_place_can() -> None:
 
 
 def test_lift() -> None:
-    rows = rollout("Lift", lift_policy, 95)
+    rows = rollout("Lift", lift_policy, 100)
     check(rows)
     scripted_rows = [r for r in rows if r["episode"] == RANDOM_EPISODES]
+    assert any(r["pads"]["left_fingerpad_on_cube"] != r["pads"]["right_fingerpad_on_cube"] for r in scripted_rows)
     assert any(r["env_lets"]["grasp"] > 0 and not r["success"] for r in scripted_rows)
     assert any(r["success"] and r["env_reward"] == 1.0 for r in scripted_rows)
