@@ -25,6 +25,19 @@ the env's ``mj_model`` when ``with_reward`` is called; ``action[A:B]`` from the 
 ``observation[A:B]`` from the new observation (an array, or the ``"state"`` entry of a dict
 observation) and ``prev.observation[A:B]`` from the one before the step; ``info.KEY`` from the
 new state's info. Goal sources have no meaning in a Playground env and are an error.
+
+A reward with memory (``state``, ``prev.action[A:B]``, ``episode.*``, a ``machine``) keeps it in
+``state.info["rewardc"]``, a pytree that ``reset`` fills with the initial values (each state's
+``init``, each previous action's ``init`` or zeros, step 0) and ``step`` replaces with the kernel's
+new values: traced, per env under ``vmap``, no host round trip. An episode starts at ``reset``
+and, under Brax's and Playground's training wrappers (``wrap_for_brax_training``: an
+``EpisodeWrapper`` and an auto-reset wrapper outside this one), wherever the step counter those
+wrappers keep in ``state.info["steps"]`` is 0: the auto-reset wrapper zeroes it before the step
+that follows a done, so the memory of an env that was reset starts again, in the same step, while
+the others go on. ``episode.step`` is that counter (this wrapper's own when the env is stepped
+bare), ``episode.terminated`` the env's ``done``, and ``episode.truncated`` whether the step
+reaches ``episode_length`` (the ``EpisodeWrapper``'s rule) without terminating: a reward that
+reads it needs ``with_reward(..., episode_length=N)``.
 """
 
 from __future__ import annotations
@@ -39,7 +52,10 @@ from mujoco_playground import State, wrapper
 from . import mujoco as rmujoco
 from .reward import Reward
 
-__all__ = ["RewardWrapper", "metric_name", "with_reward"]
+__all__ = ["MEMORY_KEY", "RewardWrapper", "metric_name", "with_reward"]
+
+#: The ``state.info`` key under which a reward with memory keeps it.
+MEMORY_KEY = "rewardc"
 
 #: ``compile(reward) -> f(inputs, params=None)``, as :func:`rewardc.jax.compile`.
 Compiler = Callable[[Reward], Callable[..., Any]]
@@ -61,10 +77,66 @@ def _state_obs(obs: Any) -> Any:
     return obs
 
 
+class _Memory:
+    """What a reward remembers between steps, as a pytree for ``state.info[MEMORY_KEY]``:
+    ``{"inputs": {NAME: value}, "step": int32}``, one value per remembered input (a state, named
+    like it, or a ``prev.action`` input), float32 or bool, in the env's batch shape."""
+
+    def __init__(self, reward: Reward) -> None:
+        # Each remembered input's value at an episode's start, for one env: arrays (1, ...).
+        initial = reward.initial_memory(1)
+        self.initial = {
+            name: jnp.asarray(v[0], jnp.bool_ if v.dtype == bool else jnp.float32) for name, v in initial.items()
+        }
+        # The `prev.action` inputs: name -> (start, end, scalar).
+        self.actions = {
+            i.name: (int(i.source.start or 0), int(i.source.end or 0), i.type == "scalar")
+            for i in reward.inputs
+            if i.source is not None and i.source.kind == "action" and i.source.prev
+        }
+        self.empty = (
+            not self.initial
+            and not self.actions
+            and not any(i.source is not None and i.source.kind == "episode" for i in reward.inputs)
+        )
+
+    def reset(self, batch: tuple[int, ...]) -> dict[str, Any]:
+        values = {name: jnp.broadcast_to(v, batch + v.shape) for name, v in self.initial.items()}
+        return {"inputs": values, "step": jnp.zeros(batch, jnp.int32)}
+
+    def before(self, memory: Mapping[str, Any], fresh: jax.Array) -> dict[str, Any]:
+        """The remembered inputs' values before the step: the initial ones where ``fresh``."""
+        out = {}
+        for name, value in memory["inputs"].items():
+            init = self.initial[name]
+            where = jnp.reshape(fresh, jnp.shape(fresh) + (1,) * init.ndim)
+            out[name] = jnp.where(where, init, value)
+        return out
+
+    def after(self, state: Mapping[str, Any], action: jax.Array, step: jax.Array) -> dict[str, Any]:
+        """The memory after the step: the kernel's new state values and this step's action."""
+        values = {}
+        for name, init in self.initial.items():
+            if name in self.actions:
+                start, end, scalar = self.actions[name]
+                new = action[..., start] if scalar else action[..., start:end]
+            else:
+                new = state[name]
+            values[name] = jnp.asarray(new, init.dtype)
+        return {"inputs": values, "step": jnp.asarray(step, jnp.int32)}
+
+
 class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
     """A Playground env whose step computes a ``.reward``: see :func:`with_reward`."""
 
-    def __init__(self, env: Any, reward: Reward, fn: Callable[..., Any], env_reward_metric: str | None = None) -> None:
+    def __init__(
+        self,
+        env: Any,
+        reward: Reward,
+        fn: Callable[..., Any],
+        env_reward_metric: str | None = None,
+        episode_length: int | None = None,
+    ) -> None:
         super().__init__(env)
         self.reward = reward
         self._fn = fn
@@ -75,6 +147,9 @@ class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
         if clash:
             raise ValueError(f"env_reward_metric `{env_reward_metric}` is the metric of term `{clash[0]}`")
         self._readers: list[tuple[str, Callable[[State, State, jax.Array], Any]]] = []
+        self._episode: list[tuple[str, str]] = []
+        self._episode_length = episode_length
+        self._memory = _Memory(reward)
         for inp in reward.inputs:
             src = inp.source
             if src is None:
@@ -84,25 +159,69 @@ class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
             if rmujoco.is_mujoco(src):
                 continue
             scalar = inp.type == "scalar"
+            if src.kind == "action" and src.prev:
+                continue
             if src.kind == "action" or src.kind == "observation":
                 start, end = int(src.start or 0), int(src.end or 0)
                 self._readers.append((inp.name, _slice_reader(src.kind, src.prev, start, end, scalar)))
             elif src.kind == "info":
                 self._readers.append((inp.name, _info_reader(str(src.key))))
+            elif src.kind == "episode":
+                if src.field == "truncated" and episode_length is None:
+                    raise ValueError(
+                        f"input `{inp.name}` reads `episode.truncated`: give `with_reward(..., episode_length=N)`, "
+                        "the episode length the training wrapper truncates at"
+                    )
+                self._episode.append((inp.name, str(src.field)))
+            elif src.kind == "state":
+                continue
             else:
                 raise rmujoco.MujocoSourceError(
                     f"input `{inp.name}` reads `{src}`, which a Playground env does not have"
                 )
 
     def inputs(self, prev: State, new: State, action: jax.Array) -> dict[str, Any]:
-        """The reward's inputs for the step from ``prev`` to ``new`` under ``action``."""
+        """The reward's inputs for the step from ``prev`` to ``new`` under ``action``.
+
+        For a reward with memory, the values it remembers are those of ``prev.info["rewardc"]``
+        (the initial ones where ``prev`` starts an episode), and ``episode.*`` those of this step.
+        """
         values = dict(self._mujoco.read(new.data))
         for name, read in self._readers:
             values[name] = read(prev, new, action)
+        if self._memory.empty:
+            return values
+        fresh, step = self._episode_start(prev)
+        values.update(self._memory.before(prev.info[MEMORY_KEY], fresh))
+        for name, field in self._episode:
+            values[name] = self._episode_value(field, step, new)
         return values
+
+    def _episode_start(self, prev: State) -> tuple[jax.Array, jax.Array]:
+        """Whether ``prev`` starts an episode, and the index of the step from it in its episode."""
+        own = prev.info[MEMORY_KEY]["step"]
+        steps = prev.info.get("steps")
+        if steps is None:
+            return own == 0, own
+        # The training wrappers' counter, zeroed by the auto-reset wrapper before this step
+        # where the step before ended its episode.
+        return steps == 0, jnp.asarray(steps, jnp.int32)
+
+    def _episode_value(self, field: str, step: jax.Array, new: State) -> jax.Array:
+        terminated = jnp.asarray(new.done, jnp.float32) != 0
+        if field == "step":
+            return jnp.asarray(step, jnp.float32)
+        if field == "terminated":
+            return terminated
+        assert self._episode_length is not None  # checked when the wrapper was built
+        return (step + 1 >= self._episode_length) & ~terminated
 
     def reset(self, rng: jax.Array) -> State:
         state = self.env.reset(rng)
+        if not self._memory.empty:
+            info = dict(state.info)
+            info[MEMORY_KEY] = self._memory.reset(jnp.shape(state.reward))
+            state = state.replace(info=info)
         metrics = dict(state.metrics)
         zero = jnp.zeros(jnp.shape(state.reward), jnp.float32)
         for t in self._terms:
@@ -114,6 +233,11 @@ class RewardWrapper(wrapper.Wrapper):  # type: ignore[misc]
     def step(self, state: State, action: jax.Array) -> State:
         new = self.env.step(state, action)
         out = self._fn(self.inputs(state, new, action))
+        if not self._memory.empty:
+            info = dict(new.info)
+            _, step = self._episode_start(state)
+            info[MEMORY_KEY] = self._memory.after(out.state, action, step + 1)
+            new = new.replace(info=info)
         metrics = dict(new.metrics)
         for t in self._terms:
             metrics[metric_name(t)] = jnp.asarray(out.terms[t], jnp.float32)
@@ -140,17 +264,24 @@ def _slice_reader(
 
 
 def with_reward(
-    env: Any, reward: Reward, *, compile: Compiler | None = None, env_reward_metric: str | None = None
+    env: Any,
+    reward: Reward,
+    *,
+    compile: Compiler | None = None,
+    env_reward_metric: str | None = None,
+    episode_length: int | None = None,
 ) -> RewardWrapper:
     """``env`` (a Playground ``MjxEnv``) with ``reward`` in place of its own reward.
 
     ``compile`` turns the reward into ``f(inputs, params=None)``; it is :func:`rewardc.jax.compile`
     unless given. ``env_reward_metric``, when given, is the ``state.metrics`` key under which the
-    env's own reward of each step is kept (float32, as ``state.reward``). Raises :class:`rewardc.mujoco.MujocoSourceError` when a source names what the
+    env's own reward of each step is kept (float32, as ``state.reward``). ``episode_length`` is
+    the length at which the training wrapper truncates episodes, needed by a reward that reads
+    ``episode.truncated`` (the module's docstring says how memory is kept). Raises :class:`rewardc.mujoco.MujocoSourceError` when a source names what the
     env's model does not have, or reads what a Playground env has not.
     """
     if compile is None:
         from . import jax as rjax
 
         compile = rjax.compile
-    return RewardWrapper(env, reward, compile(reward), env_reward_metric)
+    return RewardWrapper(env, reward, compile(reward), env_reward_metric, episode_length)
