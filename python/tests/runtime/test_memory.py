@@ -577,3 +577,69 @@ def test_prev_action_beyond_the_action_space_is_a_source_error() -> None:
     reward = rewardc.loads("reward r\ninput a: vec2 from prev.action[2:4]\nterm t = sum(a)\n")
     with pytest.raises(SourceError, match=r"prev\.action\[2:4\].*only 3 values"):
         rewardc.wrap(ShortGoalEnv(), reward)
+
+
+# -- real environments -------------------------------------------------------------------------
+
+
+def test_the_fetch_reward_machine_through_wrap_equals_its_reference() -> None:
+    """rewards/gymnasium/staged/FetchPickAndPlace-v4.reward in `rewardc.wrap` on FetchPickAndPlace-v4, three
+    scripted episodes in one wrapped env: every step equals the machine written in plain Python
+    (test_fetch_staged.reference), the stage starting at `reach` at every reset."""
+    from conftest import register_fetch
+    from test_fetch_staged import REWARD, STAGES, Scripted, reference
+
+    register_fetch()
+    env = rewardc.wrap(gym.make("FetchPickAndPlace-v4"), rewardc.load(REWARD))
+    seen = set()
+    for policy, seed in (("juggle", 5), ("scripted", 0), ("fumble", 2)):
+        obs, _ = env.reset(seed=seed)
+        act, stage, done = Scripted(policy), "reach", False
+        while not done:
+            obs, r, terminated, truncated, info = env.step(act(obs))
+            want = reference(stage, obs["observation"], obs["achieved_goal"], obs["desired_goal"])
+            assert info[INPUTS_INFO_KEY]["task"] == STAGES.index(stage)
+            assert r == want["total"]
+            assert info["reward_terms"] == {"sparse": want["sparse"], "task": want["task"]}
+            assert info["is_success"] == float(want["success"])
+            stage, done = want["stage"], terminated or truncated
+            seen.add(stage)
+    assert seen == set(STAGES)
+
+
+def test_lunar_lander_through_the_hosts_equals_the_environments_reward() -> None:
+    """rewards/gymnasium/LunarLanderContinuous-v3.reward (prev.observation, the action, episode.terminated)
+    in `rewardc.wrap` over consecutive episodes, and in an SB3 DummyVecEnv of 2 envs, where SB3's `done`
+    must become `episode.terminated`: every step's reward is the environment's (to the float32 observation,
+    as test_lunar_lander.py finds), and every episode's last step pays the environment's +-100."""
+    pytest.importorskip("Box2D", reason="Box2D is not installed: pip install -r python/requirements.txt")
+    from conftest import REPO
+
+    reward = rewardc.load(REPO / "rewards" / "gymnasium" / "LunarLanderContinuous-v3.reward")
+    atol = 1e-4
+    env = rewardc.wrap(gym.make("LunarLanderContinuous-v3"), reward)
+    rng = np.random.default_rng(0)
+    ends = []
+    for episode in range(4):
+        env.reset(seed=episode)
+        done = False
+        while not done:
+            _, r, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2))
+            assert abs(r - info["env_reward"]) <= atol
+            assert info[INPUTS_INFO_KEY]["terminated"] == terminated
+            done = terminated or truncated
+        ends.append(r)
+    assert all(abs(abs(e) - 100) <= atol for e in ends), ends
+
+    venv = rewardc.wrap(DummyVecEnv([lambda: gym.make("LunarLanderContinuous-v3")] * 2), reward)
+    venv.seed(0)
+    venv.reset()
+    done_rewards = []
+    for _ in range(400):
+        _, rewards, dones, infos = venv.step(rng.uniform(-1, 1, (2, 2)).astype(np.float32))
+        for i, info in enumerate(infos):
+            assert abs(float(rewards[i]) - info["env_reward"]) <= atol
+            assert info[INPUTS_INFO_KEY]["terminated"] == (dones[i] and not info["TimeLimit.truncated"])
+            if dones[i]:
+                done_rewards.append(float(rewards[i]))
+    assert len(done_rewards) >= 4 and all(abs(abs(e) - 100) <= atol for e in done_rewards), done_rewards
