@@ -45,6 +45,9 @@ class NativeReward:
     @property
     def term_names(self) -> list[str]: ...
     @property
+    def goal_dependent_states(self) -> list[str]:
+        """The states whose value depends on the desired goal, in declaration order."""
+    @property
     def inputs(self) -> list[tuple[str, str, tuple[_Value, _Value] | None, dict[str, Any] | None]]:
         """``(name, type, range, source)`` per input; ``source`` is the IR's dict, e.g. ``{"kind": "achieved_goal"}``."""
     @property
@@ -84,6 +87,11 @@ class NativeReward:
         float64 ``(n, K)`` (vecK), uint8 ``(n,)`` (bool). Writes into ``out`` if given, else a fresh
         result. From ``RELEASE_GIL_ROWS`` rows (into a fresh result) the interpreter copies the
         inputs and releases the GIL while its kernel runs; the JIT reads them in place."""
+    def evaluate_sequences(self, columns: list[np.ndarray], lengths: list[int], carried: list[str]) -> Evaluation:
+        """``len(lengths)`` sequences from their first step, one backend call per step: ``columns`` as
+        :meth:`evaluate` takes them, of ``T * B`` rows in time-major order (``T = lengths[0]``, lengths
+        not increasing); the ``carried`` states are read at step 0 and then carried from step to step.
+        Returns each sequence's last step (``B`` rows)."""
     def new_result(self, n: int) -> Evaluation:
         """A zero-filled result of ``n`` rows."""
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeAlias
@@ -136,6 +136,8 @@ class _Spec:
     name: str
     inputs: tuple[Input, ...]
     names: frozenset[str]
+    #: The states that depend on the desired goal (`Reward.goal_dependent_states`).
+    goal_dependent_states: tuple[str, ...]
     term_names: tuple[str, ...]
     has_success: bool
     #: Whether `out=` is an input (the reward declares one of that name), not the result to write into.
@@ -157,6 +159,7 @@ class _Spec:
             name=native.name,
             inputs=inputs,
             names=frozenset(i.name for i in inputs),
+            goal_dependent_states=tuple(native.goal_dependent_states),
             term_names=tuple(native.term_names),
             has_success=native.has_success,
             out_is_input="out" in {i.name for i in inputs},
@@ -331,6 +334,14 @@ class Reward:
         return {name: ty for name, ty, _value in self._native.params}
 
     @property
+    def goal_dependent_states(self) -> tuple[str, ...]:
+        """The states (a machine's under its name) whose value depends on the desired goal, in
+        declaration order: through lets, guards and other states, a ``next`` that reads an input
+        ``from desired_goal``. A HER buffer recomputes them along the stored episode for a relabeled
+        goal (``rewardc check`` notes it: ``goal-dependent-state``); empty when none does."""
+        return self._spec.goal_dependent_states
+
+    @property
     def backend(self) -> str:
         """The backend that runs the kernel, e.g. ``"interp"``."""
         return self._native.backend
@@ -402,6 +413,40 @@ class Reward:
         """:meth:`evaluate` writing into ``result`` (from :meth:`new_result` or :meth:`evaluate`,
         for the same ``N``) and returning it; every keyword is an input, ``out`` too."""
         return self._native.evaluate_kwargs_into(result, **inputs)
+
+    def evaluate_sequences(self, inputs: Mapping[str, Any], lengths: Any, /, carried: Sequence[str] = ()) -> Evaluation:
+        """Evaluates ``B`` sequences of transitions, each from its first step to its last, in one call.
+
+        ``lengths`` is ``(B,)``: the steps of each sequence, at least 1 and not increasing (sort
+        the sequences longest first). Each input is time-major, ``(T, B)`` for a scalar or a bool
+        and ``(T, B, K)`` for a vecK, with ``T = lengths[0]``: ``[t, b]`` is step ``t`` of sequence
+        ``b``; the rows past a sequence's length are never read. The states named in ``carried``
+        (:attr:`goal_dependent_states`, for a HER buffer) take their value before step 0 from the
+        inputs (``[0, b]``, e.g. their ``init``) and before every later step from what the kernel
+        computed at the step before; every other input, the other states included, is read at
+        every step. The loop over time runs in Rust, one call of the backend per step on the
+        sequences still running.
+
+        Returns an :class:`Evaluation` of ``B`` rows: row ``b`` is the last step of sequence ``b``
+        (``lengths[b] - 1``), and its ``state`` every state's value after it. Raises
+        ``ValueError`` naming the input that is missing, unknown or mis-shaped.
+        """
+        spec = self._spec
+        counts = [int(n) for n in np.asarray(lengths).reshape(-1)]
+        if inputs.keys() != spec.names:
+            _raise_names(spec, inputs)
+        steps = counts[0] if counts else 0
+        columns: list[np.ndarray] = []
+        for inp in spec.inputs:
+            a = np.asarray(inputs[inp.name])
+            width = vector_width(inp.type)
+            rows = (steps, len(counts))
+            if a.shape[:2] != rows or a.ndim != (2 if width is None else 3):
+                want = rows if width is None else (*rows, width)
+                raise ValueError(f"input `{inp.name}` is {inp.type}: expected shape {want} (T, B), got {a.shape}")
+            column, _ = _column(inp, a.reshape(steps * len(counts), *a.shape[2:]))
+            columns.append(column)
+        return self._native.evaluate_sequences(columns, counts, list(carried))
 
     def new_result(self, n: int, /) -> Evaluation:
         """A zero-filled result of ``n`` rows for ``evaluate(..., out=result)`` or :meth:`evaluate_into`."""

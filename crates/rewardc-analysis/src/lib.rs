@@ -21,6 +21,7 @@ pub mod analysis;
 mod context;
 mod deps;
 pub mod fmt;
+pub mod goal;
 mod guards;
 pub mod interval;
 pub mod lints;
@@ -32,6 +33,7 @@ pub use analysis::{
     analyze, analyze_partial, analyze_with, input_range, AbstractValue, ParamValues, Ranges,
 };
 pub use context::Context;
+pub use goal::{goal_dependent_states, GoalDependence, GoalPath};
 pub use interval::{BoolSet, Interval};
 pub use lints::{Lint, LINTS};
 pub use suppress::Suppressions;

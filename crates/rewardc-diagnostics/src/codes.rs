@@ -121,6 +121,7 @@ registry! {
     InescapableStage = "W0020", "inescapable-stage", Note, "no edge can leave a machine stage that is neither its last nor read by name";
     MachineLivingBonus = "W0021", "machine-living-bonus", Warning, "a machine pays a positive reward forever: in a stage it never leaves, or around a cycle of stages";
     StagePotential = "W0022", "stage-potential", Note, "a `shaping` term is potential-based over a machine's stages, so it leaves the optimal policy unchanged";
+    GoalDependentState = "W0023", "goal-dependent-state", Note, "a state depends on the desired goal, so HER recomputes it along the stored episode for a relabeled goal";
 }
 
 impl Code {

@@ -13,17 +13,20 @@ pub mod batch_json;
 pub mod cli;
 mod params;
 mod reward;
+mod sequences;
 pub(crate) mod threads;
 
 pub use params::{
     check_override, parse_override as params_override, parse_param_value, ParamError,
 };
 pub use reward::{Backend, Reward};
+pub use rewardc_analysis::{goal_dependent_states, GoalDependence, GoalPath};
 pub use rewardc_check::{Checked, SourceMap};
 pub use rewardc_diagnostics::{self as diagnostics, Code, Diagnostic, Severity, SourceFile, Span};
 /// The source backends: a validated program as a JAX, PyTorch or NumPy module.
 pub use rewardc_emit as emit;
 pub use rewardc_ir::{self as ir, Evaluation, Program, ValidProgram};
+pub use sequences::SequenceError;
 pub use threads::{default_threads, parse_threads, MAX_THREADS, PARALLEL_MIN_ROWS, THREADS_VAR};
 
 /// A successfully compiled source: its IR, spans, and any warnings.

@@ -17,6 +17,7 @@ mod constant_condition;
 mod division_by_zero;
 mod domain;
 mod dominant_term;
+mod goal_dependent_state;
 mod her_unrecomputable;
 mod inescapable_stage;
 mod log_of_non_positive;
@@ -40,6 +41,7 @@ pub use asin_acos_domain::AsinAcosDomain;
 pub use constant_condition::ConstantCondition;
 pub use division_by_zero::DivisionByZero;
 pub use dominant_term::DominantTerm;
+pub use goal_dependent_state::GoalDependentState;
 pub use her_unrecomputable::HerUnrecomputable;
 pub use inescapable_stage::InescapableStage;
 pub use log_of_non_positive::LogOfNonPositive;
@@ -93,6 +95,7 @@ pub static LINTS: &[&dyn Lint] = &[
     &InescapableStage,
     &MachineLivingBonus,
     &StagePotential,
+    &GoalDependentState,
 ];
 
 /// The lint registered under `code`, if any.

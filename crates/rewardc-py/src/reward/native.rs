@@ -228,21 +228,7 @@ impl NativeReward {
                 (_, Some(rw)) => rw.as_slice_mut()?,
                 (Target::Numpy(_), None) => unreachable!("a numpy result is borrowed above"),
             };
-            let (total, rest) = lanes.split_at_mut(n);
-            // `chunks_mut(0)` panics; with no rows every term buffer is empty.
-            let terms: Vec<&mut [f64]> = if n == 0 {
-                (0..program.terms.len())
-                    .map(|_| <&mut [f64]>::default())
-                    .collect()
-            } else {
-                rest.chunks_mut(n).collect()
-            };
-            let mut outputs = Outputs {
-                total,
-                terms,
-                success: self.names.has_success.then_some(&mut bytes[..]),
-                states: states.iter_mut().map(StateColumn::as_mut).collect(),
-            };
+            let mut outputs = self.outputs(n, lanes, &mut bytes, &mut states);
             let evaluated = if release {
                 // Without the GIL the kernel reads only the private copies and
                 // writes only the fresh outputs, which no Python code can reach.
@@ -282,6 +268,60 @@ impl NativeReward {
 }
 
 impl NativeReward {
+    /// `columns`, one per input in declaration order, checked as the
+    /// columns of `n` rows of each input's type.
+    fn typed_columns<'py>(
+        &self,
+        columns: &[Bound<'py, PyAny>],
+        n: usize,
+    ) -> PyResult<Vec<Typed<'py>>> {
+        let program = self.program();
+        if columns.len() != program.inputs.len() {
+            return Err(value_error(format!(
+                "reward `{}` has {} inputs, got {} columns",
+                program.name,
+                program.inputs.len(),
+                columns.len()
+            )));
+        }
+        program
+            .inputs
+            .iter()
+            .zip(columns)
+            .map(|(i, c)| {
+                let t = typed(i, c)?;
+                t.check_layout(i, n)?;
+                Ok(t)
+            })
+            .collect()
+    }
+
+    /// The output buffers of `n` rows in `lanes` (the total, then each
+    /// term), `bytes` (success, when the reward declares it) and `states`.
+    fn outputs<'a>(
+        &self,
+        n: usize,
+        lanes: &'a mut [f64],
+        bytes: &'a mut [u8],
+        states: &'a mut [StateColumn],
+    ) -> Outputs<'a> {
+        let (total, rest) = lanes.split_at_mut(n);
+        // `chunks_mut(0)` panics; with no rows every term buffer is empty.
+        let terms: Vec<&mut [f64]> = if n == 0 {
+            (0..self.program().terms.len())
+                .map(|_| <&mut [f64]>::default())
+                .collect()
+        } else {
+            rest.chunks_mut(n).collect()
+        };
+        Outputs {
+            total,
+            terms,
+            success: self.names.has_success.then_some(bytes),
+            states: states.iter_mut().map(StateColumn::as_mut).collect(),
+        }
+    }
+
     /// The states' new values as numpy arrays by name (None without state).
     fn state_dict(
         &self,
@@ -346,6 +386,17 @@ impl NativeReward {
             .terms
             .iter()
             .map(|t| t.name.clone())
+            .collect()
+    }
+
+    /// The states whose value depends on the desired goal (the analysis
+    /// crate's `goal_dependent_states`), in declaration order.
+    #[getter]
+    fn goal_dependent_states(&self) -> Vec<String> {
+        let program = self.program();
+        rewardc::goal_dependent_states(program)
+            .iter()
+            .map(|d| program.states[d.state as usize].name.clone())
             .collect()
     }
 
@@ -516,26 +567,82 @@ impl NativeReward {
         n: usize,
         out: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, Evaluation>> {
+        let typed = self.typed_columns(&columns, n)?;
+        self.run(py, &typed, n, out)
+    }
+
+    /// Evaluates `len(lengths)` sequences of transitions, each from its
+    /// first step (`rewardc::Reward::evaluate_sequences`), one call of the
+    /// backend per step: `columns` holds one array per input as
+    /// [`NativeReward::evaluate`] takes them, of `T * B` rows in time-major
+    /// order (row `t * B + b` is step `t` of sequence `b`, `T = lengths[0]`);
+    /// `lengths` must not increase; the states named in `carried` are read
+    /// from the columns before step 0 only, and then carried from each
+    /// step's new value. Returns a fresh result of `B` rows: each
+    /// sequence's last step, its states after it.
+    fn evaluate_sequences<'py>(
+        &self,
+        py: Python<'py>,
+        columns: Vec<Bound<'py, PyAny>>,
+        lengths: Vec<usize>,
+        carried: Vec<String>,
+    ) -> PyResult<Bound<'py, Evaluation>> {
         let program = self.program();
-        if columns.len() != program.inputs.len() {
-            return Err(value_error(format!(
-                "reward `{}` has {} inputs, got {} columns",
-                program.name,
-                program.inputs.len(),
-                columns.len()
-            )));
-        }
-        let typed = program
-            .inputs
+        let b = lengths.len();
+        let n = lengths
+            .first()
+            .map_or(Some(0), |&steps| steps.checked_mul(b))
+            .ok_or_else(|| value_error("the sequences' rows overflow"))?;
+        let carried = carried
             .iter()
-            .zip(&columns)
-            .map(|(i, c)| {
-                let t = typed(i, c)?;
-                t.check_layout(i, n)?;
-                Ok(t)
+            .map(|name| {
+                program.state_index(name).ok_or_else(|| {
+                    value_error(format!("reward `{}` has no state `{name}`", program.name))
+                })
             })
             .collect::<PyResult<Vec<_>>>()?;
-        self.run(py, &typed, n, out)
+        let typed = self.typed_columns(&columns, n)?;
+        let len = checked_len(program.terms.len() + 1, b)?;
+        // Every allocation is made before the inputs are borrowed.
+        let mut block = vec![0.0; len];
+        let mut bytes = vec![0u8; if self.names.has_success { b } else { 0 }];
+        let mut states: Vec<StateColumn> = program
+            .states
+            .iter()
+            .map(|s| StateColumn::zeros(s.ty, b))
+            .collect();
+        let held = program
+            .inputs
+            .iter()
+            .zip(&typed)
+            .map(|(i, t)| Held::read(i, t, n, false))
+            .collect::<PyResult<Vec<_>>>()?;
+        let batch = Batch {
+            n,
+            columns: held
+                .iter()
+                .zip(&program.inputs)
+                .map(|(h, i)| {
+                    h.column(i.ty)
+                        .map_err(|e| value_error(format!("input `{}`: {e}", i.name)))
+                })
+                .collect::<PyResult<Vec<_>>>()?,
+        };
+        {
+            let mut outputs = self.outputs(b, &mut block, &mut bytes, &mut states);
+            self.inner
+                .evaluate_sequences(&batch, &lengths, &carried, &mut outputs)
+                .map_err(|e| value_error(e.to_string()))?;
+        }
+        drop(batch);
+        drop(held);
+        let flags = self
+            .names
+            .has_success
+            .then(|| bytes.iter().map(|&f| f != 0).collect());
+        let result = Bound::new(py, Evaluation::owned(py, &self.names, b, block, flags)?)?;
+        result.get().set_state(self.state_dict(py, states, b)?);
+        Ok(result)
     }
 
     /// A zero-filled result of `n` rows, for `evaluate(..., out=)` to write into.
