@@ -32,6 +32,22 @@ The reward is found on the environment (`rewardc.wrap` exposes it) or given
 as `replay_buffer_kwargs=dict(reward=...)`. It pickles with the buffer, so
 `save_replay_buffer`/`load_replay_buffer` work; pickles hold only the rows
 written so far, not the whole preallocated buffer.
+
+A reward with memory (`state`, a reward machine, `prev.action[A:B]`,
+`episode.*`) reads inputs that no observation holds: `rewardc.wrap` puts
+them in each step's `info["rewardc_inputs"]` (a state's value before the
+step under the state's name), and `add` stores them beside the transition.
+A real sample is evaluated on them as stored. A relabeled sample's states
+that depend on the goal (`Reward.goal_dependent_states`) have other values
+for the new goal: they are recomputed along the stored episode, from its
+start (each at its `init`) up to the sampled transition, for the new goal,
+with every other input (the goal-independent states too) as stored, and
+the reward is that of the last step. The episode's start and the step
+index of each transition are SB3's own bookkeeping (`ep_start`). The
+relabeled samples of one batch are one `Reward.evaluate_sequences` call:
+the loop over the steps runs in Rust, one kernel call per step on the
+samples still running, so a sample at step index `t` costs `t + 1` kernel
+rows (`rewardc check` says so: `goal-dependent-state`).
 """
 
 from __future__ import annotations
@@ -47,16 +63,17 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 from stable_baselines3.her.her_replay_buffer import HerReplayBuffer
 
-from .binding import INPUTS_INFO_KEY, InputBinding, RelabelError
+from .binding import INPUTS_INFO_KEY, BoundInput, InputBinding, RelabelError
 from .protocols import EvaluationLike, RewardLike
+from .reward import Reward
 
 __all__ = ["RewardHerReplayBuffer"]
 
 # The per-row arrays of a (Her)DictReplayBuffer, which a pickle may cut to the rows written.
 _ROW_ARRAYS = ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length")
-_ROW_DICTS = ("observations", "next_observations")
+_ROW_DICTS = ("observations", "next_observations", "memory")
 # Caches rebuilt from the rest of the state, never pickled.
-_DERIVED = ("_binding", "_valid_rows", "_result")
+_DERIVED = ("_binding", "_valid_rows", "_result", "_memory_inputs", "_goal_states")
 # SB3's per-part sampling steps: a subclass that overrides one gets SB3's `sample`, which calls them.
 _HOOKS = ("_get_real_samples", "_get_virtual_samples", "_sample_goals")
 
@@ -101,8 +118,13 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         if reward is None:
             reward = _reward_of(env)
         # Check the reward before allocating the buffer: a reward that does not fit fails fast.
-        binding = InputBinding(reward, observation_space, action_space)
+        binding = InputBinding(reward, observation_space, action_space, memory=True)
         binding.require_relabelable("RewardHerReplayBuffer")
+        if binding.reads_memory and not isinstance(reward, Reward):
+            raise RelabelError(
+                f"RewardHerReplayBuffer: reward `{reward.name}` remembers the episode, which the buffer replays "
+                "with `Reward.evaluate_sequences`: give it a compiled `rewardc.Reward`"
+            )
         if not binding.goal_conditioned:
             raise RelabelError(
                 "RewardHerReplayBuffer: the observation space has no `achieved_goal`/`desired_goal`, so there is "
@@ -124,10 +146,20 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         self.reward: RewardLike = reward
         self.actions_are_scaled = actions_are_scaled
         self.check_inputs = check_inputs
+        #: Per input that the episode's memory supplies (a state's value before the step, the previous
+        #: action, `episode.*`), its value at every stored transition, `(buffer_size, n_envs, ...)`.
+        self.memory: dict[str, np.ndarray] = {
+            b.name: np.zeros(
+                (self.buffer_size, self.n_envs, *((b.width,) if b.is_vector else ())),
+                dtype=np.bool_ if b.type == "bool" else np.float64,
+            )
+            for b in binding.inputs
+            if b.from_memory
+        }
         self._bind()
 
     def _bind(self) -> None:
-        self._binding = InputBinding(self.reward, self.observation_space, self.action_space)
+        self._binding = InputBinding(self.reward, self.observation_space, self.action_space, memory=True)
         space = self.action_space
         # The action space's bounds, when stored actions are rescaled from them.
         self._action_bounds: tuple[np.ndarray, np.ndarray] | None = None
@@ -143,7 +175,13 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         stored = [b for b in self._binding.inputs if b.source.kind in ("observation", "achieved_goal")]
         self._next_keys = sorted({b.source.kind for b in stored if not b.prev})
         self._prev_keys = sorted({b.source.kind for b in stored if b.prev})
-        self._needs_action = any(b.source.kind == "action" for b in self._binding.inputs)
+        self._needs_action = any(b.source.kind == "action" and not b.from_memory for b in self._binding.inputs)
+        #: The inputs the episode's memory supplies, stored by `add` from the infos.
+        self._memory_inputs: tuple[BoundInput, ...] = tuple(b for b in self._binding.inputs if b.from_memory)
+        #: The states a relabeled goal changes, recomputed along the stored episode (see the module doc).
+        self._goal_states: tuple[str, ...] = (
+            self.reward.goal_dependent_states if isinstance(self.reward, Reward) else ()
+        )
         # The flat indices (row * n_envs + env) of the transitions that can be sampled, or None
         # until `sample` needs them; see `_valid_indices`.
         self._valid_rows: np.ndarray | None = None
@@ -170,12 +208,79 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         obs: dict[str, np.ndarray],
         actions: np.ndarray | None,
         desired_goals: np.ndarray,
+        rows: np.ndarray,
+        n_real: int,
     ) -> np.ndarray:
-        """The reward of gathered transitions (stored arrays, batch first) for `desired_goals`, float32 `(N,)`."""
+        """The reward of gathered transitions (stored arrays, batch first) for `desired_goals`, float32 `(N,)`.
+
+        `rows` are their flat indices; the first `n_real` have their stored
+        goal, the others a relabeled one. Relabeled rows of a reward whose
+        state depends on the goal are replayed along their episodes
+        (`_replayed`); every other row is one call into the kernel.
+        """
+        n = len(desired_goals)
+        replay = n - n_real if self._goal_states else 0
+        kept = n - replay
+        total = np.empty(n, dtype=np.float32)
+        if kept:
+            head = {k: v[:kept] for k, v in next_obs.items()}
+            before = {k: v[:kept] for k, v in obs.items()}
+            acts = None if actions is None else actions[:kept]
+            inputs = self._stored_inputs(head, before, acts, desired_goals[:kept], rows[:kept])
+            # One call into the kernel; the float32 copy leaves the result free for the next.
+            total[:kept] = self._evaluate(inputs, kept).total
+        if replay:
+            total[kept:] = self._replayed(rows[kept:], desired_goals[kept:])
+        return total
+
+    def _stored_inputs(
+        self,
+        next_obs: dict[str, np.ndarray],
+        obs: dict[str, np.ndarray],
+        actions: np.ndarray | None,
+        desired_goals: np.ndarray,
+        rows: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        """Every input of the transitions at flat indices `rows` (their arrays gathered), for `desired_goals`."""
         actions = self._env_actions(actions) if self._needs_action and actions is not None else None
         inputs = self._binding.gather(next_obs=next_obs, obs=obs, action=actions, desired_goal=desired_goals)
-        # The one call into the kernel per sampled batch; the float32 copy leaves the result free for the next.
-        return self._evaluate(inputs, len(desired_goals)).total.astype(np.float32)
+        for b in self._memory_inputs:
+            inputs[b.name] = _take(self.memory[b.name], rows)
+        return inputs
+
+    def _replayed(self, rows: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """The reward of the transitions at flat indices `rows` for the new `goals`, float64 `(N,)`: each
+        episode replayed from its start to the transition, the goal-dependent states carried from step to
+        step (from their `init`), every other input as stored; one `evaluate_sequences` call for all."""
+        size, n_envs = self.buffer_size, self.n_envs
+        ep_start = _take(self.ep_start, rows)
+        # SB3 keeps every row of an episode that can be sampled: it cuts an episode whole when it
+        # starts overwriting it, so the rows from `ep_start` to the transition are all the episode's.
+        lengths = (rows // n_envs - ep_start) % size + 1
+        order = np.argsort(-lengths, kind="stable")
+        lengths, rows, ep_start = lengths[order], rows[order], ep_start[order]
+        steps, count = int(lengths[0]), len(rows)
+        # The flat index of step t of each sample's episode, (T, B); past the sample's own step, the
+        # sample itself (never read).
+        t = np.arange(steps).reshape(-1, 1)
+        at = (ep_start + np.minimum(t, lengths - 1)) % size
+        flat = (at * n_envs + rows % n_envs).reshape(-1)
+        next_obs = {k: _take(self.next_observations[k], flat) for k in self._next_keys}
+        obs = {k: _take(self.observations[k], flat) for k in self._prev_keys}
+        actions = _take(self.actions, flat) if self._needs_action else None
+        desired = np.broadcast_to(goals[order], (steps, *goals.shape)).reshape(steps * count, -1)
+        inputs = {
+            name: v.reshape(steps, count, *v.shape[1:])
+            for name, v in self._stored_inputs(next_obs, obs, actions, desired, flat).items()
+        }
+        assert isinstance(self.reward, Reward)
+        for name, value in self.reward.initial_state(count).items():
+            if name in self._goal_states:
+                inputs[name][0] = value
+        evaluation = self.reward.evaluate_sequences(inputs, lengths, self._goal_states)
+        total = np.empty(count)
+        total[order] = evaluation.total
+        return total
 
     def _evaluate(self, inputs: dict[str, np.ndarray], n: int) -> EvaluationLike:
         """`reward.evaluate(**inputs)`, into a result kept for the next batch of `n` rows when the reward can."""
@@ -200,7 +305,9 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         next_obs = {k: self.next_observations[k][batch_indices, env_indices] for k in self._next_keys}
         obs = {k: self.observations[k][batch_indices, env_indices] for k in self._prev_keys}
         actions = self.actions[batch_indices, env_indices] if self._needs_action else None
-        return self._rewards(next_obs, obs, actions, desired_goals)
+        rows = np.asarray(batch_indices) * self.n_envs + np.asarray(env_indices)
+        # Any goal may be given: a reward whose state depends on it replays every row's episode.
+        return self._rewards(next_obs, obs, actions, desired_goals, rows, 0)
 
     # -- sampling -------------------------------------------------------------------------------
 
@@ -284,7 +391,7 @@ class RewardHerReplayBuffer(HerReplayBuffer):
                     out[key] = _take(array, rows)
         actions = _take(self.actions, rows)
         dones = _take(self.dones, rows) * (1 - _take(self.timeouts, rows))
-        rewards = self._rewards(next_obs, obs, actions, next_obs["desired_goal"]).reshape(-1, 1)
+        rewards = self._rewards(next_obs, obs, actions, next_obs["desired_goal"], rows, n_real).reshape(-1, 1)
         # Every array here was made for this batch alone, so on the CPU a tensor can take it over (no
         # copy); what VecNormalize returns is copied, as SB3 copies it.
         tensor: Callable[[np.ndarray], th.Tensor] = th.from_numpy if self._on_cpu else self.to_torch
@@ -330,9 +437,26 @@ class RewardHerReplayBuffer(HerReplayBuffer):
     ) -> None:
         if self.check_inputs and self._binding.beyond_goals:
             self._check_step_inputs(obs, next_obs, action, done, infos)
+        if self._memory_inputs:
+            self._store_memory(infos)
         if self.ep_length[self.pos].any():
             self._valid_rows = None  # SB3 is about to cut the old episode stored here
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def _store_memory(self, infos: list[dict[str, Any]]) -> None:
+        """Stores, at the row `add` is about to write, the inputs the episode's memory supplied at step time."""
+        for b in self._memory_inputs:
+            column = self.memory[b.name]
+            for env, info in enumerate(infos):
+                try:
+                    column[self.pos, env] = info[INPUTS_INFO_KEY][b.name]
+                except (KeyError, TypeError):
+                    raise RelabelError(
+                        f"RewardHerReplayBuffer: reward `{self.reward.name}` reads `{b.name}` ({b.where}), which "
+                        f"the episode's memory supplies, and the info of environment {env} has no "
+                        f"`{INPUTS_INFO_KEY}[{b.name!r}]`: wrap the environment with rewardc.wrap(env, reward), "
+                        "which records it at every step"
+                    ) from None
 
     def _compute_episode_length(self, env_idx: int) -> None:
         self._valid_rows = None  # an episode ends: its rows become valid
@@ -358,6 +482,8 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         stored_next = {k: np.asarray(next_obs[k])[rows] for k in self._next_keys}
         stored_prev = {k: np.asarray(obs[k])[rows] for k in self._prev_keys}
         for b in self._binding.beyond_goals:
+            if b.from_memory:
+                continue  # stored from the infos themselves
             stored = self._binding.read(b, next_obs=stored_next, obs=stored_prev, action=actions)
             seen = np.asarray([infos[i][INPUTS_INFO_KEY][b.name] for i in rows]).reshape(stored.shape)
             if not np.array_equal(stored, seen):
@@ -383,7 +509,8 @@ class RewardHerReplayBuffer(HerReplayBuffer):
             for name in _ROW_ARRAYS:
                 state[name] = state[name][:pos].copy()
             for name in _ROW_DICTS:
-                state[name] = {k: v[:pos].copy() for k, v in state[name].items()}
+                if name in state:
+                    state[name] = {k: v[:pos].copy() for k, v in state[name].items()}
             if "infos" in state:
                 state["infos"] = state["infos"][:pos].copy()
         return state
@@ -402,13 +529,15 @@ class RewardHerReplayBuffer(HerReplayBuffer):
             for name in _ROW_ARRAYS:
                 state[name] = grow(state[name])
             for name in _ROW_DICTS:
-                state[name] = {k: grow(v) for k, v in state[name].items()}
+                if name in state:
+                    state[name] = {k: grow(v) for k, v in state[name].items()}
             if "infos" in state:
                 infos = np.array([[{} for _ in range(n_envs)] for _ in range(size)])
                 infos[:rows] = state["infos"]
                 state["infos"] = infos
         if "infos" not in state:
             state["infos"] = np.array([[{} for _ in range(n_envs)] for _ in range(size)])
+        state.setdefault("memory", {})  # pickled before the buffer stored memory (no reward had any)
         super().__setstate__(state)
         self._bind()
 

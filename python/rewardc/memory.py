@@ -45,8 +45,9 @@ def goal_dependent_states(reward: RewardLike) -> tuple[str, ...]:
     """The states whose values depend on the goal, so that a relabeled goal changes them along the
     episode: `compute_reward` cannot recompute a reward that reads one from one stored transition.
 
-    The one place that decides it. Until the analysis says which states read the goal (a reward's
-    `goal_dependent_states`, a sequence of state names), every state is taken to.
+    The one place that decides it: a `rewardc.Reward`'s `goal_dependent_states`, the analysis crate's
+    answer (a state whose update reads an input `from desired_goal`, through lets, guards or other
+    states); a reward that does not say is taken to have every state depend on the goal.
     """
     names = getattr(reward, "goal_dependent_states", None)
     if names is None:
