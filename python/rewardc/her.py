@@ -175,6 +175,9 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         stored = [b for b in self._binding.inputs if b.source.kind in ("observation", "achieved_goal")]
         self._next_keys = sorted({b.source.kind for b in stored if not b.prev})
         self._prev_keys = sorted({b.source.kind for b in stored if b.prev})
+        # The observation's columns up to the last an input reads.
+        ends = [b.source.end for b in self._binding.inputs if b.source.kind == "observation" and b.source.end]
+        self._observation_end: int | None = max(ends) if ends else None
         self._needs_action = any(b.source.kind == "action" and not b.from_memory for b in self._binding.inputs)
         #: The inputs the episode's memory supplies, stored by `add` from the infos.
         self._memory_inputs: tuple[BoundInput, ...] = tuple(b for b in self._binding.inputs if b.from_memory)
@@ -248,6 +251,18 @@ class RewardHerReplayBuffer(HerReplayBuffer):
             inputs[b.name] = _take(self.memory[b.name], rows)
         return inputs
 
+    def _gather(self, stored: dict[str, np.ndarray], keys: list[str], rows: np.ndarray) -> dict[str, np.ndarray]:
+        """`stored[key]` at the flat indices `rows` for each of `keys`; of the observation only its first
+        columns, up to the last one an input reads (an episode's replay gathers many rows)."""
+        out = {}
+        for key in keys:
+            array = stored[key]
+            view = array.reshape(-1, *array.shape[2:])
+            if key == "observation" and self._observation_end is not None:
+                view = view[:, : self._observation_end]
+            out[key] = view.take(rows, axis=0)
+        return out
+
     def _replayed(self, rows: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """The reward of the transitions at flat indices `rows` for the new `goals`, float64 `(N,)`: each
         episode replayed from its start to the transition, the goal-dependent states carried from step to
@@ -265,18 +280,25 @@ class RewardHerReplayBuffer(HerReplayBuffer):
         t = np.arange(steps).reshape(-1, 1)
         at = (ep_start + np.minimum(t, lengths - 1)) % size
         flat = (at * n_envs + rows % n_envs).reshape(-1)
-        next_obs = {k: _take(self.next_observations[k], flat) for k in self._next_keys}
-        obs = {k: _take(self.observations[k], flat) for k in self._prev_keys}
+        next_obs = self._gather(self.next_observations, self._next_keys, flat)
+        obs = self._gather(self.observations, self._prev_keys, flat)
         actions = _take(self.actions, flat) if self._needs_action else None
-        desired = np.broadcast_to(goals[order], (steps, *goals.shape)).reshape(steps * count, -1)
-        inputs = {
-            name: v.reshape(steps, count, *v.shape[1:])
-            for name, v in self._stored_inputs(next_obs, obs, actions, desired, flat).items()
-        }
+        # The new goals at every step, float64 as the kernel reads them (one copy).
+        desired = np.repeat(goals[order].astype(np.float64)[None], steps, axis=0).reshape(steps * count, -1)
+        if self._needs_action and actions is not None:
+            actions = self._env_actions(actions)
+        gathered = self._binding.gather(next_obs=next_obs, obs=obs, action=actions, desired_goal=desired)
+        for b in self._memory_inputs:
+            if b.name not in self._goal_states:
+                gathered[b.name] = _take(self.memory[b.name], flat)
+        inputs = {name: v.reshape(steps, count, *v.shape[1:]) for name, v in gathered.items()}
+        # The carried states are read before the first step only: their `init` there, zeros after.
         assert isinstance(self.reward, Reward)
         for name, value in self.reward.initial_state(count).items():
             if name in self._goal_states:
-                inputs[name][0] = value
+                column = np.zeros((steps, *value.shape), dtype=value.dtype)
+                column[0] = value
+                inputs[name] = column
         evaluation = self.reward.evaluate_sequences(inputs, lengths, self._goal_states)
         total = np.empty(count)
         total[order] = evaluation.total
