@@ -12,8 +12,8 @@
 use proptest::prelude::*;
 use rewardc_analysis::{analyze_with, AbstractValue, ParamValues, Ranges};
 use rewardc_ir::{
-    validate, Batch, BinaryOp, Input, Node, NodeId, Op, Param, Program, Range, Term, Type, UnaryOp,
-    ValidProgram, Value, IR_VERSION,
+    validate, Batch, BinaryOp, Input, Node, NodeId, Op, Param, Program, Range, StateColumn, Term,
+    Type, UnaryOp, ValidProgram, Value, IR_VERSION,
 };
 use rewardc_ir::{MjpcNorm, Sigmoid};
 use std::path::Path;
@@ -506,6 +506,60 @@ fn sample(rng: &mut Rng, program: &Program, index: usize) -> Vec<f64> {
     }
 }
 
+/// For an input holding a state's old value: its node, and whether the state is a machine's
+/// stage index.
+fn state_input(program: &Program, index: usize) -> Option<(NodeId, bool)> {
+    let slot = program
+        .states
+        .iter()
+        .position(|s| s.slot as usize == index)?;
+    let node = program
+        .nodes
+        .iter()
+        .position(|n| matches!(n.op, Op::Input { index: i } if i as usize == index))?;
+    let stage = program.machines.iter().any(|m| m.state as usize == slot);
+    Some((node as NodeId, stage))
+}
+
+/// A value inside `set` (an input node's range): its bounds, zero, or between them; a stage
+/// index when `stage`. An unbounded side is drawn as the free inputs are.
+fn sample_inside(rng: &mut Rng, set: &AbstractValue, stage: bool) -> Vec<f64> {
+    let mut lane = |i: &rewardc_analysis::Interval| -> f64 {
+        let free = if rng.chance(0.6) {
+            rng.pick(WILD)
+        } else {
+            (rng.unit() - 0.5) * 10.0
+        };
+        let (lo, hi) = (i.lo, i.hi);
+        let x = match rng.below(4) {
+            0 => lo,
+            1 => hi,
+            2 => 0.0,
+            _ if lo.is_finite() && hi.is_finite() => lo + (hi - lo) * rng.unit(),
+            _ => free,
+        };
+        let x = if stage { x.round() } else { x };
+        if x.is_finite() && i.contains(x) {
+            x
+        } else if lo.is_finite() {
+            lo
+        } else if hi.is_finite() {
+            hi
+        } else {
+            free
+        }
+    };
+    match set {
+        AbstractValue::Scalar(i) => vec![lane(i)],
+        AbstractValue::Vec(lanes) => lanes.iter().map(&mut lane).collect(),
+        AbstractValue::Bool(b) => vec![match (b.can_be_false, b.can_be_true) {
+            (true, true) => f64::from(u8::from(rng.chance(0.5))),
+            (false, true) => 1.0,
+            _ => 0.0,
+        }],
+    }
+}
+
 fn inside(v: f64, set: &AbstractValue, lane: usize) -> bool {
     match set {
         AbstractValue::Scalar(i) => i.contains(v),
@@ -526,10 +580,17 @@ fn check_rows(
     rows: usize,
 ) -> Result<(), String> {
     let p = valid.program();
+    // A state's old value is one its `init` and `next` produce (the host feeds back what the
+    // kernel returned): the analysis's fixpoint range for it, under the params evaluated with
+    // (the first set's), and for a machine a stage's index. Elsewhere the inputs are free.
+    let reachable = &sets[0].1;
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); p.inputs.len()];
     for _ in 0..rows {
         for (i, col) in columns.iter_mut().enumerate() {
-            col.extend(sample(rng, p, i));
+            col.extend(match state_input(p, i) {
+                Some((node, stage)) => sample_inside(rng, reachable.node(node), stage),
+                None => sample(rng, p, i),
+            });
         }
     }
     let bools: Vec<Vec<u8>> = columns
@@ -595,6 +656,28 @@ fn check_rows(
                         s[row],
                         inputs()
                     ));
+                }
+            }
+            // The states' ranges are an invariant: from old values inside them, the new values
+            // stay inside (what makes drawing the old values from them sound).
+            for (k, state) in p.states.iter().enumerate() {
+                let Some((node, _)) = state_input(p, state.slot as usize) else {
+                    continue;
+                };
+                let w = state.ty.width();
+                let values: Vec<f64> = match &ev.states[k] {
+                    StateColumn::Lanes(v) => v[row * w..row * w + w].to_vec(),
+                    StateColumn::Bool(v) => vec![f64::from(v[row])],
+                };
+                for (lane, &v) in values.iter().enumerate() {
+                    if !inside(v, ranges.node(node), lane) {
+                        return Err(format!(
+                            "{what}: state `{}` lane {lane} becomes {v:?}, outside its range {:?}, for {}",
+                            state.name,
+                            ranges.node(node),
+                            inputs()
+                        ));
+                    }
                 }
             }
         }
