@@ -69,6 +69,14 @@ def _name(p: Path) -> str:
     return str(p.relative_to(REPO))
 
 
+def _seed(p: Path) -> int:
+    """The seed of a program's batch, from its path inside the repository: every checkout draws
+    the same inputs. (It was the absolute path's length, so the draws moved with the checkout's
+    location; the offset of 11 keeps the draws the known deviations below were found with, in a
+    checkout whose absolute prefix was 11 characters long.)"""
+    return len(_name(p)) + 11
+
+
 def _width(type_: str) -> int | None:
     return int(type_[3:]) if type_.startswith("vec") else None
 
@@ -167,6 +175,9 @@ KNOWN_DEVIATIONS: dict[tuple[str, str, str], str] = {
         "PickCube-v1",
         "jax",
     ): "XLA's tanh near 1 (1 - tanh(19) is 7.8e-16, glibc's 0): `1 - tanh(5 * d)` off by up to 1e-15 absolute",
+    # robosuite's staged rewards are made of `1 - tanh(10 * d)`: the same deviation.
+    ("float64", "Lift", "jax"): "XLA's tanh near 1: `1 - tanh(10 * d)` off by up to 1e-15 absolute",
+    ("float64", "PickPlaceCan", "jax"): "XLA's tanh near 1: `1 - tanh(10 * d)` off by up to 1e-15 absolute",
     (
         "float64",
         "power_edges",
@@ -194,7 +205,7 @@ def test_float64_matches_the_interpreter(path: Path, target: str) -> None:
         # torch's float64 sqrt on the CPU was measured 1 ulp off the correctly rounded one on some
         # rows (docs/backends.md): programs with a square root get the libm bound there.
         uses_libm = uses_libm or bool(re.search(r"torch\.sqrt\(|_norm\(|_quat_angle\(", reward.emit("torch")))
-    inputs = _batch(reward, seed=len(str(path)), nonfinite=True)
+    inputs = _batch(reward, seed=_seed(path), nonfinite=True)
     total, terms, success = _interp(reward, inputs)
     out = module.reward(_to_target(target, inputs, np.float64))
     got = {"total": _np(out.total), **{f"term {k}": _np(v) for k, v in out.terms.items()}}
@@ -240,7 +251,7 @@ def test_float32_is_within_the_bound(path: Path, target: str) -> None:
     reward, module = _module(path, target)
     if all(i.type == "bool" for i in reward.inputs):
         pytest.skip("no floating input: the module computes in the default float dtype")
-    inputs = _batch(reward, seed=len(str(path)) + 1, nonfinite=False)
+    inputs = _batch(reward, seed=_seed(path) + 1, nonfinite=False)
     # The interpreter gets the same float32-rounded inputs: only the arithmetic differs.
     rounded = {k: (v if v.dtype == bool else v.astype(np.float32).astype(np.float64)) for k, v in inputs.items()}
     total, terms, _ = _interp(reward, rounded)
