@@ -66,24 +66,33 @@ fn snapshot(case: &Path, rendered: &str, bless: bool) -> Option<String> {
     }
 }
 
-#[test]
-fn invalid_programs_match_their_snapshots() {
-    let dir = root().join("tests/ui/invalid");
+/// Each `.reward` under `tests/ui/DIR`, compiled and rendered by `render` (or a failure
+/// message), against its snapshot: the cases and the failures.
+fn snapshot_cases(
+    dir: &str,
+    render: impl Fn(&Path, Result<rewardc::Compiled, rewardc::Failed>) -> Result<String, String>,
+) -> (Vec<PathBuf>, Vec<String>) {
+    let dir = root().join("tests/ui").join(dir);
     let cases = files(&dir, "reward");
     assert!(!cases.is_empty(), "no cases under {}", dir.display());
     let bless = std::env::var_os("BLESS").is_some();
     let mut failures = Vec::new();
     for case in &cases {
         let bytes = std::fs::read(case).unwrap();
-        let rendered = match rewardc::compile_bytes(&rel(case), &bytes) {
-            Ok(_) => {
-                failures.push(format!("{}: compiled, but it is under invalid/", rel(case)));
-                continue;
-            }
-            Err(f) => f.render(),
-        };
-        failures.extend(snapshot(case, &rendered, bless));
+        match render(case, rewardc::compile_bytes(&rel(case), &bytes)) {
+            Ok(rendered) => failures.extend(snapshot(case, &rendered, bless)),
+            Err(failure) => failures.push(failure),
+        }
     }
+    (cases, failures)
+}
+
+#[test]
+fn invalid_programs_match_their_snapshots() {
+    let (cases, failures) = snapshot_cases("invalid", |case, compiled| match compiled {
+        Ok(_) => Err(format!("{}: compiled, but it is under invalid/", rel(case))),
+        Err(f) => Ok(f.render()),
+    });
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",
@@ -103,28 +112,15 @@ fn compile_ok(path: &Path) -> rewardc::Compiled {
 
 #[test]
 fn lint_programs_match_their_snapshots() {
-    let dir = root().join("tests/ui/lints");
-    let cases = files(&dir, "reward");
-    assert!(!cases.is_empty(), "no cases under {}", dir.display());
-    let bless = std::env::var_os("BLESS").is_some();
-    let mut failures = Vec::new();
-    for case in &cases {
-        let bytes = std::fs::read(case).unwrap();
-        let compiled = match rewardc::compile_bytes(&rel(case), &bytes) {
-            Ok(c) => c,
-            Err(f) => {
-                failures.push(format!("{}: does not compile:\n{}", rel(case), f.render()));
-                continue;
-            }
-        };
-        let rendered = compiled
+    let (_, failures) = snapshot_cases("lints", |case, compiled| match compiled {
+        Ok(c) => Ok(c
             .warnings
             .iter()
-            .map(|d| rewardc::diagnostics::render_human(d, &compiled.source))
+            .map(|d| rewardc::diagnostics::render_human(d, &c.source))
             .collect::<Vec<_>>()
-            .join("\n");
-        failures.extend(snapshot(case, &rendered, bless));
-    }
+            .join("\n")),
+        Err(f) => Err(format!("{}: does not compile:\n{}", rel(case), f.render())),
+    });
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
