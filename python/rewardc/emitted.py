@@ -16,7 +16,7 @@ from typing import Any, NamedTuple, Protocol
 
 from rewardc.reward import Reward
 
-__all__ = ["Output", "RewardFunction", "bind", "load_module"]
+__all__ = ["WIDE", "Output", "RewardFunction", "bind", "load_module"]
 
 
 class Output(NamedTuple):
@@ -38,11 +38,20 @@ class RewardFunction(Protocol):
     def __call__(self, inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Any: ...
 
 
-def load_module(reward: Reward, target: str) -> types.ModuleType:
+#: With ``ordered_sums=False``, sums over more lanes than this use the library's own reduction.
+#: Measured at N = 65,536 rows in float64 on one CPU thread, the sum of ``v * v`` as the
+#: left-to-right chain against the library's sum: under ``jax.jit`` the chain was faster up to 12
+#: lanes (0.9 against 2.1 ms at 8), 2x slower at 16 and 12x at 78; in eager torch it was slower
+#: from 4 lanes on (5.7 against 2.9 ms at 8), with a build running beside it.
+WIDE = 8
+
+
+def load_module(reward: Reward, target: str, *, ordered_sums: bool = True) -> types.ModuleType:
     """The module ``rewardc emit --target TARGET`` writes for ``reward``, executed.
 
     Its source is registered with :mod:`linecache`, so tracebacks and ``inspect.getsource`` show
-    the emitted lines.
+    the emitted lines. ``ordered_sums=False`` sets the module's ``ORDERED_SUM_LANES`` to
+    :data:`WIDE` (see :func:`rewardc.jax.compile`).
     """
     source = reward.emit(target)
     filename = f"<rewardc emit --target {target} {reward.name}>"
@@ -50,6 +59,8 @@ def load_module(reward: Reward, target: str) -> types.ModuleType:
     module.__file__ = filename
     linecache.cache[filename] = (len(source), None, source.splitlines(keepends=True), filename)
     exec(compile(source, filename, "exec"), module.__dict__)
+    if not ordered_sums:
+        setattr(module, "ORDERED_SUM_LANES", WIDE)  # noqa: B010 (a module attribute mypy cannot see)
     return module
 
 

@@ -27,21 +27,27 @@
 
 use std::fmt::Write as _;
 
-use rewardc_ir::ops::{self, Lanes, Libm};
-use rewardc_ir::{BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram, Value};
+use rewardc_ir::ops::{self, Lanes, Libm, OneLane};
+use rewardc_ir::{eval, BinaryOp, NodeId, Op, Program, Type, UnaryOp, ValidProgram, Value};
 
 pub use rewardc_ir::table::Target;
 use rewardc_ir::table::{BinaryHow, UnaryHow};
 
 /// The Python module for `program` in `target`.
 pub fn emit(program: &ValidProgram, target: Target) -> String {
+    let nodes = &program.program().nodes;
+    let (offsets, len) = eval::offsets(nodes);
     let mut e = Emitter {
         target,
         program: program.program(),
         body: Vec::new(),
         next_temp: 0,
-        done: vec![false; program.program().nodes.len()],
+        done: vec![false; nodes.len()],
         exprs: Vec::new(),
+        known: vec![None; nodes.len()],
+        lanes: vec![0.0; len],
+        offsets,
+        constants: Vec::new(),
     };
     e.function(program);
     let mut out = String::new();
@@ -49,6 +55,7 @@ pub fn emit(program: &ValidProgram, target: Target) -> String {
     out.push_str(prelude(target));
     out.push('\n');
     out.push_str(&tables(program.program()));
+    out.push_str(&constants_table(&e.constants));
     out.push_str(
         "\n\ndef reward(inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Output:\n",
     );
@@ -240,6 +247,20 @@ fn tables(p: &Program) -> String {
     t
 }
 
+/// The module-level table of the constants `reward` reads as arrays (`k0`,
+/// `k1`, ...: the values it folded that an operation needs as an array of
+/// the computation's dtype, not as a Python number).
+fn constants_table(constants: &[Value]) -> String {
+    let mut t = String::from(
+        "#: The folded constants `reward` reads as arrays (k0, k1, ...), made in the inputs' dtype.\nCONSTANTS: tuple[Any, ...] = (",
+    );
+    for c in constants {
+        let _ = write!(t, "{}, ", literal(c));
+    }
+    t.push_str(")\n");
+    t
+}
+
 /// An input's or a state's width in the tables: 0 for a scalar, -1 for a bool, N for a vecN.
 fn width_code(ty: Type) -> i64 {
     match ty {
@@ -262,11 +283,12 @@ fn prelude(target: Target) -> &'static str {
 }
 
 /// The helpers that read the same in every target: `$xp` is the target's
-/// module, `$all` its `all` over the lane axis, `$atan2` the name of its
-/// `atan2`, `$lanes` an expression of `v` whose item `k` is lane `k` of
-/// every row (the reductions read each lane from it once).
+/// module, `$all` its `all` over the lane axis, `$sum` its sum over the
+/// lane axis, `$atan2` the name of its `atan2`, `$lanes` an expression of
+/// `v` whose item `k` is lane `k` of every row (the reductions read each
+/// lane from it once).
 macro_rules! common {
-    ($xp:literal, $all:literal, $atan2:literal, $lanes:literal) => {
+    ($xp:literal, $all:literal, $sum:literal, $atan2:literal, $lanes:literal) => {
         concat!(
             "
 def _minimum(a: Any, b: Any) -> Any:
@@ -302,8 +324,21 @@ def _lanes(v: Any) -> Any:
             "
 
 
+#: Sums (and `dot`, `norm`, `norm1`, `mean`) over at most this many lanes add the lanes left to
+#: right, the interpreter's order: in float64, bit for bit its result. Wider ones use the
+#: library's own sum, which may add in any order (docs/backends.md bounds it). `compile(reward,
+#: ordered_sums=False)` sets 8; a vendored module may set it too.
+ORDERED_SUM_LANES: float = float(\"inf\")
+
+
 def _sum(v: Any) -> Any:
     # ((v0 + v1) + v2) + ..., left to right.
+    if v.shape[-1] > ORDERED_SUM_LANES:
+        return ",
+            $xp,
+            ".",
+            $sum,
+            "
     lanes = _lanes(v)
     acc = lanes[0]
     for k in range(1, v.shape[-1]):
@@ -490,6 +525,7 @@ def _concat(parts: list[Any]) -> Any:
             common!(
                 $xp,
                 "all(v - v == 0, axis=-1)",
+                "sum(v, axis=-1)",
                 "arctan2",
                 "[v[..., k] for k in range(v.shape[-1])]"
             ),
@@ -512,7 +548,7 @@ def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
             $xp,
             ".bool_ if isinstance(x, bool) else dtype)
 
-    return arrays, dtype, (batch, const)
+    return arrays, dtype, (batch, const, tuple(const(x) for x in CONSTANTS))
 
 
 def _float(x: Any, dtype: Any) -> Any:
@@ -585,6 +621,7 @@ def _concat(parts: list[Any]) -> Any:
     common!(
         "torch",
         "all(v - v == 0, dim=-1)",
+        "sum(v, dim=-1)",
         "atan2",
         "v.movedim(-1, 0).contiguous()"
     ),
@@ -600,7 +637,21 @@ def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
     def const(x: Any) -> Any:
         return torch.tensor(x, dtype=torch.bool if isinstance(x, bool) else dtype, device=device)
 
-    return arrays, dtype, (batch, const)
+    return arrays, dtype, (batch, const, _constants(const, dtype, device))
+
+
+#: The folded constants as tensors, by dtype and device: eager torch pays a call for each tensor it
+#: makes, so each is made once (never mutated: an output that is a constant is a copy).
+_MADE: dict[Any, tuple[Any, ...]] = {}
+
+
+def _constants(const: Any, dtype: Any, device: Any) -> tuple[Any, ...]:
+    if torch.compiler.is_compiling():  # traced: the graph holds them
+        return tuple(const(x) for x in CONSTANTS)
+    made = _MADE.get((dtype, device))
+    if made is None:
+        made = _MADE[(dtype, device)] = tuple(const(x) for x in CONSTANTS)
+    return made
 
 
 def _float(x: Any, dtype: Any) -> Any:
@@ -613,15 +664,42 @@ def _broadcast(x: Any, batch: Any) -> Any:
 );
 
 /// Writes the body of `reward`.
+///
+/// A node whose operands are all known when the module is written (a
+/// constant, or an operation of constants: `log(0.1)` inside a
+/// `tolerance`, a select on a constant condition) is folded: computed here
+/// by the interpreter's own evaluation ([`eval::eval_node`], and
+/// [`OneLane`] for the lanes of `tolerance` and the mjpc norms), so the
+/// folded value is bit for bit the interpreter's. A folded scalar is then
+/// written as a Python float where an infix operator or a `where` arm
+/// takes it (a weakly typed number: it takes the array's dtype, as
+/// `const` casts it), and every other folded value as one of the module's
+/// `CONSTANTS`, made once per call (once per dtype and device in torch).
+/// Params are never folded: an override replaces them per call.
 struct Emitter<'p> {
     target: Target,
     program: &'p Program,
     body: Vec<String>,
     next_temp: usize,
-    /// Nodes already assigned to their variable.
+    /// Nodes already assigned to their variable (or folded).
     done: Vec<bool>,
-    /// The Python expressions a [`Writer`]'s lanes name (lanes are `Copy` handles).
-    exprs: Vec<String>,
+    /// The Python expressions a [`Writer`]'s lanes name (lanes are `Copy` handles),
+    /// each with its value when it is known.
+    exprs: Vec<(String, Option<Known>)>,
+    /// Each node's value, when it is folded.
+    known: Vec<Option<Value>>,
+    /// The folded nodes' lanes, at [`eval::offsets`], for [`eval::eval_node`].
+    lanes: Vec<f64>,
+    offsets: Vec<usize>,
+    /// The module's `CONSTANTS`: `k{i}` is item `i`.
+    constants: Vec<Value>,
+}
+
+/// A lane's value known when the module is written.
+#[derive(Debug, Clone, Copy)]
+enum Known {
+    F(f64),
+    M(bool),
 }
 
 /// The variable holding node `id`.
@@ -638,6 +716,50 @@ fn fill(template: &str, subs: &[(&str, &str)]) -> String {
     out
 }
 
+/// Drops each assignment to a node's or a temporary's variable (`v3 = ...`,
+/// `t7 = ...`) that no later line reads: after folding, the arm a constant
+/// condition does not take, and what only it read.
+fn prune(body: &mut Vec<String>) {
+    let mut read = std::collections::HashSet::new();
+    let mut keep = vec![true; body.len()];
+    for (i, line) in body.iter().enumerate().rev() {
+        let (target, expr) = match line.split_once(" = ") {
+            Some((name, expr)) if is_temp(name) => (Some(name), expr),
+            _ => (None, line.as_str()),
+        };
+        if let Some(name) = target {
+            if !read.contains(name) {
+                keep[i] = false;
+                continue;
+            }
+        }
+        read.extend(identifiers(expr));
+    }
+    let mut k = keep.iter();
+    body.retain(|_| *k.next().unwrap_or(&true));
+}
+
+/// `v12` or `t3`: a name the emitter gives a node or a temporary.
+fn is_temp(name: &str) -> bool {
+    let mut chars = name.chars();
+    matches!(chars.next(), Some('v' | 't')) && name.len() > 1 && chars.all(|c| c.is_ascii_digit())
+}
+
+/// The identifiers of a line of Python (string literals hold no temporaries' names).
+fn identifiers(line: &str) -> impl Iterator<Item = &str> {
+    line.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .filter(|w| !w.is_empty())
+}
+
+/// Whether a spelling is Python's operators around its operands (`{a} + {b}`,
+/// `({a} < {b}) | ({a} > {b})`): those take a Python float for an operand in
+/// every target, where a function (`torch.maximum`, `_minimum`) may not.
+fn infix(spelling: &str) -> bool {
+    fill(spelling, &[("{a}", ""), ("{b}", ""), ("{x}", "")])
+        .chars()
+        .all(|c| " +-*/<>=&|~()".contains(c))
+}
+
 impl Emitter<'_> {
     fn line(&mut self, text: String) {
         self.body.push(text);
@@ -647,20 +769,67 @@ impl Emitter<'_> {
         self.program.nodes[id as usize].ty
     }
 
+    /// The name of a folded value in `CONSTANTS` (one entry per distinct value).
+    fn constant(&mut self, value: Value) -> String {
+        let same = |c: &Value| match (c, &value) {
+            (Value::Scalar(a), Value::Scalar(b)) => a.to_bits() == b.to_bits(),
+            (Value::Bool(a), Value::Bool(b)) => a == b,
+            (Value::Vec(a), Value::Vec(b)) => {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            }
+            _ => false,
+        };
+        let i = match self.constants.iter().position(same) {
+            Some(i) => i,
+            None => {
+                self.constants.push(value);
+                self.constants.len() - 1
+            }
+        };
+        format!("k{i}")
+    }
+
+    /// Node `id` as an operand: its variable, or its folded value (a Python
+    /// float where `number` allows a scalar to be one, else a `CONSTANTS`
+    /// entry).
+    fn value_of(&mut self, id: NodeId, number: bool) -> String {
+        match self.known[id as usize].clone() {
+            Some(Value::Scalar(x)) if number => float(x),
+            Some(v) => self.constant(v),
+            None => var(id),
+        }
+    }
+
     /// Operand `id` of a node of type `result`: a scalar used in a vector
     /// op gets a lane axis so it broadcasts over the lanes.
-    fn operand(&self, id: NodeId, result: Type) -> String {
-        if result.is_vec() && self.ty(id) == Type::Scalar {
-            format!("{}[..., None]", var(id))
+    fn operand(&mut self, id: NodeId, result: Type, number: bool) -> String {
+        // A Python float broadcasts as it is; an array (a folded one too) needs the axis.
+        let float = number && matches!(self.known[id as usize], Some(Value::Scalar(_)));
+        let text = self.value_of(id, number);
+        if result.is_vec() && self.ty(id) == Type::Scalar && !float {
+            format!("{text}[..., None]")
         } else {
-            var(id)
+            text
+        }
+    }
+
+    /// An output: node `id` with the batch shape; a folded one is a fresh array in torch,
+    /// whose `CONSTANTS` tensors are shared between calls.
+    fn output(&mut self, id: NodeId, shape: &str) -> String {
+        let folded = self.known[id as usize].is_some();
+        let text = format!("_broadcast({}, {shape})", self.value_of(id, false));
+        if folded && self.target == Target::Torch {
+            format!("{text}.clone()")
+        } else {
+            text
         }
     }
 
     fn function(&mut self, valid: &ValidProgram) {
         let p = self.program;
         self.line("params = {} if params is None else params".into());
-        self.line("arrays, dtype, (batch, const) = _start(inputs)".into());
+        self.line("arrays, dtype, (batch, const, k) = _start(inputs)".into());
+        let unpack = self.body.len();
         for (i, input) in p.inputs.iter().enumerate() {
             let read = match input.ty {
                 Type::Bool => format!("arrays[{}] != 0", string(&input.name)),
@@ -673,9 +842,9 @@ impl Emitter<'_> {
         for (i, param) in p.params.iter().enumerate() {
             self.cone(param.value);
             let name = string(&param.name);
+            let default = self.value_of(param.value, false);
             self.line(format!(
-                "p{i} = _float(params[{name}], dtype) if {name} in params else {}",
-                var(param.value)
+                "p{i} = _float(params[{name}], dtype) if {name} in params else {default}"
             ));
         }
         let live = &valid.layout().live;
@@ -686,22 +855,25 @@ impl Emitter<'_> {
         }
         let mut total = None::<String>;
         for term in &p.terms {
-            let v = var(term.value);
+            let v = self.value_of(term.value, total.is_some());
             total = Some(match total {
                 None => v,
                 Some(t) => format!("{t} + {v}"),
             });
         }
-        let total = total.unwrap_or_else(|| "const(0.0)".into());
-        self.line(format!("total = _broadcast({total}, batch)"));
+        let total = match total {
+            Some(t) => format!("_broadcast({t}, batch)"),
+            None => "_broadcast(const(0.0), batch)".into(),
+        };
+        self.line(format!("total = {total}"));
         let terms: Vec<String> = p
             .terms
             .iter()
-            .map(|t| format!("{}: _broadcast({}, batch)", string(&t.name), var(t.value)))
+            .map(|t| format!("{}: {}", string(&t.name), self.output(t.value, "batch")))
             .collect();
         self.line(format!("terms = {{{}}}", terms.join(", ")));
         let success = match p.success {
-            Some(s) => format!("_broadcast({}, batch)", var(s)),
+            Some(s) => self.output(s, "batch"),
             None => "None".into(),
         };
         let states: Vec<String> = p
@@ -712,11 +884,17 @@ impl Emitter<'_> {
                     Type::Vec(n) => format!("tuple(batch) + ({n},)"),
                     _ => "batch".into(),
                 };
-                format!("{}: _broadcast({}, {shape})", string(&s.name), var(s.next))
+                format!("{}: {}", string(&s.name), self.output(s.next, &shape))
             })
             .collect();
         self.line(format!("state = {{{}}}", states.join(", ")));
         self.line(format!("return Output(total, terms, {success}, state)"));
+        prune(&mut self.body);
+        if !self.constants.is_empty() {
+            let names: Vec<String> = (0..self.constants.len()).map(|i| format!("k{i}")).collect();
+            self.body
+                .insert(unpack, format!("{}, = k", names.join(", ")));
+        }
     }
 
     /// Assigns every node `id` depends on, then `id`, in arena order.
@@ -739,17 +917,60 @@ impl Emitter<'_> {
             return;
         }
         self.done[id as usize] = true;
-        let value = self.node(id);
-        self.line(format!("{} = {value}", var(id)));
+        if let Some(value) = self.fold(id) {
+            self.know(id, value);
+            return;
+        }
+        if let Some(value) = self.node(id) {
+            self.line(format!("{} = {value}", var(id)));
+        }
     }
 
-    /// The expression of node `id` (its operands already assigned).
-    fn node(&mut self, id: NodeId) -> String {
+    /// Node `id` folded, when its operands all are (never an input or a param).
+    fn fold(&mut self, id: NodeId) -> Option<Value> {
+        let nodes = &self.program.nodes;
+        let op = &nodes[id as usize].op;
+        if matches!(op, Op::Input { .. } | Op::Param { .. }) {
+            return None;
+        }
+        if !op
+            .operands()
+            .iter()
+            .all(|&o| self.known[o as usize].is_some())
+        {
+            return None;
+        }
+        let none = |_: usize, _: &mut [f64]| unreachable!("a folded node reads no input or param");
+        eval::eval_node(
+            nodes,
+            &self.offsets,
+            id as usize,
+            &mut self.lanes,
+            &none,
+            &none,
+        );
+        let at = self.offsets[id as usize];
+        let ty = nodes[id as usize].ty;
+        Value::from_lanes(ty, &self.lanes[at..at + ty.width()])
+    }
+
+    fn know(&mut self, id: NodeId, value: Value) {
+        let at = self.offsets[id as usize];
+        let lanes = value.lanes();
+        self.lanes[at..at + lanes.len()].copy_from_slice(&lanes);
+        self.known[id as usize] = Some(value);
+    }
+
+    /// The expression of node `id` (its operands already assigned and some
+    /// of them not folded), or None when the node was folded after all
+    /// (`tolerance` or a norm whose lanes all fold, a select on a folded
+    /// condition whose arm is folded).
+    fn node(&mut self, id: NodeId) -> Option<String> {
         let p = self.program;
         let node = &p.nodes[id as usize];
         let t = self.target;
-        match &node.op {
-            Op::Const { value } => format!("const({})", literal(value)),
+        Some(match &node.op {
+            Op::Const { value } => unreachable!("constants fold: {value:?}"),
             Op::Input { index } => format!("i{index}"),
             Op::Param { index } => match node.ty {
                 // A bool param is true where its value is not zero (NaN included).
@@ -768,7 +989,9 @@ impl Emitter<'_> {
                 fill(op.spelling(t), &[("{x}", &x)])
             }
             Op::Binary { op, lhs, rhs } => {
-                let (a, b) = (self.operand(*lhs, node.ty), self.operand(*rhs, node.ty));
+                let number = infix(op.spelling(t));
+                let a = self.operand(*lhs, node.ty, number);
+                let b = self.operand(*rhs, node.ty, number);
                 fill(op.spelling(t), &[("{a}", &a), ("{b}", &b)])
             }
             Op::Select {
@@ -776,27 +999,38 @@ impl Emitter<'_> {
                 then,
                 otherwise,
             } => {
+                if let Some(Value::Bool(c)) = self.known[*cond as usize] {
+                    let arm = if c { *then } else { *otherwise };
+                    if let Some(value) = self.known[arm as usize].clone() {
+                        self.know(id, value);
+                        return None;
+                    }
+                    return Some(var(arm));
+                }
                 // A vector's arms need the condition's lane axis.
                 let c = if node.ty.is_vec() {
                     format!("{}[..., None]", var(*cond))
                 } else {
                     var(*cond)
                 };
-                format!(
-                    "{}.where({c}, {}, {})",
-                    module(t),
-                    var(*then),
-                    var(*otherwise)
-                )
+                // One arm at least an array, so the result has the computation's dtype.
+                let both = self.known[*then as usize].is_some()
+                    && self.known[*otherwise as usize].is_some();
+                let a = self.value_of(*then, !both);
+                let b = self.value_of(*otherwise, true);
+                format!("{}.where({c}, {a}, {b})", module(t))
             }
             Op::Component { arg, axis } => format!("{}[..., {axis}]", var(*arg)),
             Op::MakeVec3 { x, y, z } => {
-                format!("_stack([{}, {}, {}])", var(*x), var(*y), var(*z))
+                let parts = [*x, *y, *z].map(|q| self.value_of(q, false));
+                format!("_stack([{}])", parts.join(", "))
             }
             Op::Slice { arg, start, end } => format!("{}[..., {start}:{end}]", var(*arg)),
             Op::Concat { parts } => {
-                let parts: Vec<String> =
-                    parts.iter().map(|&q| self.operand(q, Type::VEC3)).collect();
+                let parts: Vec<String> = parts
+                    .iter()
+                    .map(|&q| self.operand(q, Type::VEC3, false))
+                    .collect();
                 format!("_concat([{}])", parts.join(", "))
             }
             Op::Tolerance {
@@ -807,31 +1041,79 @@ impl Emitter<'_> {
                 margin,
                 value_at_margin,
             } => {
-                let [x, lo, hi, m, v] = [*x, *lo, *hi, *margin, *value_at_margin]
-                    .map(|o| self.operand(o, node.ty))
-                    .map(|text| self.expr(text));
+                let [x, lo, hi, m, v] =
+                    [*x, *lo, *hi, *margin, *value_at_margin].map(|o| self.lane(o, node.ty));
                 let mut w = Writer { e: self };
                 let out = ops::tolerance(&mut w, *sigmoid, x, lo, hi, m, v);
-                self.exprs[out.0].clone()
+                return self.finish(id, out);
             }
             Op::Norm { norm, arg, params } => {
                 let lanes: Vec<Expr> = match self.ty(*arg) {
-                    Type::Vec(n) => (0..n)
-                        .map(|k| self.expr(format!("{}[..., {k}]", var(*arg))))
-                        .collect(),
-                    _ => vec![self.expr(var(*arg))],
+                    Type::Vec(n) => match self.known[*arg as usize].clone() {
+                        Some(v) => v
+                            .lanes()
+                            .into_iter()
+                            .map(|x| self.known_expr(Known::F(x)))
+                            .collect(),
+                        None => (0..n)
+                            .map(|k| self.expr(format!("{}[..., {k}]", var(*arg))))
+                            .collect(),
+                    },
+                    _ => vec![self.lane(*arg, Type::Scalar)],
                 };
-                let params: Vec<Expr> = params.iter().map(|&q| self.expr(var(q))).collect();
+                let params: Vec<Expr> =
+                    params.iter().map(|&q| self.lane(q, Type::Scalar)).collect();
                 let mut w = Writer { e: self };
                 let out = ops::mjpc_norm(&mut w, *norm, &lanes, &params);
-                self.exprs[out.0].clone()
+                return self.finish(id, out);
             }
+        })
+    }
+
+    /// Operand `id` of a lane-wise `tolerance` (or a norm's scalar) as a [`Writer`] lane.
+    fn lane(&mut self, id: NodeId, result: Type) -> Expr {
+        match self.known[id as usize].clone() {
+            Some(Value::Scalar(x)) => self.known_expr(Known::F(x)),
+            Some(Value::Bool(b)) => self.known_expr(Known::M(b)),
+            Some(v) => {
+                let text = self.constant(v);
+                self.expr(text)
+            }
+            None => {
+                let text = self.operand(id, result, false);
+                self.expr(text)
+            }
+        }
+    }
+
+    /// The node's expression from its [`Writer`] result (None: folded).
+    fn finish(&mut self, id: NodeId, out: Expr) -> Option<String> {
+        match self.exprs[out.0] {
+            (_, Some(Known::F(x))) => {
+                let value = match self.ty(id) {
+                    Type::Vec(n) => Value::Vec(vec![x; n as usize]),
+                    _ => Value::Scalar(x),
+                };
+                self.know(id, value);
+                None
+            }
+            (_, Some(Known::M(b))) => {
+                self.know(id, Value::Bool(b));
+                None
+            }
+            (ref text, None) => Some(text.clone()),
         }
     }
 
     /// A handle on the Python expression `text`.
     fn expr(&mut self, text: String) -> Expr {
-        self.exprs.push(text);
+        self.exprs.push((text, None));
+        Expr(self.exprs.len() - 1)
+    }
+
+    /// A handle on a value known here.
+    fn known_expr(&mut self, value: Known) -> Expr {
+        self.exprs.push((String::new(), Some(value)));
         Expr(self.exprs.len() - 1)
     }
 
@@ -856,31 +1138,84 @@ fn module(t: Target) -> &'static str {
 /// [`Lanes`] that writes each lane operation as a statement of the
 /// emitted function, spelled as the op table spells the op. A lane is a
 /// whole array (every lane of a vector at once: the operations are lane by
-/// lane).
+/// lane). An operation of known lanes is not written: [`OneLane`] (the
+/// interpreter's lanes) computes it.
 struct Writer<'e, 'p> {
     e: &'e mut Emitter<'p>,
 }
+
+const ZERO: u64 = 0;
+const NEG_ZERO: u64 = 0x8000_0000_0000_0000;
+const ONE: u64 = 0x3ff0_0000_0000_0000;
 
 /// A lane of [`Writer`]: the index of a Python expression in [`Emitter::exprs`].
 #[derive(Debug, Clone, Copy)]
 struct Expr(usize);
 
 impl Writer<'_, '_> {
-    fn text(&self, x: Expr) -> &str {
-        &self.e.exprs[x.0]
+    fn f(&self, x: Expr) -> Option<f64> {
+        match self.e.exprs[x.0].1 {
+            Some(Known::F(v)) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// A known lane's bits, to match the constants of the identities (`-0.0` is not `0.0`).
+    fn bits(&self, x: Expr) -> Option<u64> {
+        self.f(x).map(f64::to_bits)
+    }
+
+    fn m(&self, x: Expr) -> Option<bool> {
+        match self.e.exprs[x.0].1 {
+            Some(Known::M(b)) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// Lane `x` as an operand: its expression, or its known value (a Python
+    /// float where `number` allows, else a `CONSTANTS` entry).
+    fn text(&mut self, x: Expr, number: bool) -> String {
+        match self.e.exprs[x.0].clone() {
+            (text, None) => text,
+            (_, Some(Known::F(v))) if number => float(v),
+            (_, Some(Known::F(v))) => self.e.constant(Value::Scalar(v)),
+            (_, Some(Known::M(b))) => self.e.constant(Value::Bool(b)),
+        }
     }
 
     fn unary(&mut self, op: UnaryOp, x: Expr) -> Expr {
-        let text = fill(op.spelling(self.e.target), &[("{x}", self.text(x))]);
+        let x = self.text(x, false);
+        let text = fill(op.spelling(self.e.target), &[("{x}", &x)]);
         self.e.temp(text)
     }
 
     fn binary(&mut self, op: BinaryOp, a: Expr, b: Expr) -> Expr {
-        let text = fill(
-            op.spelling(self.e.target),
-            &[("{a}", self.text(a)), ("{b}", self.text(b))],
-        );
+        let spelling = op.spelling(self.e.target);
+        let number = infix(spelling);
+        let (a, b) = (self.text(a, number), self.text(b, number));
+        let text = fill(spelling, &[("{a}", &a), ("{b}", &b)]);
         self.e.temp(text)
+    }
+
+    /// `f` of two known lanes, or the op written out.
+    fn fold2(
+        &mut self,
+        op: BinaryOp,
+        a: Expr,
+        b: Expr,
+        f: fn(&mut OneLane, f64, f64) -> f64,
+    ) -> Expr {
+        match (self.f(a), self.f(b)) {
+            (Some(x), Some(y)) => self.e.known_expr(Known::F(f(&mut OneLane, x, y))),
+            _ => self.binary(op, a, b),
+        }
+    }
+
+    fn fold1(&mut self, op: UnaryOp, a: Expr, f: fn(&mut OneLane, f64) -> f64) -> Expr {
+        match self.f(a) {
+            Some(x) => self.e.known_expr(Known::F(f(&mut OneLane, x))),
+            None => self.unary(op, a),
+        }
     }
 }
 
@@ -888,58 +1223,89 @@ impl Lanes for Writer<'_, '_> {
     type F = Expr;
     type M = Expr;
     fn constant(&mut self, x: f64) -> Expr {
-        self.e.expr(format!("const({})", float(x)))
+        self.e.known_expr(Known::F(x))
     }
+    // The identities below hold for every operand, signed zeros, infinities and NaN included
+    // (`x + 0` does not: -0 + 0 is +0), so leaving the operation out changes no bit.
     fn add(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Add, a, b)
+        match (self.bits(a), self.bits(b)) {
+            (_, Some(NEG_ZERO)) => a,
+            (Some(NEG_ZERO), _) => b,
+            _ => self.fold2(BinaryOp::Add, a, b, OneLane::add),
+        }
     }
     fn sub(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Sub, a, b)
+        match self.bits(b) {
+            Some(ZERO) => a,
+            _ => self.fold2(BinaryOp::Sub, a, b, OneLane::sub),
+        }
     }
     fn mul(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Mul, a, b)
+        match (self.bits(a), self.bits(b)) {
+            (_, Some(ONE)) => a,
+            (Some(ONE), _) => b,
+            _ => self.fold2(BinaryOp::Mul, a, b, OneLane::mul),
+        }
     }
     fn div(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Div, a, b)
+        match self.bits(b) {
+            Some(ONE) => a,
+            _ => self.fold2(BinaryOp::Div, a, b, OneLane::div),
+        }
     }
     fn min(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Min, a, b)
+        self.fold2(BinaryOp::Min, a, b, OneLane::min)
     }
     fn max(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::Max, a, b)
+        self.fold2(BinaryOp::Max, a, b, OneLane::max)
     }
     fn neg(&mut self, a: Expr) -> Expr {
-        self.unary(UnaryOp::Neg, a)
+        self.fold1(UnaryOp::Neg, a, OneLane::neg)
     }
     fn abs(&mut self, a: Expr) -> Expr {
-        self.unary(UnaryOp::Abs, a)
+        self.fold1(UnaryOp::Abs, a, OneLane::abs)
     }
     fn sqrt(&mut self, a: Expr) -> Expr {
-        self.unary(UnaryOp::Sqrt, a)
+        self.fold1(UnaryOp::Sqrt, a, OneLane::sqrt)
     }
     fn compare(&mut self, op: BinaryOp, a: Expr, b: Expr) -> Expr {
         debug_assert!(matches!(op.how(), BinaryHow::Compare { .. }));
-        self.binary(op, a, b)
+        match (self.f(a), self.f(b)) {
+            (Some(x), Some(y)) => self.e.known_expr(Known::M(OneLane.compare(op, x, y))),
+            _ => self.binary(op, a, b),
+        }
     }
     fn and(&mut self, a: Expr, b: Expr) -> Expr {
-        self.binary(BinaryOp::And, a, b)
+        match (self.m(a), self.m(b)) {
+            (Some(x), Some(y)) => self.e.known_expr(Known::M(OneLane.and(x, y))),
+            // `false & c` is false and `true & c` is `c`, whatever `c` is.
+            (Some(false), _) | (_, Some(false)) => self.e.known_expr(Known::M(false)),
+            (Some(true), _) => b,
+            (_, Some(true)) => a,
+            _ => self.binary(BinaryOp::And, a, b),
+        }
     }
     fn select(&mut self, c: Expr, t: Expr, o: Expr) -> Expr {
-        let text = format!(
-            "{}.where({}, {}, {})",
-            module(self.e.target),
-            self.text(c),
-            self.text(t),
-            self.text(o)
-        );
+        if let Some(c) = self.m(c) {
+            return if c { t } else { o };
+        }
+        // One arm at least an array, so the result has the computation's dtype.
+        let both = self.f(t).is_some() && self.f(o).is_some();
+        let (c, t, o) = (self.text(c, false), self.text(t, !both), self.text(o, true));
+        let text = format!("{}.where({c}, {t}, {o})", module(self.e.target));
         self.e.temp(text)
     }
     fn call(&mut self, f: Libm, x: Expr, y: Expr) -> Expr {
+        if let (Some(a), Some(b)) = (self.f(x), self.f(y).or((f.arity() == 1).then_some(0.0))) {
+            return self.e.known_expr(Known::F(OneLane.call(f, a, b)));
+        }
         let spelling = f.spelling(self.e.target);
         let text = if f.arity() == 1 {
-            fill(spelling, &[("{x}", self.text(x))])
+            let x = self.text(x, false);
+            fill(spelling, &[("{x}", &x)])
         } else {
-            fill(spelling, &[("{a}", self.text(x)), ("{b}", self.text(y))])
+            let (a, b) = (self.text(x, false), self.text(y, false));
+            fill(spelling, &[("{a}", &a), ("{b}", &b)])
         };
         self.e.temp(text)
     }

@@ -59,10 +59,13 @@ TRACE_GOAL_S = 0.050
 
 LABELS = {
     "jax_rewardc": "rewardc-JAX (`rewardc.jax.compile`, `jax.jit`)",
+    "jax_rewardc_wide": "rewardc-JAX, `ordered_sums=False`",
     "jax_hand": "hand-written `jnp`, `jax.jit`",
     "torch_rewardc": "rewardc-torch (`rewardc.torch.compile`), eager",
+    "torch_rewardc_wide": "rewardc-torch, `ordered_sums=False`, eager",
     "torch_hand": "hand-written torch, eager",
     "torch_compile_rewardc": "rewardc-torch under `torch.compile`",
+    "torch_compile_rewardc_wide": "rewardc-torch, `ordered_sums=False`, under `torch.compile`",
     "torch_compile_hand": "hand-written torch under `torch.compile`",
     "cpu_evaluate": "rewardc CPU JIT `Reward.evaluate`",
     "cpu_into": "rewardc CPU JIT `evaluate_into` (preallocated)",
@@ -72,10 +75,17 @@ PAIRS: tuple[tuple[str, str, str], ...] = (
     ("jax_rewardc", "jax_hand", "JAX, jitted"),
     ("torch_rewardc", "torch_hand", "torch, eager"),
     ("torch_compile_rewardc", "torch_compile_hand", "torch, `torch.compile`"),
+    # Only the rewards with a vector wider than rewardc.emitted.WIDE (else the same code).
+    ("jax_rewardc_wide", "jax_hand", "JAX, jitted, `ordered_sums=False`"),
+    ("torch_rewardc_wide", "torch_hand", "torch, eager, `ordered_sums=False`"),
+    ("torch_compile_rewardc_wide", "torch_compile_hand", "torch, `torch.compile`, `ordered_sums=False`"),
 )
 STYLES = {
     "jax_rewardc": ("tab:green", "-", 2.0),
     "jax_hand": ("tab:green", ":", 1.4),
+    "jax_rewardc_wide": ("tab:green", "--", 1.6),
+    "torch_rewardc_wide": ("tab:olive", "--", 1.6),
+    "torch_compile_rewardc_wide": ("tab:cyan", "--", 1.6),
     "torch_rewardc": ("tab:olive", "-", 2.0),
     "torch_hand": ("tab:olive", ":", 1.4),
     "torch_compile_rewardc": ("tab:cyan", "-", 2.0),
@@ -196,21 +206,30 @@ def _timed(call: Callable[[], object]) -> float:
 
 @dataclass
 class _Functions:
-    """One framework's two functions of a reward (emitted, hand-written), made once per reward and
-    called at every N, and how to put a batch on its device and wait for a result."""
+    """One framework's functions of a reward (emitted, hand-written, and the emitted one with
+    ``ordered_sums=False`` for a reward with a wide vector), made once per reward and called at
+    every N, and how to put a batch on its device and wait for a result."""
 
-    keys: tuple[str, str]
+    keys: tuple[str, ...]
     #: The functions as timed (jitted, compiled or eager).
-    steady: tuple[Callable[[Any], Any], Callable[[Any], Any]]
+    steady: tuple[Callable[[Any], Any], ...]
     #: What each returns, as :data:`Outputs`.
-    outputs: tuple[Callable[[Any], Outputs], Callable[[Any], Outputs]]
+    outputs: tuple[Callable[[Any], Outputs], ...]
     put: Callable[[dict[str, Any]], dict[str, Any]]
     wait: Callable[[Any], Any]
     #: JAX: a fresh function of each (the steady ones are traced already), for its first call and phases.
-    fresh: tuple[Callable[[], Any], Callable[[], Any]] | None = None
+    fresh: tuple[Callable[[], Any], ...] | None = None
     #: torch.compile: whether the steady functions have had their first (compiling) call.
     compiled: bool = False
     first_done: bool = False
+
+
+def _wide(reward: Reward) -> bool:
+    """Whether ``ordered_sums=False`` changes what the emitted code computes: an input wider than
+    :data:`rewardc.emitted.WIDE` lanes (the benchmark's rewards sum over their inputs' widths)."""
+    from rewardc.emitted import WIDE
+
+    return any(i.type.startswith("vec") and int(i.type[3:]) > WIDE for i in reward.inputs)
 
 
 def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _Functions:
@@ -218,6 +237,7 @@ def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _
     import rewardc.jax
 
     emitted = rewardc.jax.compile(reward)
+    wide = rewardc.jax.compile(reward, ordered_sums=False) if _wide(reward) else None
     params = _params(reward, lambda v: jnp.asarray(v, dtype=dtype))
 
     def to_float(b: Any) -> Any:
@@ -230,11 +250,13 @@ def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _
         # A new Python function each time: jax caches traces per function, so each is traced afresh.
         return lambda: jax.jit(lambda inputs: fn(inputs))
 
-    fresh = (jitted(emitted), jitted(hand))
+    fresh = (jitted(emitted), jitted(hand)) + ((jitted(wide),) if wide is not None else ())
+    keys = ("jax_rewardc", "jax_hand") + (("jax_rewardc_wide",) if wide is not None else ())
+    ours = lambda out: _emitted_outputs(out, reward.term_names)  # noqa: E731
     return _Functions(
-        ("jax_rewardc", "jax_hand"),
-        (fresh[0](), fresh[1]()),
-        (lambda out: _emitted_outputs(out, reward.term_names), lambda out: _as_outputs(*out)),
+        keys,
+        tuple(f() for f in fresh),
+        (ours, lambda out: _as_outputs(*out)) + ((ours,) if wide is not None else ()),
         lambda s: {k: jax.device_put(v.astype(dtype), dev) for k, v in s.items()},
         jax.block_until_ready,
         fresh,
@@ -247,6 +269,7 @@ def _torch_functions(reward: Reward, ref: Reference, dtype: str, device: str, co
 
     tdtype = getattr(torch, dtype)
     emitted = rewardc.torch.compile(reward)
+    wide = rewardc.torch.compile(reward, ordered_sums=False) if _wide(reward) else None
     params = _params(reward, lambda v: torch.tensor(v, dtype=tdtype, device=dev))
 
     def to_float(b: Any) -> Any:
@@ -261,18 +284,16 @@ def _torch_functions(reward: Reward, ref: Reference, dtype: str, device: str, co
         sync()
         return x
 
-    fns: tuple[Callable[[Any], Any], Callable[[Any], Any]] = (emitted, hand)
+    fns: tuple[Callable[[Any], Any], ...] = (emitted, hand) + ((wide,) if wide is not None else ())
     if compiled:
         torch._dynamo.reset()  # forget the graphs of earlier rewards: the first calls compile these
-        fns = (
-            torch.compile(lambda inputs: emitted(inputs), fullgraph=True, dynamic=True),
-            torch.compile(lambda inputs: hand(inputs), fullgraph=True, dynamic=True),
-        )
+        fns = tuple(torch.compile(lambda inputs, f=f: f(inputs), fullgraph=True, dynamic=True) for f in fns)
     prefix = "torch_compile" if compiled else "torch"
+    ours = lambda out: _emitted_outputs(out, reward.term_names)  # noqa: E731
     return _Functions(
-        (f"{prefix}_rewardc", f"{prefix}_hand"),
+        (f"{prefix}_rewardc", f"{prefix}_hand") + ((f"{prefix}_rewardc_wide",) if wide is not None else ()),
         fns,
-        (lambda out: _emitted_outputs(out, reward.term_names), lambda out: _as_outputs(*out)),
+        (ours, lambda out: _as_outputs(*out)) + ((ours,) if wide is not None else ()),
         lambda s: {k: torch.from_numpy(v.astype(dtype, copy=False)).to(dev) for k, v in s.items()},
         wait,
         compiled=compiled,
@@ -382,6 +403,10 @@ def _check(res: BackendsResults, name: str, n: int, contenders: list[_Contender]
         "jax_hand": "jax_rewardc",
         "torch_hand": "torch_rewardc",
         "torch_compile_hand": "torch_compile_rewardc",
+        # Computed in another order: held to the checks' tolerance against the ordered one.
+        "jax_rewardc_wide": "jax_rewardc",
+        "torch_rewardc_wide": "torch_rewardc",
+        "torch_compile_rewardc_wide": "torch_compile_rewardc",
     }
     references |= {"torch_compile_rewardc": "torch_rewardc"}
     if res.dtype == "float64":

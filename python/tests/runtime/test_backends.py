@@ -169,7 +169,6 @@ def _module(path: Path, target: str) -> tuple[rewardc.Reward, Any]:
 # Strict: a case that starts to pass fails until its entry is removed.
 KNOWN_DEVIATIONS: dict[tuple[str, str, str], str] = {
     ("float64", "CheetahRun", "jax"): "eager jax differs from the interpreter by one ulp on one row of the total",
-    ("float64", "tolerance_sigmoids", "jax"): "eager jax differs by one ulp on one row of `tanh_squared`",
     (
         "float64",
         "PickCube-v1",

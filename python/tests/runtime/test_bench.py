@@ -217,6 +217,17 @@ def test_a_hand_written_reference_that_computes_something_else_is_left_out(monke
     assert "success" in res.left_out["vanilla: jax_hand"] and "left out" in res.left_out["vanilla: torch_hand"]
 
 
+def test_a_reward_with_a_wide_vector_also_runs_with_ordered_sums_false() -> None:
+    from rewardc.bench import backends
+
+    res = backends.run_backends(ROOT, quick=True, rewards=("Ant-v5",), sizes=(256,))
+    rows = res.table["Ant-v5"]
+    assert {"jax_rewardc", "jax_rewardc_wide", "torch_rewardc", "torch_rewardc_wide", "jax_hand"} <= set(rows)
+    assert not res.left_out, res.left_out
+    # The paper's rewards have no input wider than 8 lanes: the same code, not timed twice.
+    assert not backends._wide(rewardc.load(ROOT / "rewards" / "paper" / "axes_priority.reward"))
+
+
 def test_the_gpu_script_skips_what_it_cannot_run() -> None:
     # No GPU here: the JAX and torch rows are skipped with their reasons, the CPU JIT's measured.
     script = ROOT / "bench" / "gpu.sh"
