@@ -655,11 +655,14 @@ def _constants(const: Any, dtype: Any, device: Any) -> tuple[Any, ...]:
 
 
 def _float(x: Any, dtype: Any) -> Any:
+    # Eager torch pays for every call: an input already in the dtype is used as it is.
+    if isinstance(x, torch.Tensor) and x.dtype == dtype:
+        return x
     return torch.as_tensor(x, dtype=dtype)
 
 
 def _broadcast(x: Any, batch: Any) -> Any:
-    return torch.broadcast_to(x, batch)
+    return x if x.shape == batch else torch.broadcast_to(x, batch)
 "
 );
 

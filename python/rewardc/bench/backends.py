@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import json
 import os
 import statistics
 import sys
@@ -224,12 +225,26 @@ class _Functions:
     first_done: bool = False
 
 
+#: The IR ops that sum a vector's lanes (through the emitted module's ``_sum``).
+_SUMS = {"sum", "norm", "norm1", "mean", "dot"}
+
+
 def _wide(reward: Reward) -> bool:
-    """Whether ``ordered_sums=False`` changes what the emitted code computes: an input wider than
-    :data:`rewardc.emitted.WIDE` lanes (the benchmark's rewards sum over their inputs' widths)."""
+    """Whether ``ordered_sums=False`` changes what the emitted code computes: a sum (or ``dot``,
+    a norm, ``mean``) over a vector wider than :data:`rewardc.emitted.WIDE` lanes."""
     from rewardc.emitted import WIDE
 
-    return any(i.type.startswith("vec") and int(i.type[3:]) > WIDE for i in reward.inputs)
+    nodes = json.loads(reward.ir)["nodes"]
+
+    def width(i: int) -> int:
+        ty = str(nodes[i]["ty"])
+        return int(ty[3:]) if ty.startswith("vec") else 1
+
+    return any(
+        n.get("op") in _SUMS and width(int(n["arg"] if "arg" in n else n["lhs"])) > WIDE
+        for n in nodes
+        if n["kind"] in ("unary", "binary")
+    )
 
 
 def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _Functions:
