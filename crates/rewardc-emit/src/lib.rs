@@ -1225,6 +1225,9 @@ impl Writer<'_, '_> {
 impl Lanes for Writer<'_, '_> {
     type F = Expr;
     type M = Expr;
+    fn same_constant(&self, a: Expr, b: Expr) -> bool {
+        matches!((self.bits(a), self.bits(b)), (Some(x), Some(y)) if x == y)
+    }
     fn constant(&mut self, x: f64) -> Expr {
         self.e.known_expr(Known::F(x))
     }

@@ -275,6 +275,11 @@ pub trait Lanes {
     fn and(&mut self, a: Self::M, b: Self::M) -> Self::M;
     fn select(&mut self, c: Self::M, t: Self::F, o: Self::F) -> Self::F;
     fn call(&mut self, f: Libm, x: Self::F, y: Self::F) -> Self::F;
+    /// Whether `a` and `b` are known, when the lanes are written, to be the same constant (a
+    /// writer of code may then take a shorter form of the same result; see [`tolerance`]).
+    fn same_constant(&self, _a: Self::F, _b: Self::F) -> bool {
+        false
+    }
 }
 
 /// [`Lanes`] on plain f64: one row, the reference semantics.
@@ -506,13 +511,24 @@ pub fn tolerance<L: Lanes>(
     value_at_margin: L::F,
 ) -> L::F {
     use crate::BinaryOp::{Eq, Le, Lt};
-    let ge_lo = l.compare(Le, lo, x);
-    let le_hi = l.compare(Le, x, hi);
-    let in_bounds = l.and(ge_lo, le_hi);
-    let below = l.compare(Lt, x, lo);
-    let under = l.sub(lo, x);
-    let over = l.sub(x, hi);
-    let d = l.select(below, under, over);
+    let (in_bounds, d) = if l.same_constant(lo, hi) {
+        // Equal bounds (dm_control's common `bounds=(0, 0)`), known when code is written:
+        // `x == lo` is `lo <= x && x <= hi` for every x, and where it is false, `|x - lo|` is
+        // the distance below: `lo - x` is exactly `-(x - lo)` (rounding is symmetric), `x - hi`
+        // is `x - lo`, and neither is zero there. The result is the general form's, bit for
+        // bit, but for the sign of a NaN.
+        let at = l.compare(Eq, x, lo);
+        let off = l.sub(x, lo);
+        (at, l.abs(off))
+    } else {
+        let ge_lo = l.compare(Le, lo, x);
+        let le_hi = l.compare(Le, x, hi);
+        let in_bounds = l.and(ge_lo, le_hi);
+        let below = l.compare(Lt, x, lo);
+        let under = l.sub(lo, x);
+        let over = l.sub(x, hi);
+        (in_bounds, l.select(below, under, over))
+    };
     let d = l.div(d, margin);
     let s = sigmoid_of(l, sigmoid, d, value_at_margin);
     let zero = l.constant(0.0);

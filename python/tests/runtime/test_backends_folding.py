@@ -50,6 +50,9 @@ def test_constants_fold_when_the_module_is_written(target: str) -> None:
     assert not re.search(r" - 0\.0\b| / 1\.0\b| \* 1\.0\b", body), body
     # No constant made as an array on each call where a Python number does.
     assert "const(" not in body
+    # Bounds (0, 0) are known equal: `x == 0.0` and `abs(x)` (the general form's result, bit for
+    # bit; test_backends holds every tolerance program to the interpreter), not `0.0 <= x & x <= 0.0`.
+    assert not re.search(r"0\.0 <= v\d+", body) and re.search(r"v\d+ == 0\.0", body), body
 
 
 def test_a_select_on_a_constant_condition_is_its_arm() -> None:
