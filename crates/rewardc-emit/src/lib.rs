@@ -250,12 +250,12 @@ fn tables(p: &Program) -> String {
 /// The module-level table of the constants `reward` reads as arrays (`k0`,
 /// `k1`, ...: the values it folded that an operation needs as an array of
 /// the computation's dtype, not as a Python number).
-fn constants_table(constants: &[Value]) -> String {
+fn constants_table(constants: &[String]) -> String {
     let mut t = String::from(
         "#: The folded constants `reward` reads as arrays (k0, k1, ...), made in the inputs' dtype.\nCONSTANTS: tuple[Any, ...] = (",
     );
     for c in constants {
-        let _ = write!(t, "{}, ", literal(c));
+        let _ = write!(t, "{c}, ");
     }
     t.push_str(")\n");
     t
@@ -694,8 +694,8 @@ struct Emitter<'p> {
     /// The folded nodes' lanes, at [`eval::offsets`], for [`eval::eval_node`].
     lanes: Vec<f64>,
     offsets: Vec<usize>,
-    /// The module's `CONSTANTS`: `k{i}` is item `i`.
-    constants: Vec<Value>,
+    /// The module's `CONSTANTS`, as literals: `k{i}` is item `i`.
+    constants: Vec<String>,
 }
 
 /// A lane's value known when the module is written.
@@ -774,18 +774,12 @@ impl Emitter<'_> {
 
     /// The name of a folded value in `CONSTANTS` (one entry per distinct value).
     fn constant(&mut self, value: Value) -> String {
-        let same = |c: &Value| match (c, &value) {
-            (Value::Scalar(a), Value::Scalar(b)) => a.to_bits() == b.to_bits(),
-            (Value::Bool(a), Value::Bool(b)) => a == b,
-            (Value::Vec(a), Value::Vec(b)) => {
-                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-            }
-            _ => false,
-        };
-        let i = match self.constants.iter().position(same) {
+        // Keyed by its literal: the module holds the text, which reads back bit for bit.
+        let text = literal(&value);
+        let i = match self.constants.iter().position(|c| *c == text) {
             Some(i) => i,
             None => {
-                self.constants.push(value);
+                self.constants.push(text);
                 self.constants.len() - 1
             }
         };
