@@ -38,7 +38,8 @@ class RewardFunction(Protocol):
     def __call__(self, inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Any: ...
 
 
-#: With ``ordered_sums=False``, sums over more lanes than this use the library's own reduction.
+#: Sums over more lanes than this use the library's own reduction (the emitted module's
+#: ``ORDERED_SUM_LANES``), unless ``ordered_sums=True``.
 #: Measured at N = 65,536 rows in float64 on one CPU thread, the sum of ``v * v`` as the
 #: left-to-right chain against the library's sum: under ``jax.jit`` the chain was faster up to 12
 #: lanes (0.9 against 2.1 ms at 8), 2x slower at 16 and 12x at 78; in eager torch it was slower
@@ -46,12 +47,13 @@ class RewardFunction(Protocol):
 WIDE = 8
 
 
-def load_module(reward: Reward, target: str, *, ordered_sums: bool = True) -> types.ModuleType:
+def load_module(reward: Reward, target: str, *, ordered_sums: bool = False) -> types.ModuleType:
     """The module ``rewardc emit --target TARGET`` writes for ``reward``, executed.
 
     Its source is registered with :mod:`linecache`, so tracebacks and ``inspect.getsource`` show
-    the emitted lines. ``ordered_sums=False`` sets the module's ``ORDERED_SUM_LANES`` to
-    :data:`WIDE` (see :func:`rewardc.jax.compile`).
+    the emitted lines. ``ordered_sums=True`` sets the module's ``ORDERED_SUM_LANES`` (:data:`WIDE`
+    as written) to infinity: every sum then adds its lanes left to right (see
+    :func:`rewardc.jax.compile`).
     """
     source = reward.emit(target)
     filename = f"<rewardc emit --target {target} {reward.name}>"
@@ -59,8 +61,8 @@ def load_module(reward: Reward, target: str, *, ordered_sums: bool = True) -> ty
     module.__file__ = filename
     linecache.cache[filename] = (len(source), None, source.splitlines(keepends=True), filename)
     exec(compile(source, filename, "exec"), module.__dict__)
-    if not ordered_sums:
-        setattr(module, "ORDERED_SUM_LANES", WIDE)  # noqa: B010 (a module attribute mypy cannot see)
+    if ordered_sums:
+        setattr(module, "ORDERED_SUM_LANES", float("inf"))  # noqa: B010 (a module attribute mypy cannot see)
     return module
 
 

@@ -34,7 +34,7 @@ def _to_python(value: Any) -> Any:
     return np.asarray(value).tolist()
 
 
-def compile(reward: Reward, *, ordered_sums: bool = True) -> RewardFunction:
+def compile(reward: Reward, *, ordered_sums: bool = False) -> RewardFunction:
     """``f(inputs, params=None)`` computing ``reward`` with ``jax.numpy``.
 
     ``inputs`` maps every declared input name (``prev.NAME`` included) to an array with one
@@ -44,9 +44,10 @@ def compile(reward: Reward, *, ordered_sums: bool = True) -> RewardFunction:
     param override is checked as :meth:`rewardc.Reward.with_params` checks it; a traced one is
     not.
 
-    ``ordered_sums``: every ``sum`` (and ``dot``, ``norm``, ``norm1``, ``mean``) adds its lanes
-    left to right, as the interpreter does, so float64 results are its bits. False lets a
-    vector of more than :data:`rewardc.emitted.WIDE` lanes use ``jnp.sum``, whose order XLA chooses: ~10x faster
-    on XLA's CPU back end at 78 lanes, and within the bound of ``docs/backends.md``.
+    Every ``sum`` (and ``dot``, ``norm``, ``norm1``, ``mean``) over at most
+    :data:`rewardc.emitted.WIDE` lanes adds them left to right, as the interpreter does, so float64
+    results are its bits; a wider one is ``jnp.sum``, whose order XLA chooses, within the bound of
+    ``docs/backends.md`` (XLA on the CPU runs the ordered chain of 78 lanes ~10x slower).
+    ``ordered_sums=True`` adds every sum's lanes left to right.
     """
     return bind(reward, load_module(reward, "jax", ordered_sums=ordered_sums), _is_concrete, _to_python)

@@ -35,12 +35,13 @@ def _to_python(value: Any) -> Any:
     return value
 
 
-def compile(reward: Reward, *, ordered_sums: bool = True) -> RewardFunction:
+def compile(reward: Reward, *, ordered_sums: bool = False) -> RewardFunction:
     """``f(inputs, params=None)`` computing ``reward`` with ``torch`` (see :func:`rewardc.jax.compile`).
 
     Inputs and params are tensors (or array-likes) on one device; the result is on that device,
     in the inputs' floating dtype. ``torch.compile(f, fullgraph=True)`` traces it without a graph
-    break; under it, param overrides are not checked. ``ordered_sums=False`` lets a vector of more
-    than :data:`rewardc.emitted.WIDE` lanes use ``torch.sum`` (as :func:`rewardc.jax.compile`).
+    break; under it, param overrides are not checked. A sum over more than
+    :data:`rewardc.emitted.WIDE` lanes is ``torch.sum`` unless ``ordered_sums=True`` (as
+    :func:`rewardc.jax.compile`).
     """
     return bind(reward, load_module(reward, "torch", ordered_sums=ordered_sums), _is_concrete, _to_python)

@@ -48,6 +48,8 @@ pub fn emit(program: &ValidProgram, target: Target) -> String {
         lanes: vec![0.0; len],
         offsets,
         constants: Vec::new(),
+        absolute: Default::default(),
+        batched: batched(nodes),
     };
     e.function(program);
     let mut out = String::new();
@@ -283,12 +285,12 @@ fn prelude(target: Target) -> &'static str {
 }
 
 /// The helpers that read the same in every target: `$xp` is the target's
-/// module, `$all` its `all` over the lane axis, `$sum` its sum over the
+/// module, `$axis` its keyword for the lane axis, `$sum` its sum over the
 /// lane axis, `$atan2` the name of its `atan2`, `$lanes` an expression of
 /// `v` whose item `k` is lane `k` of every row (the reductions read each
 /// lane from it once).
 macro_rules! common {
-    ($xp:literal, $all:literal, $sum:literal, $atan2:literal, $lanes:literal) => {
+    ($xp:literal, $axis:literal, $sum:literal, $atan2:literal, $lanes:literal) => {
         concat!(
             "
 def _minimum(a: Any, b: Any) -> Any:
@@ -326,9 +328,10 @@ def _lanes(v: Any) -> Any:
 
 #: Sums (and `dot`, `norm`, `norm1`, `mean`) over at most this many lanes add the lanes left to
 #: right, the interpreter's order: in float64, bit for bit its result. Wider ones use the
-#: library's own sum, which may add in any order (docs/backends.md bounds it). `compile(reward,
-#: ordered_sums=False)` sets 8; a vendored module may set it too.
-ORDERED_SUM_LANES: float = float(\"inf\")
+#: library's own sum, which may add in any order, within the bound docs/backends.md states (the
+#: ordered chain of a wide vector is many times slower under XLA and eager torch). Set it to
+#: `float(\"inf\")` (`compile(reward, ordered_sums=True)` does) for every sum in that order.
+ORDERED_SUM_LANES: float = 8
 
 
 def _sum(v: Any) -> Any:
@@ -389,12 +392,13 @@ def _mean(v: Any) -> Any:
 
 
 def _finite(v: Any) -> Any:
-    # x - x == 0 exactly when x is finite, for every lane.
     return ",
             $xp,
-            ".",
-            $all,
-            "
+            ".all(",
+            $xp,
+            ".isfinite(v), ",
+            $axis,
+            ")
 
 
 def _wrap_angle(x: Any) -> Any:
@@ -524,7 +528,7 @@ def _concat(parts: list[Any]) -> Any:
             // The lanes as views: XLA fuses the slices into one pass over the rows.
             common!(
                 $xp,
-                "all(v - v == 0, axis=-1)",
+                "axis=-1",
                 "sum(v, axis=-1)",
                 "arctan2",
                 "[v[..., k] for k in range(v.shape[-1])]"
@@ -615,15 +619,16 @@ def _concat(parts: list[Any]) -> Any:
     return torch.cat([torch.broadcast_to(p, batch + p.shape[-1:]) for p in parts], dim=-1)
 
 ",
-    // Eager torch runs each add as its own pass: over strided views of a
-    // wide vector every pass would read every row's cache lines (78 passes
-    // over the rows for a vec78), so the lanes are copied lane-major once.
+    // The lanes as views (`unbind`: one call for all of them). A lane-major
+    // copy first (`movedim(-1, 0).contiguous()`) was measured slower at every
+    // width from 3 to 78 lanes (vec3 at N = 4,096: 85 against 19 us for the
+    // copy and two adds), and `torch.sum` over 3 lanes slower still (167 us).
     common!(
         "torch",
-        "all(v - v == 0, dim=-1)",
+        "dim=-1",
         "sum(v, dim=-1)",
         "atan2",
-        "v.movedim(-1, 0).contiguous()"
+        "v.unbind(-1)"
     ),
     "
 
@@ -632,7 +637,9 @@ def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
     floats = [a for name, a in arrays.items() if INPUTS[name] >= 0]
     dtype = _dtype(floats)
     device = next(iter(arrays.values())).device if arrays else None
-    batch = torch.broadcast_shapes(*(a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()))
+    shapes = [a.shape[:-1] if INPUTS[n] > 0 else a.shape for n, a in arrays.items()]
+    # torch.broadcast_shapes costs ~20 us a call: inputs of one batch shape (the common case) skip it.
+    batch = shapes[0] if shapes and all(s == shapes[0] for s in shapes) else torch.broadcast_shapes(*shapes)
 
     def const(x: Any) -> Any:
         return torch.tensor(x, dtype=torch.bool if isinstance(x, bool) else dtype, device=device)
@@ -696,6 +703,22 @@ struct Emitter<'p> {
     offsets: Vec<usize>,
     /// The module's `CONSTANTS`, as literals: `k{i}` is item `i`.
     constants: Vec<String>,
+    /// The [`Writer`] lanes (indices in `exprs`) that are an `abs`: `abs` of one is itself.
+    absolute: std::collections::HashSet<usize>,
+    /// Whether each node depends on an input (has the batch shape); one that does not is
+    /// made of params and constants, which the module's signature takes without a batch.
+    batched: Vec<bool>,
+}
+
+/// [`Emitter::batched`]: a node has the batch shape when it reads an input, or a node that does.
+fn batched(nodes: &[rewardc_ir::Node]) -> Vec<bool> {
+    let mut out: Vec<bool> = Vec::with_capacity(nodes.len());
+    for node in nodes {
+        let b = matches!(node.op, Op::Input { .. })
+            || node.op.operands().iter().any(|&a| out[a as usize]);
+        out.push(b);
+    }
+    out
 }
 
 /// A lane's value known when the module is written.
@@ -740,6 +763,16 @@ fn prune(body: &mut Vec<String>) {
     }
     let mut k = keep.iter();
     body.retain(|_| *k.next().unwrap_or(&true));
+}
+
+/// `1 / c` when `c` is a power of two whose reciprocal is a normal number: then `x / c` and
+/// `x * (1 / c)` are the same real number, rounded once, so the same float for every `x`
+/// (signed zeros, subnormal results, infinities and NaN included), and a multiplication costs
+/// less than a division.
+fn exact_reciprocal(c: f64) -> Option<f64> {
+    let power_of_two = c.is_normal() && c.to_bits() & ((1u64 << 52) - 1) == 0;
+    let r = 1.0 / c;
+    (power_of_two && r.is_normal()).then_some(r)
 }
 
 /// `v12` or `t3`: a name the emitter gives a node or a temporary.
@@ -800,10 +833,11 @@ impl Emitter<'_> {
     /// Operand `id` of a node of type `result`: a scalar used in a vector
     /// op gets a lane axis so it broadcasts over the lanes.
     fn operand(&mut self, id: NodeId, result: Type, number: bool) -> String {
-        // A Python float broadcasts as it is; an array (a folded one too) needs the axis.
+        // A Python float broadcasts as it is, and so does an array without the batch shape (a
+        // param's, a folded constant's: shape `()`); one with it needs the axis.
         let float = number && matches!(self.known[id as usize], Some(Value::Scalar(_)));
         let text = self.value_of(id, number);
-        if result.is_vec() && self.ty(id) == Type::Scalar && !float {
+        if result.is_vec() && self.ty(id) == Type::Scalar && !float && self.batched[id as usize] {
             format!("{text}[..., None]")
         } else {
             text
@@ -986,6 +1020,15 @@ impl Emitter<'_> {
                 fill(op.spelling(t), &[("{x}", &x)])
             }
             Op::Binary { op, lhs, rhs } => {
+                let divisor = match (op, &self.known[*rhs as usize]) {
+                    (BinaryOp::Div, Some(Value::Scalar(c))) => exact_reciprocal(*c),
+                    _ => None,
+                };
+                if let Some(r) = divisor {
+                    let a = self.operand(*lhs, node.ty, true);
+                    let spelling = BinaryOp::Mul.spelling(t);
+                    return Some(fill(spelling, &[("{a}", &a), ("{b}", &float(r))]));
+                }
                 let number = infix(op.spelling(t));
                 let a = self.operand(*lhs, node.ty, number);
                 let b = self.operand(*rhs, node.ty, number);
@@ -1024,9 +1067,16 @@ impl Emitter<'_> {
             }
             Op::Slice { arg, start, end } => format!("{}[..., {start}:{end}]", var(*arg)),
             Op::Concat { parts } => {
+                // A scalar part becomes one lane (an axis of its own, batched or not).
                 let parts: Vec<String> = parts
                     .iter()
-                    .map(|&q| self.operand(q, Type::VEC3, false))
+                    .map(|&q| {
+                        let text = self.value_of(q, false);
+                        match self.ty(q) {
+                            Type::Scalar => format!("{text}[..., None]"),
+                            _ => text,
+                        }
+                    })
                     .collect();
                 format!("_concat([{}])", parts.join(", "))
             }
@@ -1219,8 +1269,8 @@ impl Writer<'_, '_> {
 impl Lanes for Writer<'_, '_> {
     type F = Expr;
     type M = Expr;
-    fn same_constant(&self, a: Expr, b: Expr) -> bool {
-        matches!((self.bits(a), self.bits(b)), (Some(x), Some(y)) if x == y)
+    fn known(&self, a: Expr) -> Option<f64> {
+        self.f(a)
     }
     fn constant(&mut self, x: f64) -> Expr {
         self.e.known_expr(Known::F(x))
@@ -1248,8 +1298,16 @@ impl Lanes for Writer<'_, '_> {
         }
     }
     fn div(&mut self, a: Expr, b: Expr) -> Expr {
-        match self.bits(b) {
-            Some(ONE) => a,
+        match (
+            self.bits(b),
+            self.f(a),
+            self.f(b).and_then(exact_reciprocal),
+        ) {
+            (Some(ONE), _, _) => a,
+            (_, None, Some(r)) => {
+                let r = self.constant(r);
+                self.binary(BinaryOp::Mul, a, r)
+            }
             _ => self.fold2(BinaryOp::Div, a, b, OneLane::div),
         }
     }
@@ -1263,7 +1321,13 @@ impl Lanes for Writer<'_, '_> {
         self.fold1(UnaryOp::Neg, a, OneLane::neg)
     }
     fn abs(&mut self, a: Expr) -> Expr {
-        self.fold1(UnaryOp::Abs, a, OneLane::abs)
+        // `abs` only clears the sign bit, so `abs(abs(x))` is `abs(x)`, NaN included.
+        if self.e.absolute.contains(&a.0) {
+            return a;
+        }
+        let r = self.fold1(UnaryOp::Abs, a, OneLane::abs);
+        self.e.absolute.insert(r.0);
+        r
     }
     fn sqrt(&mut self, a: Expr) -> Expr {
         self.fold1(UnaryOp::Sqrt, a, OneLane::sqrt)

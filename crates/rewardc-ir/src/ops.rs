@@ -275,10 +275,11 @@ pub trait Lanes {
     fn and(&mut self, a: Self::M, b: Self::M) -> Self::M;
     fn select(&mut self, c: Self::M, t: Self::F, o: Self::F) -> Self::F;
     fn call(&mut self, f: Libm, x: Self::F, y: Self::F) -> Self::F;
-    /// Whether `a` and `b` are known, when the lanes are written, to be the same constant (a
-    /// writer of code may then take a shorter form of the same result; see [`tolerance`]).
-    fn same_constant(&self, _a: Self::F, _b: Self::F) -> bool {
-        false
+    /// `a`'s value when it is known as the lanes are written (a constant, or an operation of
+    /// constants), else `None`. A writer of code may then take a shorter form of the same
+    /// result (see [`tolerance`]); lanes that compute as they go know nothing ahead.
+    fn known(&self, _a: Self::F) -> Option<f64> {
+        None
     }
 }
 
@@ -511,7 +512,11 @@ pub fn tolerance<L: Lanes>(
     value_at_margin: L::F,
 ) -> L::F {
     use crate::BinaryOp::{Eq, Le, Lt};
-    let (in_bounds, d) = if l.same_constant(lo, hi) {
+    let same_bounds = matches!(
+        (l.known(lo), l.known(hi)),
+        (Some(a), Some(b)) if a.to_bits() == b.to_bits()
+    );
+    let (in_bounds, d) = if same_bounds {
         // Equal bounds (dm_control's common `bounds=(0, 0)`), known when code is written:
         // `x == lo` is `lo <= x && x <= hi` for every x, and where it is false, `|x - lo|` is
         // the distance below: `lo - x` is exactly `-(x - lo)` (rounding is symmetric), `x - hi`
@@ -531,11 +536,38 @@ pub fn tolerance<L: Lanes>(
     };
     let d = l.div(d, margin);
     let s = sigmoid_of(l, sigmoid, d, value_at_margin);
+    let finite_bounds = l.known(lo).is_some_and(f64::is_finite);
+    if same_bounds
+        && finite_bounds
+        && sigmoid_is_one_at_the_bounds(l, sigmoid, margin, value_at_margin)
+    {
+        // Where `x == lo`, `d` is +0 (`|x - lo|` is +0 for a finite `lo`, and so is +0 over a
+        // positive margin), and the sigmoid is exactly 1 there: selecting 1 changes nothing.
+        return s;
+    }
     let zero = l.constant(0.0);
     let one = l.constant(1.0);
     let no_margin = l.compare(Eq, margin, zero);
     let outside = l.select(no_margin, zero, s);
     l.select(in_bounds, one, outside)
+}
+
+/// Whether, with `margin` and `value_at_margin` known, the margin is positive and the sigmoid
+/// at distance +0 is exactly 1: every sigmoid is (`exp(-0)`, `cos(0)`, `cosh(0)` are 1 and
+/// `tanh(0)` is 0 in every libm; `0 * scale` is 0 for a finite scale), which this checks
+/// rather than assumes, by computing it as the interpreter does.
+fn sigmoid_is_one_at_the_bounds<L: Lanes>(
+    l: &L,
+    sigmoid: crate::Sigmoid,
+    margin: L::F,
+    value_at_margin: L::F,
+) -> bool {
+    match (l.known(margin), l.known(value_at_margin)) {
+        (Some(m), Some(v)) if m > 0.0 => {
+            sigmoid_of(&mut OneLane, sigmoid, 0.0, v).to_bits() == 1.0f64.to_bits()
+        }
+        _ => false,
+    }
 }
 
 /// Why dm_control's `tolerance` would reject its arguments when it runs.

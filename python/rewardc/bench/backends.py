@@ -60,13 +60,13 @@ TRACE_GOAL_S = 0.050
 
 LABELS = {
     "jax_rewardc": "rewardc-JAX (`rewardc.jax.compile`, `jax.jit`)",
-    "jax_rewardc_wide": "rewardc-JAX, `ordered_sums=False`",
+    "jax_rewardc_ordered": "rewardc-JAX, `ordered_sums=True`",
     "jax_hand": "hand-written `jnp`, `jax.jit`",
     "torch_rewardc": "rewardc-torch (`rewardc.torch.compile`), eager",
-    "torch_rewardc_wide": "rewardc-torch, `ordered_sums=False`, eager",
+    "torch_rewardc_ordered": "rewardc-torch, `ordered_sums=True`, eager",
     "torch_hand": "hand-written torch, eager",
     "torch_compile_rewardc": "rewardc-torch under `torch.compile`",
-    "torch_compile_rewardc_wide": "rewardc-torch, `ordered_sums=False`, under `torch.compile`",
+    "torch_compile_rewardc_ordered": "rewardc-torch, `ordered_sums=True`, under `torch.compile`",
     "torch_compile_hand": "hand-written torch under `torch.compile`",
     "cpu_evaluate": "rewardc CPU JIT `Reward.evaluate`",
     "cpu_into": "rewardc CPU JIT `evaluate_into` (preallocated)",
@@ -77,16 +77,16 @@ PAIRS: tuple[tuple[str, str, str], ...] = (
     ("torch_rewardc", "torch_hand", "torch, eager"),
     ("torch_compile_rewardc", "torch_compile_hand", "torch, `torch.compile`"),
     # Only the rewards with a vector wider than rewardc.emitted.WIDE (else the same code).
-    ("jax_rewardc_wide", "jax_hand", "JAX, jitted, `ordered_sums=False`"),
-    ("torch_rewardc_wide", "torch_hand", "torch, eager, `ordered_sums=False`"),
-    ("torch_compile_rewardc_wide", "torch_compile_hand", "torch, `torch.compile`, `ordered_sums=False`"),
+    ("jax_rewardc_ordered", "jax_hand", "JAX, jitted, `ordered_sums=True`"),
+    ("torch_rewardc_ordered", "torch_hand", "torch, eager, `ordered_sums=True`"),
+    ("torch_compile_rewardc_ordered", "torch_compile_hand", "torch, `torch.compile`, `ordered_sums=True`"),
 )
 STYLES = {
     "jax_rewardc": ("tab:green", "-", 2.0),
     "jax_hand": ("tab:green", ":", 1.4),
-    "jax_rewardc_wide": ("tab:green", "--", 1.6),
-    "torch_rewardc_wide": ("tab:olive", "--", 1.6),
-    "torch_compile_rewardc_wide": ("tab:cyan", "--", 1.6),
+    "jax_rewardc_ordered": ("tab:green", "--", 1.6),
+    "torch_rewardc_ordered": ("tab:olive", "--", 1.6),
+    "torch_compile_rewardc_ordered": ("tab:cyan", "--", 1.6),
     "torch_rewardc": ("tab:olive", "-", 2.0),
     "torch_hand": ("tab:olive", ":", 1.4),
     "torch_compile_rewardc": ("tab:cyan", "-", 2.0),
@@ -208,7 +208,7 @@ def _timed(call: Callable[[], object]) -> float:
 @dataclass
 class _Functions:
     """One framework's functions of a reward (emitted, hand-written, and the emitted one with
-    ``ordered_sums=False`` for a reward with a wide vector), made once per reward and called at
+    ``ordered_sums=True`` for a reward with a wide vector), made once per reward and called at
     every N, and how to put a batch on its device and wait for a result."""
 
     keys: tuple[str, ...]
@@ -230,7 +230,7 @@ _SUMS = {"sum", "norm", "norm1", "mean", "dot"}
 
 
 def _wide(reward: Reward) -> bool:
-    """Whether ``ordered_sums=False`` changes what the emitted code computes: a sum (or ``dot``,
+    """Whether ``ordered_sums=True`` changes what the emitted code computes: a sum (or ``dot``,
     a norm, ``mean``) over a vector wider than :data:`rewardc.emitted.WIDE` lanes."""
     from rewardc.emitted import WIDE
 
@@ -252,7 +252,7 @@ def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _
     import rewardc.jax
 
     emitted = rewardc.jax.compile(reward)
-    wide = rewardc.jax.compile(reward, ordered_sums=False) if _wide(reward) else None
+    ordered = rewardc.jax.compile(reward, ordered_sums=True) if _wide(reward) else None
     params = _params(reward, lambda v: jnp.asarray(v, dtype=dtype))
 
     def to_float(b: Any) -> Any:
@@ -265,13 +265,13 @@ def _jax_functions(reward: Reward, ref: Reference, dtype: str, device: str) -> _
         # A new Python function each time: jax caches traces per function, so each is traced afresh.
         return lambda: jax.jit(lambda inputs: fn(inputs))
 
-    fresh = (jitted(emitted), jitted(hand)) + ((jitted(wide),) if wide is not None else ())
-    keys = ("jax_rewardc", "jax_hand") + (("jax_rewardc_wide",) if wide is not None else ())
+    fresh = (jitted(emitted), jitted(hand)) + ((jitted(ordered),) if ordered is not None else ())
+    keys = ("jax_rewardc", "jax_hand") + (("jax_rewardc_ordered",) if ordered is not None else ())
     ours = lambda out: _emitted_outputs(out, reward.term_names)  # noqa: E731
     return _Functions(
         keys,
         tuple(f() for f in fresh),
-        (ours, lambda out: _as_outputs(*out)) + ((ours,) if wide is not None else ()),
+        (ours, lambda out: _as_outputs(*out)) + ((ours,) if ordered is not None else ()),
         lambda s: {k: jax.device_put(v.astype(dtype), dev) for k, v in s.items()},
         jax.block_until_ready,
         fresh,
@@ -284,7 +284,7 @@ def _torch_functions(reward: Reward, ref: Reference, dtype: str, device: str, co
 
     tdtype = getattr(torch, dtype)
     emitted = rewardc.torch.compile(reward)
-    wide = rewardc.torch.compile(reward, ordered_sums=False) if _wide(reward) else None
+    ordered = rewardc.torch.compile(reward, ordered_sums=True) if _wide(reward) else None
     params = _params(reward, lambda v: torch.tensor(v, dtype=tdtype, device=dev))
 
     def to_float(b: Any) -> Any:
@@ -299,16 +299,16 @@ def _torch_functions(reward: Reward, ref: Reference, dtype: str, device: str, co
         sync()
         return x
 
-    fns: tuple[Callable[[Any], Any], ...] = (emitted, hand) + ((wide,) if wide is not None else ())
+    fns: tuple[Callable[[Any], Any], ...] = (emitted, hand) + ((ordered,) if ordered is not None else ())
     if compiled:
         torch._dynamo.reset()  # forget the graphs of earlier rewards: the first calls compile these
         fns = tuple(torch.compile(lambda inputs, f=f: f(inputs), fullgraph=True, dynamic=True) for f in fns)
     prefix = "torch_compile" if compiled else "torch"
     ours = lambda out: _emitted_outputs(out, reward.term_names)  # noqa: E731
     return _Functions(
-        (f"{prefix}_rewardc", f"{prefix}_hand") + ((f"{prefix}_rewardc_wide",) if wide is not None else ()),
+        (f"{prefix}_rewardc", f"{prefix}_hand") + ((f"{prefix}_rewardc_ordered",) if ordered is not None else ()),
         fns,
-        (ours, lambda out: _as_outputs(*out)) + ((ours,) if wide is not None else ()),
+        (ours, lambda out: _as_outputs(*out)) + ((ours,) if ordered is not None else ()),
         lambda s: {k: torch.from_numpy(v.astype(dtype, copy=False)).to(dev) for k, v in s.items()},
         wait,
         compiled=compiled,
@@ -419,9 +419,9 @@ def _check(res: BackendsResults, name: str, n: int, contenders: list[_Contender]
         "torch_hand": "torch_rewardc",
         "torch_compile_hand": "torch_compile_rewardc",
         # Computed in another order: held to the checks' tolerance against the ordered one.
-        "jax_rewardc_wide": "jax_rewardc",
-        "torch_rewardc_wide": "torch_rewardc",
-        "torch_compile_rewardc_wide": "torch_compile_rewardc",
+        "jax_rewardc_ordered": "jax_rewardc",
+        "torch_rewardc_ordered": "torch_rewardc",
+        "torch_compile_rewardc_ordered": "torch_compile_rewardc",
     }
     references |= {"torch_compile_rewardc": "torch_rewardc"}
     if res.dtype == "float64":
@@ -744,7 +744,7 @@ def render(res: BackendsResults, plot_name: str | None, command: str) -> str:
         "terms and success were compared with the emitted function's of its framework on the same inputs, and "
         + ("the emitted functions' with the CPU JIT's " if res.dtype == "float64" else "")
         + f"(relative tolerance {_tolerance(res.dtype)[0]:g}: the references sum with the framework's `.sum(-1)`, "
-        "rewardc left to right). JAX and torch run on one thread (XLA's multi-threaded Eigen off, "
+        "rewardc left to right up to 8 lanes). JAX and torch run on one thread (XLA's multi-threaded Eigen off, "
         "`torch.set_num_threads(1)`), JAX's inputs are device arrays made once and every call waits for its "
         "result; `torch.compile` is `fullgraph=True, dynamic=True` (one graph for every N). The CPU JIT reads "
         "float64 numpy arrays and splits a batch of 131,072 rows or more across the cores.",

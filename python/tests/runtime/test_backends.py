@@ -2,7 +2,9 @@
 
 Every program the differential tests use (each `.reward` under `rewards/` and
 each file of `tests/ui/valid`) is evaluated by the interpreter and by the
-module `rewardc emit` writes for each target, on a batch of random rows (in
+module `rewardc emit` writes for each target (every sum in the interpreter's
+order, `ordered_sums=True`: test_backends_folding.py bounds the library's sums
+of wide vectors, the default), on a batch of random rows (in
 the declared ranges where there are any) and edge rows (zeros of both signs,
 +-1, tiny and huge values, and, in float64, NaN and infinities).
 
@@ -160,7 +162,7 @@ def _module(path: Path, target: str) -> tuple[rewardc.Reward, Any]:
     reward = rewardc.load(path, backend="interp")
     key = (str(path), target)
     if key not in _modules:
-        _modules[key] = load_module(reward, target)
+        _modules[key] = load_module(reward, target, ordered_sums=True)
     return reward, _modules[key]
 
 
@@ -289,7 +291,7 @@ term pow = abs(x) ^ y
 @pytest.mark.parametrize("target", TARGETS)
 def test_each_libm_function_is_within_its_ulp_bound(target: str) -> None:
     reward = rewardc.loads(LIBM_PROGRAM, backend="interp")
-    module = load_module(reward, target)
+    module = load_module(reward, target, ordered_sums=True)
     rng = np.random.default_rng(7)
     x = np.concatenate(
         [rng.normal(0, 3, 4000), rng.uniform(-700, 700, 500), np.array([0.0, -0.0, 1e-310, 1.0, -1.0, 20.0])]

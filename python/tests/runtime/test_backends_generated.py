@@ -308,7 +308,7 @@ _LIBRARY_NAME = {"numpy": "np", "jax": "jnp", "torch": "torch"}
 
 def _module(case: Case, target: str, ulps: int = 0, flush: bool = False, failures: list[str] | None = None) -> Any:
     """The emitted module; with `failures`, its libm calls go through `Libm`."""
-    module = load_module(case.reward, target)
+    module = load_module(case.reward, target, ordered_sums=True)
     if failures is not None:
         name = _LIBRARY_NAME[target]
         module.__dict__[name] = Libm(module.__dict__[name], target, ulps, flush, failures)
@@ -492,5 +492,9 @@ def test_division_by_a_broadcast_divisor_is_correctly_rounded(target: str) -> No
     rng = np.random.default_rng(18)
     inputs = {"x": rng.normal(0, 3, 1000), "v": rng.normal(0, 3, (1000, 3))}
     case = Case("division", reward, 1000, inputs)
-    found = _differences(_run(case, load_module(reward, target), target, np.float64), _interp(case, inputs), _same_bits)
+    found = _differences(
+        _run(case, load_module(reward, target, ordered_sums=True), target, np.float64),
+        _interp(case, inputs),
+        _same_bits,
+    )
     assert not found, "\n".join(found)

@@ -217,12 +217,12 @@ def test_a_hand_written_reference_that_computes_something_else_is_left_out(monke
     assert "success" in res.left_out["vanilla: jax_hand"] and "left out" in res.left_out["vanilla: torch_hand"]
 
 
-def test_a_reward_with_a_wide_vector_also_runs_with_ordered_sums_false() -> None:
+def test_a_reward_with_a_wide_vector_also_runs_with_ordered_sums_true() -> None:
     from rewardc.bench import backends
 
     res = backends.run_backends(ROOT, quick=True, rewards=("Ant-v5",), sizes=(256,))
     rows = res.table["Ant-v5"]
-    assert {"jax_rewardc", "jax_rewardc_wide", "torch_rewardc", "torch_rewardc_wide", "jax_hand"} <= set(rows)
+    assert {"jax_rewardc", "jax_rewardc_ordered", "torch_rewardc", "torch_rewardc_ordered", "jax_hand"} <= set(rows)
     assert not res.left_out, res.left_out
     # The paper's rewards have no input wider than 8 lanes: the same code, not timed twice.
     assert not backends._wide(rewardc.load(ROOT / "rewards" / "paper" / "axes_priority.reward"))
