@@ -89,7 +89,11 @@ def bind(
     defaults = {k: v for k, v in base.items() if _differs(v, file_defaults.get(k))}
 
     def reward_fn(inputs: Mapping[str, Any], params: Mapping[str, Any] | None = None) -> Any:
-        given = dict(params) if params else {}
+        if not params:
+            # The common call, with nothing to check: under torch.compile every closure variable
+            # read here is a guard checked on each call (16 us a call on CartpoleBalance).
+            return emitted(inputs, defaults)
+        given = dict(params)
         unknown = [name for name in given if name not in names]
         if unknown:
             raise KeyError(f"unknown param {unknown[0]!r}; the reward's params are {sorted(names)}")

@@ -285,12 +285,12 @@ fn prelude(target: Target) -> &'static str {
 }
 
 /// The helpers that read the same in every target: `$xp` is the target's
-/// module, `$axis` its keyword for the lane axis, `$sum` its sum over the
+/// module, `$sum` its sum over the
 /// lane axis, `$atan2` the name of its `atan2`, `$lanes` an expression of
 /// `v` whose item `k` is lane `k` of every row (the reductions read each
 /// lane from it once).
 macro_rules! common {
-    ($xp:literal, $axis:literal, $sum:literal, $atan2:literal, $lanes:literal) => {
+    ($xp:literal, $sum:literal, $atan2:literal, $lanes:literal) => {
         concat!(
             "
 def _minimum(a: Any, b: Any) -> Any:
@@ -389,16 +389,6 @@ def _norm_inf(v: Any) -> Any:
 
 def _mean(v: Any) -> Any:
     return _sum(v) / v.shape[-1]
-
-
-def _finite(v: Any) -> Any:
-    return ",
-            $xp,
-            ".all(",
-            $xp,
-            ".isfinite(v), ",
-            $axis,
-            ")
 
 
 def _wrap_angle(x: Any) -> Any:
@@ -528,7 +518,6 @@ def _concat(parts: list[Any]) -> Any:
             // The lanes as views: XLA fuses the slices into one pass over the rows.
             common!(
                 $xp,
-                "axis=-1",
                 "sum(v, axis=-1)",
                 "arctan2",
                 "[v[..., k] for k in range(v.shape[-1])]"
@@ -553,6 +542,14 @@ def _start(inputs: Mapping[str, Any]) -> tuple[Any, Any, Any]:
             ".bool_ if isinstance(x, bool) else dtype)
 
     return arrays, dtype, (batch, const, tuple(const(x) for x in CONSTANTS))
+
+
+def _finite(v: Any) -> Any:
+    return ",
+            $xp,
+            ".all(",
+            $xp,
+            ".isfinite(v), axis=-1)
 
 
 def _float(x: Any, dtype: Any) -> Any:
@@ -625,7 +622,6 @@ def _concat(parts: list[Any]) -> Any:
     // copy and two adds), and `torch.sum` over 3 lanes slower still (167 us).
     common!(
         "torch",
-        "dim=-1",
         "sum(v, dim=-1)",
         "atan2",
         "v.unbind(-1)"
@@ -659,6 +655,13 @@ def _constants(const: Any, dtype: Any, device: Any) -> tuple[Any, ...]:
     if made is None:
         made = _MADE[(dtype, device)] = tuple(const(x) for x in CONSTANTS)
     return made
+
+
+def _finite(v: Any) -> Any:
+    # `v - v` is 0 where a lane is finite and NaN where not, so its sum (in any order) is 0
+    # exactly when every lane is finite: at N = 4,096, 27 lanes, 0.2 ms against 0.9 ms for
+    # `torch.all(torch.isfinite(v), dim=-1)` (isfinite alone 0.5 ms).
+    return _sum(v - v) == 0
 
 
 def _float(x: Any, dtype: Any) -> Any:

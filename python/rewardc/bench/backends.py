@@ -472,10 +472,13 @@ def _functions(res: BackendsResults, reward: Reward, ref: Reference) -> list[_Fu
 
 def _warm_up(res: BackendsResults) -> None:
     """Starts each framework's compiler once on a trivial function, so that the first reward's
-    compile does not pay the process's start-up."""
+    compile does not pay the process's start-up (JAX's ``lower`` too: its first call in a process
+    was measured at 423 ms on a reward whose later ones took 20-35 ms)."""
     try:
         jax, _, dev = _jax(res.device)
-        jax.block_until_ready(jax.jit(lambda x: x * 2.0 + 1.0)(jax.device_put(np.ones(8), dev)))
+        x = jax.device_put(np.ones(8), dev)
+        jax.block_until_ready(jax.jit(lambda x: x * 2.0 + 1.0)(x))
+        jax.jit(lambda x: jax.numpy.where(x > 0.0, jax.numpy.sqrt(x), -x)).lower(x).compile()
     except Exception:  # the contenders say why JAX is missing
         pass
     if not res.quick:
@@ -503,7 +506,7 @@ def run_backends(
         dtype=dtype,
         sizes=tuple(sizes) if sizes is not None else (QUICK_SIZES if quick else SIZES),
         quick=quick,
-        rounds=3 if quick else 7,
+        rounds=3 if quick else 11,
         target_s=0.002 if quick else 0.02,
     )
     print(f"rewardc.bench backends: {device}, {dtype}, load {res.machine.load_start}", flush=True)
@@ -560,7 +563,11 @@ def _compiles(
     ``torch.compile(dynamic=True)`` once for all), and JAX's phases apart."""
     for c in contenders:
         if c.key in firsts and c.key in stats:
-            trace_lower, xla = c.phases() if c.phases else (None, None)
+            trace_lower = xla = None
+            if c.phases:
+                # The median of three fresh functions' phases: one is at the mercy of a GC pause.
+                runs = [c.phases() for _ in range(3)]
+                trace_lower, xla = statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
             res.compiles.setdefault(name, {})[c.key] = Compile(firsts[c.key] - stats[c.key].median, trace_lower, xla)
 
 
@@ -763,7 +770,7 @@ def render(res: BackendsResults, plot_name: str | None, command: str) -> str:
             f"### Compile and trace overhead, at N = {_n(res.sizes[0])}",
             "",
             "A fresh jitted function's first call, minus the median steady-state call; for JAX, apart, "
-            "`jax.jit(f).lower(x)` (tracing and lowering) and `.compile()` (XLA) of another fresh function.",
+            "`jax.jit(f).lower(x)` (tracing and lowering) and `.compile()` (XLA), the median over three other fresh functions.",
             "",
             *compile_lines,
             "",
