@@ -42,8 +42,9 @@ class RewardFunction(Protocol):
 #: ``ORDERED_SUM_LANES``), unless ``ordered_sums=True``.
 #: Measured at N = 65,536 rows in float64 on one CPU thread, the sum of ``v * v`` as the
 #: left-to-right chain against the library's sum: under ``jax.jit`` the chain was faster up to 12
-#: lanes (0.9 against 2.1 ms at 8), 2x slower at 16 and 12x at 78; in eager torch it was slower
-#: from 4 lanes on (5.7 against 2.9 ms at 8), with a build running beside it.
+#: lanes (0.9 against 2.1 ms at 8), 2x slower at 16 and 12x at 78. In eager torch, over the lanes
+#: as views (``unbind``), the chain was faster up to 5 lanes and slower from 6 (3.4 against 2.2 ms
+#: at 8; at N = 4,096, 99 against 77 us).
 WIDE = 8
 
 
