@@ -512,11 +512,12 @@ pub fn tolerance<L: Lanes>(
     value_at_margin: L::F,
 ) -> L::F {
     use crate::BinaryOp::{Eq, Le, Lt};
-    let same_bounds = matches!(
-        (l.known(lo), l.known(hi)),
-        (Some(a), Some(b)) if a.to_bits() == b.to_bits()
-    );
-    let (in_bounds, d) = if same_bounds {
+    // The bounds' one value, when both are known and the same.
+    let bound = match (l.known(lo), l.known(hi)) {
+        (Some(a), Some(b)) if a.to_bits() == b.to_bits() => Some(a),
+        _ => None,
+    };
+    let (in_bounds, d) = if bound.is_some() {
         // Equal bounds (dm_control's common `bounds=(0, 0)`), known when code is written:
         // `x == lo` is `lo <= x && x <= hi` for every x, and where it is false, `|x - lo|` is
         // the distance below: `lo - x` is exactly `-(x - lo)` (rounding is symmetric), `x - hi`
@@ -536,9 +537,7 @@ pub fn tolerance<L: Lanes>(
     };
     let d = l.div(d, margin);
     let s = sigmoid_of(l, sigmoid, d, value_at_margin);
-    let finite_bounds = l.known(lo).is_some_and(f64::is_finite);
-    if same_bounds
-        && finite_bounds
+    if bound.is_some_and(f64::is_finite)
         && sigmoid_is_one_at_the_bounds(l, sigmoid, margin, value_at_margin)
     {
         // Where `x == lo`, `d` is +0 (`|x - lo|` is +0 for a finite `lo`, and so is +0 over a

@@ -418,7 +418,7 @@ def _check(res: BackendsResults, name: str, n: int, contenders: list[_Contender]
         "jax_hand": "jax_rewardc",
         "torch_hand": "torch_rewardc",
         "torch_compile_hand": "torch_compile_rewardc",
-        # Computed in another order: held to the checks' tolerance against the ordered one.
+        # Every sum in the interpreter's order: held to the checks' tolerance against the default.
         "jax_rewardc_ordered": "jax_rewardc",
         "torch_rewardc_ordered": "torch_rewardc",
         "torch_compile_rewardc_ordered": "torch_compile_rewardc",
